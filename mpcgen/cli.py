@@ -1,0 +1,137 @@
+"""The ``mpcgen`` command.
+
+Exit codes: 0 ok, 1 a check failed, 2 bad input (one line on stderr, no
+traceback).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+import numpy as np
+
+from . import __version__
+from .errors import MpcgenError
+from .lti import DISCRETIZATION_METHODS
+from .model import load_model, parse_assignments
+
+__all__ = ["main", "cli"]
+
+
+class _Group(click.Group):
+    """A click group that turns mpcgen's own errors into one line and exit code 2."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except MpcgenError as exc:
+            click.echo(f"mpcgen: error: {exc}", err=True)
+            ctx.exit(2)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="mpcgen")
+def cli():
+    """mpcgen: CasADi plant models to predictive control laws and embedded C."""
+
+
+def _format_matrix(M, rows, cols):
+    M = np.atleast_2d(M) + 0.0  # no "-0"
+    if M.size == 0:
+        return "  (empty)"
+    width = max(12, *(len(c) + 1 for c in cols))
+    head = " " * 12 + "".join(f"{c:>{width}s}" for c in cols)
+    lines = [head]
+    for name, row in zip(rows, M):
+        lines.append(f"  {name:<10s}" + "".join(f"{v:>{width}.6g}" for v in row))
+    return "\n".join(lines)
+
+
+def _parse_params(items):
+    params = parse_assignments(items, "--param")
+    for k, v in params.items():
+        if isinstance(v, str):
+            raise MpcgenError(f"--param {k}={v}: expected a number")
+    return params
+
+
+@cli.command()
+@click.argument("model_path", metavar="MODEL.py")
+@click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="Override a model parameter.")
+@click.option("--at", "at", multiple=True, metavar="NAME=VALUE",
+              help="Fix a state, input or disturbance at the operating point (a number or a parameter name).")
+@click.option("--discretize", "Ts", type=float, default=None, metavar="TS", help="Discretise with sampling time TS.")
+@click.option("--method", type=click.Choice(DISCRETIZATION_METHODS), default="zoh", show_default=True,
+              help="Discretisation method.")
+@click.option("--prewarp", type=float, default=None, metavar="RAD_S", help="Prewarp frequency (method prewarp).")
+@click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
+@click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def linearize(model_path, params, at, Ts, method, prewarp, symbolic, latex, as_json):
+    """Find the operating point of MODEL.py, linearise there and print the matrices.
+
+    MODEL.py may name another factory than make_model as FILE.py:FUNCTION.
+    """
+    model = load_model(model_path, **_parse_params(params))
+    op = model.equilibrium(at=parse_assignments(at, "--at"), exact=False)
+    if not op.is_equilibrium:
+        worst = int(np.argmax(np.abs(op.residual)))
+        click.echo(
+            f"mpcgen: warning: the point is not an exact equilibrium (residual of "
+            f"d{model.state_names[worst]} = {op.residual[worst]:.3g}); the Jacobians are taken there",
+            err=True,
+        )
+    sys_ = model.linearize(op)
+    if Ts is not None:
+        if model.time == "discrete":
+            raise MpcgenError(f"{model_path}: the model is already discrete (Ts = {model.Ts:g}); drop --discretize")
+        sys_ = sys_.discretize(Ts, method, prewarp)
+    sym = model.symbolic(op) if symbolic else None
+    if as_json:
+        out = sys_.as_dict()
+        out.update({"model": model.name, "time": model.time})
+        out.update(op.as_dict())
+        if sym is not None:
+            out["symbolic"] = sym.as_dict()
+            out["symbolic_point"] = {k: str(v) for k, v in sym.point.items()}
+        click.echo(json.dumps(out, indent=2))
+        return
+    kind = "discrete" if not sys_.continuous else "continuous"
+    click.echo(f"model {model.name} ({model.time}) from {model_path}")
+    click.echo("operating point:")
+    click.echo(op.describe())
+    if sym is not None:
+        click.echo("")
+        click.echo(sym.latex() if latex else sym.text())
+        return
+    header = f"linearisation ({kind}"
+    if Ts is not None:
+        header += f", Ts = {Ts:g} s, {method}"
+    elif model.time == "discrete":
+        header += f", Ts = {model.Ts:g}"
+    click.echo("\n" + header + ")")
+    x, u, w, y = sys_.state_names, sys_.input_names, sys_.disturbance_names, sys_.output_names
+    for label, M, r, c in (("A", sys_.A, x, x), ("B", sys_.B, x, u), ("E", sys_.E, x, w),
+                           ("C", sys_.C, y, x), ("D", sys_.D, y, u)):
+        if M.size:
+            click.echo(f"{label} =")
+            click.echo(_format_matrix(M, r, c))
+    rep = sys_.structure_report()
+    poles = [f"{p.real:.6g}" if abs(p.imag) < 1e-12 * max(1.0, abs(p)) else f"{p:.6g}" for p in sys_.poles()]
+    click.echo(f"poles: {', '.join(poles)}")
+    click.echo(f"controllable: {rep['controllable']}, observable: {rep['observable']}")
+
+
+def main(argv=None):
+    """Entry point of the ``mpcgen`` console script."""
+    try:
+        cli.main(args=argv, prog_name="mpcgen", standalone_mode=True)
+    except SystemExit as exc:
+        return exc.code
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

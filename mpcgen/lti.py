@@ -1,0 +1,468 @@
+"""Linear time-invariant systems: continuous and discrete state space.
+
+:class:`ContinuousLTI` and :class:`DiscreteLTI` hold ``A, B, C, D`` and the
+disturbance input matrix ``E`` (and ``Dw``, its direct feed-through to the
+outputs) with the names of states, inputs, disturbances and outputs carried
+along.  They convert to ``control.StateSpace`` and ``scipy.signal`` objects;
+analyses that python-control or scipy already do well (transfer functions,
+controllability matrices, discretisation) are delegated to them.
+
+Formulas from the textbook of seed 002 (Kosaka 2015) are cited by equation
+number: G(s) = C(sI - A)^-1 B + D (eq 1.12), the controllable canonical form
+(eqs 1.18-1.32, including the case n = k of eqs 1.31-1.32).  Note that the
+similarity transform as printed there, C̄ = C A T⁻¹ (eq 1.16), is a misprint:
+the output matrix of x̄ = T x is C T⁻¹ (y = C x = C T⁻¹ x̄); mpcgen uses the
+latter (see :func:`similarity_transform`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as ssig
+
+from .errors import DimensionError, LTIError
+
+__all__ = [
+    "ContinuousLTI", "DiscreteLTI", "ss", "discretize", "DISCRETIZATION_METHODS",
+    "controllable_canonical", "similarity_transform", "tf_to_ss", "ss_to_tf",
+]
+
+DISCRETIZATION_METHODS = ("zoh", "euler", "backward", "tustin", "prewarp")
+
+
+def _matrix(value, name, rows=None, cols=None):
+    """The one input normaliser: a finite 2-D float array of the expected shape."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name} must be a numeric matrix, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    elif arr.ndim == 1:
+        arr = arr.reshape(1, -1) if rows == 1 else arr.reshape(-1, 1)
+    if arr.ndim != 2:
+        raise DimensionError(f"{name} must be 2-D, got {arr.ndim} dimensions")
+    if rows is not None and cols is not None and arr.size == 0 and (rows == 0 or cols == 0):
+        return np.zeros((rows, cols))
+    if rows is not None and arr.shape[0] != rows:
+        raise DimensionError(f"{name} has {arr.shape[0]} rows, expected {rows} (shape {arr.shape})")
+    if cols is not None and arr.shape[1] != cols:
+        raise DimensionError(f"{name} has {arr.shape[1]} columns, expected {cols} (shape {arr.shape})")
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError(f"{name} contains NaN or Inf")
+    return arr
+
+
+def _names(names, n, prefix, what):
+    if names is None:
+        return tuple(f"{prefix}{i + 1}" if n > 1 else prefix for i in range(n))
+    names = tuple(str(s) for s in names)
+    if len(names) != n:
+        raise DimensionError(f"{what} has {len(names)} names, expected {n}")
+    return names
+
+
+class _LTI:
+    """Shared state-space container; see ContinuousLTI and DiscreteLTI."""
+
+    continuous = True
+
+    def __init__(self, A, B, C, D=None, E=None, Dw=None, *, state_names=None, input_names=None,
+                 output_names=None, disturbance_names=None, op=None):
+        A = _matrix(A, "A")
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise DimensionError(f"A must be square, got shape {A.shape}")
+        B = _matrix(B, "B", rows=n)
+        m = B.shape[1]
+        C = _matrix(C, "C", cols=n, rows=None if np.ndim(C) != 1 else 1)
+        p = C.shape[0]
+        D = np.zeros((p, m)) if D is None else _matrix(D, "D", rows=p, cols=m)
+        E = np.zeros((n, 0)) if E is None else _matrix(E, "E", rows=n)
+        nw = E.shape[1]
+        Dw = np.zeros((p, nw)) if Dw is None else _matrix(Dw, "Dw", rows=p, cols=nw)
+        self.A, self.B, self.C, self.D, self.E, self.Dw = A, B, C, D, E, Dw
+        self.state_names = _names(state_names, n, "x", "state_names")
+        self.input_names = _names(input_names, m, "u", "input_names")
+        self.output_names = _names(output_names, p, "y", "output_names")
+        self.disturbance_names = _names(disturbance_names, nw, "w", "disturbance_names")
+        self.op = op
+
+    # sizes
+    @property
+    def nx(self):
+        """Number of states."""
+        return self.A.shape[0]
+
+    @property
+    def nu(self):
+        """Number of inputs."""
+        return self.B.shape[1]
+
+    @property
+    def ny(self):
+        """Number of outputs."""
+        return self.C.shape[0]
+
+    @property
+    def nw(self):
+        """Number of disturbance inputs."""
+        return self.E.shape[1]
+
+    def _kw(self):
+        return dict(state_names=self.state_names, input_names=self.input_names,
+                    output_names=self.output_names, disturbance_names=self.disturbance_names, op=self.op)
+
+    # analyses
+    def poles(self):
+        """Eigenvalues of A."""
+        return np.linalg.eigvals(self.A)
+
+    def zeros(self):
+        """Finite transmission zeros (square systems: generalised eigenvalues of the Rosenbrock pencil).
+
+        Returns
+        -------
+        ndarray
+            The finite zeros, sorted by real part.
+        """
+        n, m, p = self.nx, self.nu, self.ny
+        if m != p:
+            import control
+
+            return np.sort_complex(np.asarray(control.ss(self.A, self.B, self.C, self.D).zeros()))
+        M = np.block([[self.A, self.B], [self.C, self.D]])
+        N = np.block([[np.eye(n), np.zeros((n, m))], [np.zeros((p, n)), np.zeros((p, m))]])
+        vals = sla.eigvals(M, N)
+        vals = vals[np.isfinite(vals)]
+        vals = vals[np.abs(vals) < 1e12]
+        return np.sort_complex(vals)
+
+    def controllability_matrix(self):
+        """[B, AB, ..., A^(n-1) B] (python-control's ``ctrb``)."""
+        import control
+
+        return np.asarray(control.ctrb(self.A, self.B))
+
+    def observability_matrix(self):
+        """[C; CA; ...; C A^(n-1)] (python-control's ``obsv``)."""
+        import control
+
+        return np.asarray(control.obsv(self.A, self.C))
+
+    @staticmethod
+    def _rank(M, rtol):
+        s = np.linalg.svd(M, compute_uv=False)
+        return int(np.sum(s > rtol * max(s[0], 1e-300))) if s.size else 0
+
+    def controllability_rank(self, rtol=1e-9):
+        """Rank of the controllability matrix, singular values below ``rtol * s_max`` discarded."""
+        return self._rank(self.controllability_matrix(), rtol)
+
+    def observability_rank(self, rtol=1e-9):
+        """Rank of the observability matrix, singular values below ``rtol * s_max`` discarded."""
+        return self._rank(self.observability_matrix(), rtol)
+
+    def is_controllable(self, rtol=1e-9):
+        """Whether the controllability matrix has full rank."""
+        return self.controllability_rank(rtol) == self.nx
+
+    def is_observable(self, rtol=1e-9):
+        """Whether the observability matrix has full rank."""
+        return self.observability_rank(rtol) == self.nx
+
+    def markov(self, j):
+        """C A^(j-1) B for j >= 1 (D for j = 0)."""
+        if j == 0:
+            return self.D.copy()
+        return self.C @ np.linalg.matrix_power(self.A, j - 1) @ self.B
+
+    def relative_degree(self, jmax=None, rtol=1e-12):
+        """The smallest j >= 0 with a nonzero Markov parameter (D for j = 0, C A^(j-1) B for j >= 1).
+
+        For a discrete system this is the delay d of the predictive controllers
+        (seed 000, section 2.1).  Entries below ``rtol`` times the scale of the
+        system count as zero.
+
+        Raises
+        ------
+        LTIError
+            If every Markov parameter up to ``jmax`` (default ``nx``) is zero.
+        """
+        jmax = self.nx if jmax is None else jmax
+        if np.abs(self.D).max(initial=0.0) > rtol * max(1.0, np.abs(self.D).max(initial=0.0)):
+            return 0
+        nA, nB, nC = (np.linalg.norm(M, 2) if M.size else 0.0 for M in (self.A, self.B, self.C))
+        for j in range(1, jmax + 1):
+            scale = nC * nB * max(nA, 1e-300) ** (j - 1)
+            if np.abs(self.markov(j)).max(initial=0.0) > rtol * max(scale, 1e-300):
+                return j
+        raise LTIError(f"every Markov parameter C A^(j-1) B up to j = {jmax} is zero: the input does not reach the output")
+
+    def structure_report(self, rtol=1e-9):
+        """A dict of the properties later stages check (controllability, observability, ...)."""
+        return {
+            "controllable": self.is_controllable(rtol), "observable": self.is_observable(rtol),
+            "controllability_rank": self.controllability_rank(rtol),
+            "observability_rank": self.observability_rank(rtol), "nx": self.nx,
+        }
+
+    # conversions
+    def to_control(self):
+        """This system as a ``control.StateSpace`` (inputs u only; E is dropped)."""
+        import control
+
+        dt = 0 if self.continuous else self.Ts
+        return control.ss(self.A, self.B, self.C, self.D, dt, inputs=list(self.input_names),
+                          outputs=list(self.output_names), states=list(self.state_names))
+
+    def to_scipy(self):
+        """This system as a ``scipy.signal.StateSpace`` (continuous or discrete)."""
+        if self.continuous:
+            return ssig.StateSpace(self.A, self.B, self.C, self.D)
+        return ssig.StateSpace(self.A, self.B, self.C, self.D, dt=self.Ts)
+
+    def tf(self, output=0, input=0):
+        """Transfer function from one input to one output as (num, den) coefficient arrays.
+
+        Coefficients are in descending powers of s (or z), den monic; uses
+        ``scipy.signal.ss2tf`` (G(s) = C(sI - A)^-1 B + D, seed 002 eq 1.12).
+        """
+        return ss_to_tf(self.A, self.B[:, [input]], self.C[[output], :], self.D[[output]][:, [input]])
+
+    def as_dict(self):
+        """Matrices and names as plain lists (for JSON)."""
+        d = {
+            "states": list(self.state_names), "inputs": list(self.input_names),
+            "disturbances": list(self.disturbance_names), "outputs": list(self.output_names),
+            # + 0.0 turns -0.0 into 0.0
+            "A": (self.A + 0.0).tolist(), "B": (self.B + 0.0).tolist(), "C": (self.C + 0.0).tolist(),
+            "D": (self.D + 0.0).tolist(), "E": (self.E + 0.0).tolist(),
+        }
+        return d
+
+
+class ContinuousLTI(_LTI):
+    """Continuous-time state space dx/dt = A x + B u + E w, y = C x + D u + Dw w.
+
+    Parameters
+    ----------
+    A, B, C : array_like
+        State, input and output matrices (n x n, n x m, p x n).
+    D : array_like, optional
+        Feed-through (p x m), zeros by default.
+    E : array_like, optional
+        Disturbance input matrix (n x nw), none by default.
+    Dw : array_like, optional
+        Disturbance feed-through (p x nw), zeros by default.
+    state_names, input_names, output_names, disturbance_names : sequence of str, optional
+        Names carried along to derived systems.
+    op : OperatingPoint, optional
+        The point the system was linearised at.
+    """
+
+    continuous = True
+    Ts = None
+
+    def discretize(self, Ts, method="zoh", prewarp=None):
+        """Discretise; see :func:`discretize`."""
+        return discretize(self, Ts, method, prewarp)
+
+    def dc_gain(self):
+        """Steady-state gain -C A^-1 B + D."""
+        return -self.C @ np.linalg.solve(self.A, self.B) + self.D
+
+    def is_stable(self):
+        """Whether every eigenvalue of A has a negative real part."""
+        return bool(np.all(self.poles().real < 0))
+
+    def __repr__(self):
+        return f"ContinuousLTI(nx={self.nx}, nu={self.nu}, ny={self.ny}, nw={self.nw})"
+
+
+class DiscreteLTI(_LTI):
+    """Discrete-time state space x+ = A x + B u + E w, y = C x + D u + Dw w.
+
+    Parameters
+    ----------
+    A, B, C, D, E, Dw : array_like
+        As for :class:`ContinuousLTI`.
+    Ts : float
+        Sampling time (> 0).
+    method : str, optional
+        How it was obtained from a continuous system (``None`` if given as discrete).
+    """
+
+    continuous = False
+
+    def __init__(self, A, B, C, D=None, E=None, Dw=None, *, Ts, method=None, **kw):
+        super().__init__(A, B, C, D, E, Dw, **kw)
+        if not (isinstance(Ts, (int, float, np.floating)) and math.isfinite(Ts) and Ts > 0):
+            raise LTIError(f"Ts must be a positive number, got {Ts!r}")
+        self.Ts = float(Ts)
+        self.method = method
+
+    def delay(self):
+        """The delay d >= 1: the smallest j with C A^(j-1) B != 0 (seed 000, section 2.1).
+
+        A nonzero D (direct feed-through) is ignored: the predictive laws of
+        seeds 000 and 001 assume strictly proper plants.
+        """
+        save = self.D
+        try:
+            self.D = np.zeros_like(save)
+            return self.relative_degree()
+        finally:
+            self.D = save
+
+    def dc_gain(self):
+        """Steady-state gain C (I - A)^-1 B + D."""
+        return self.C @ np.linalg.solve(np.eye(self.nx) - self.A, self.B) + self.D
+
+    def is_stable(self):
+        """Whether every eigenvalue of A lies strictly inside the unit circle."""
+        return bool(np.all(np.abs(self.poles()) < 1))
+
+    def as_dict(self):
+        """Matrices, names, Ts and method as plain lists (for JSON)."""
+        d = super().as_dict()
+        d["Ts"] = self.Ts
+        d["method"] = self.method
+        return d
+
+    def __repr__(self):
+        return f"DiscreteLTI(nx={self.nx}, nu={self.nu}, ny={self.ny}, nw={self.nw}, Ts={self.Ts:g})"
+
+
+def ss(A, B, C, D=None, Ts=None, **kw):
+    """Make a :class:`ContinuousLTI` (``Ts=None``) or :class:`DiscreteLTI`."""
+    if Ts is None:
+        return ContinuousLTI(A, B, C, D, **kw)
+    return DiscreteLTI(A, B, C, D, Ts=Ts, **kw)
+
+
+def discretize(sys, Ts, method="zoh", prewarp=None):
+    """Discretise a continuous system, disturbance input included.
+
+    Parameters
+    ----------
+    sys : ContinuousLTI
+    Ts : float
+        Sampling time.
+    method : {"zoh", "euler", "backward", "tustin", "prewarp"}
+        Zero-order hold (exact, matrix exponential), forward Euler
+        s = (z - 1)/Ts, backward Euler s = (z - 1)/(z Ts), Tustin
+        s = 2/Ts (z - 1)/(z + 1), and Tustin prewarped at ``prewarp`` rad/s,
+        s = w/tan(w Ts/2) (z - 1)/(z + 1) (seed 002, chapter 2).  The
+        disturbance w is treated as one more input held over the sample.
+    prewarp : float, optional
+        Prewarping frequency in rad/s (method "prewarp" only), below the
+        Nyquist frequency pi/Ts.
+
+    Returns
+    -------
+    DiscreteLTI
+        Computed with ``scipy.signal.cont2discrete``.
+    """
+    if not isinstance(sys, ContinuousLTI):
+        raise LTIError(f"discretize needs a ContinuousLTI, got {type(sys).__name__}")
+    if isinstance(Ts, bool) or not isinstance(Ts, (int, float, np.floating)) or not math.isfinite(Ts) or Ts <= 0:
+        raise LTIError(f"sampling time Ts must be a positive number, got {Ts!r}")
+    if method not in DISCRETIZATION_METHODS:
+        raise LTIError(f"unknown discretisation method {method!r}; expected one of {', '.join(DISCRETIZATION_METHODS)}")
+    Bfull = np.hstack([sys.B, sys.E])
+    Dfull = np.hstack([sys.D, sys.Dw])
+    dt = float(Ts)
+    if method == "prewarp":
+        if prewarp is None or not (0 < prewarp < math.pi / Ts):
+            raise LTIError(f"prewarp frequency must be in (0, pi/Ts) = (0, {math.pi / Ts:.6g}) rad/s, got {prewarp!r}")
+        dt = 2.0 * math.tan(prewarp * Ts / 2.0) / prewarp
+    elif prewarp is not None:
+        raise LTIError("a prewarp frequency is only used with method='prewarp'")
+    scipy_method = {"zoh": "zoh", "euler": "euler", "backward": "backward_diff",
+                    "tustin": "bilinear", "prewarp": "bilinear"}[method]
+    Ad, Bd, Cd, Dd, _ = ssig.cont2discrete((sys.A, Bfull, sys.C, Dfull), dt, method=scipy_method)
+    m = sys.nu
+    return DiscreteLTI(Ad, Bd[:, :m], Cd, Dd[:, :m], Bd[:, m:], Dd[:, m:], Ts=float(Ts), method=method,
+                       **sys._kw())
+
+
+def ss_to_tf(A, B, C, D=None):
+    """SISO state space to a transfer function (num, den), descending powers, den monic.
+
+    G(s) = C (sI - A)^-1 B + D (seed 002 eq 1.12), computed with
+    ``scipy.signal.ss2tf``; leading zeros of the numerator are trimmed.
+    """
+    A = _matrix(A, "A")
+    B = _matrix(B, "B", rows=A.shape[0])
+    C = _matrix(C, "C", cols=A.shape[0], rows=1)
+    D = np.zeros((1, 1)) if D is None else _matrix(D, "D", rows=1, cols=1)
+    if B.shape[1] != 1:
+        raise DimensionError(f"ss_to_tf is for SISO systems, B has {B.shape[1]} columns")
+    num, den = ssig.ss2tf(A, B, C, D)
+    num = np.atleast_1d(np.squeeze(num))
+    num = np.trim_zeros(np.where(np.abs(num) < 1e-14 * max(1.0, np.abs(num).max()), 0.0, num), "f")
+    if num.size == 0:
+        num = np.zeros(1)
+    return num / den[0], den / den[0]
+
+
+def controllable_canonical(num, den):
+    """Controllable canonical form of a SISO transfer function (seed 002, eqs 1.18-1.32).
+
+    Parameters
+    ----------
+    num, den : array_like
+        Numerator (degree k) and denominator (degree n >= k) coefficients in
+        descending powers of s.  They are normalised so that the denominator is
+        monic, as the textbook does in example 1.4.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        A is the companion matrix with the last row [-a0 ... -a_{n-1}] (eq 1.20),
+        B = [0 ... 0 1]^T, C = [b0 ... b_k 0 ... 0] (eq 1.21) or, for n = k,
+        C = [b0 ... b_{n-1}] - b_n [a0 ... a_{n-1}] and D = b_n (eqs 1.31-1.32).
+        Computed from ``scipy.signal.tf2ss`` (the same form with the states in
+        reverse order).
+    """
+    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
+    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    if den.size == 0:
+        raise LTIError("denominator is zero")
+    if num.size == 0:
+        num = np.zeros(1)
+    if num.size > den.size:
+        raise LTIError(f"improper transfer function: numerator degree {num.size - 1} > denominator degree {den.size - 1}")
+    if den.size == 1:
+        raise LTIError("a static gain has no state-space form with states")
+    A, B, C, D = ssig.tf2ss(num, den)
+    P = np.eye(A.shape[0])[::-1]
+    return P @ A @ P, P @ B, C @ P, D
+
+
+def tf_to_ss(num, den, Ts=None, **kw):
+    """A transfer function as a :class:`ContinuousLTI` or :class:`DiscreteLTI` in controllable canonical form."""
+    A, B, C, D = controllable_canonical(num, den)
+    return ss(A, B, C, D, Ts=Ts, **kw)
+
+
+def similarity_transform(sys, T):
+    """The same system in the coordinates x̄ = T x (seed 002, eqs 1.15-1.17).
+
+    Ā = T A T⁻¹, B̄ = T B, C̄ = C T⁻¹ (the book prints C A T⁻¹, a misprint: the
+    output y = C x = C T⁻¹ x̄ must not change), Ē = T E.
+    """
+    T = _matrix(T, "T", rows=sys.nx, cols=sys.nx)
+    if np.linalg.cond(T) > 1e12:
+        raise LTIError("the transformation T is singular or nearly so")
+    Ti = np.linalg.inv(T)
+    kw = sys._kw()
+    kw["state_names"] = tuple(f"{n}_bar" for n in sys.state_names)
+    if sys.continuous:
+        return ContinuousLTI(T @ sys.A @ Ti, T @ sys.B, sys.C @ Ti, sys.D, T @ sys.E, sys.Dw, **kw)
+    return DiscreteLTI(T @ sys.A @ Ti, T @ sys.B, sys.C @ Ti, sys.D, T @ sys.E, sys.Dw, Ts=sys.Ts,
+                       method=sys.method, **kw)

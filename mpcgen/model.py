@@ -1,0 +1,707 @@
+"""Plant models over CasADi SX symbols.
+
+A model file under ``models/`` is plain Python that defines
+``make_model(**params) -> mpcgen.Model``.  It declares its parameters, states,
+inputs, disturbances and outputs through a :class:`ModelBuilder`, writes the
+dynamics as CasADi ``SX`` expressions, and names its default operating point::
+
+    import casadi as ca
+    from mpcgen import ModelBuilder
+
+    def make_model(k=2.0, c=0.5):
+        b = ModelBuilder("spring_damper", time="continuous")
+        k = b.parameter("k", k, unit="N/m", doc="spring constant")
+        c = b.parameter("c", c, unit="N s/m", doc="damping")
+        y = b.state("y", unit="m")
+        u = b.input("u", unit="N")
+        b.dynamics(y=(u - k * y) / c)
+        b.output("y", y, unit="m")
+        b.operating_point(fixed={"u": 0.0}, solve={"y": 0.0})
+        return b.build()
+
+Every dimension is derived from the declared symbols; nothing is typed twice.
+:func:`load_model` imports such a file and turns every mistake in it into one
+:class:`~mpcgen.errors.ModelError` that names the file and what is wrong.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import keyword
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+import casadi as ca
+import numpy as np
+
+from .errors import ModelError, ModelLoadError, ParameterError
+
+__all__ = ["Variable", "Parameter", "Model", "ModelBuilder", "load_model"]
+
+_NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_C_KEYWORDS = {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double",
+    "else", "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long",
+    "register", "restrict", "return", "short", "signed", "sizeof", "static", "struct",
+    "switch", "typedef", "union", "unsigned", "void", "volatile", "while", "_Bool",
+    "_Complex", "_Imaginary",
+}
+
+
+def check_identifier(name, what):
+    """Check that ``name`` can be used as a Python and C identifier.
+
+    Parameters
+    ----------
+    name : str
+        The name to check.
+    what : str
+        What the name is for, used in the error message.
+
+    Raises
+    ------
+    ModelError
+        If the name is not a string of letters, digits and underscores starting
+        with a letter, or if it is a Python or C keyword.
+    """
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise ModelError(
+            f"{what} name {name!r} is not valid: expected letters, digits and "
+            "underscores, starting with a letter"
+        )
+    if keyword.iskeyword(name) or name in _C_KEYWORDS:
+        raise ModelError(f"{what} name {name!r} is a Python or C keyword")
+    return name
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A named scalar signal of a model (state, input, disturbance or output).
+
+    Attributes
+    ----------
+    name : str
+        Identifier, unique within the model.
+    kind : str
+        ``"state"``, ``"input"``, ``"disturbance"``, ``"output"`` or ``"signal"``.
+    unit : str
+        Physical unit, free text.
+    doc : str
+        One-line description.
+    """
+
+    name: str
+    kind: str
+    unit: str = ""
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A named model parameter with its value.
+
+    Attributes
+    ----------
+    name : str
+        Identifier, unique within the model.
+    value : float
+        The value used for numeric work.
+    unit : str
+        Physical unit, free text.
+    doc : str
+        One-line description.
+    """
+
+    name: str
+    value: float
+    unit: str = ""
+    doc: str = ""
+
+
+@dataclass
+class _OperatingPointSpec:
+    fixed: dict = field(default_factory=dict)  # name -> SX expression in the parameters
+    guess: dict = field(default_factory=dict)  # name -> SX expression in the parameters
+
+
+def _as_sx_scalar(value, what):
+    """Convert a number or a scalar SX expression into a 1x1 SX; reject MX."""
+    if isinstance(value, ca.MX):
+        raise ModelError(f"{what} is a CasADi MX expression; mpcgen models use SX (casadi.SX.sym)")
+    if isinstance(value, ca.DM):
+        value = ca.SX(value)
+    if isinstance(value, (bool, np.bool_)):
+        raise ModelError(f"{what} is a bool, expected a number or an SX expression")
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        value = ca.SX(float(value))
+    if not isinstance(value, ca.SX):
+        raise ModelError(
+            f"{what} is a {type(value).__name__}, expected a number or a CasADi SX expression"
+        )
+    if value.shape != (1, 1):
+        raise ModelError(f"{what} has shape {value.shape}, expected a scalar (1, 1)")
+    return value
+
+
+class Model:
+    """A plant model: CasADi SX dynamics with named, documented variables.
+
+    Build models with :class:`ModelBuilder`; a ``Model`` is validated when it is
+    created and not changed afterwards.
+
+    Attributes
+    ----------
+    name : str
+        Model name (a C identifier).
+    time : str
+        ``"continuous"`` (``f`` is the state derivative) or ``"discrete"``
+        (``f`` is the next state).
+    Ts : float or None
+        Sampling time of a discrete model.
+    states, inputs, disturbances, outputs, signals : tuple of Variable
+        Declared variables.  ``signals`` are named intermediate expressions
+        (a force, a flux linkage) that are linearised and printed with the rest.
+    parameters : tuple of Parameter
+        Declared parameters and their values.
+    x, u, w, p : casadi.SX
+        Column vectors of the state, input, disturbance and parameter symbols.
+    f : casadi.SX
+        Dynamics, same length as ``x``.
+    h : casadi.SX
+        Output map, one entry per output.
+    s : casadi.SX
+        Signal expressions, one entry per signal.
+    doc : str
+        Where the model comes from.
+    """
+
+    def __init__(self, name, time, states, inputs, disturbances, parameters, symbols,
+                 f, outputs, h, signals=(), s=None, op_spec=None, Ts=None, doc="", source=None):
+        self.name = check_identifier(name, "model")
+        if time not in ("continuous", "discrete"):
+            raise ModelError(f"model {name}: time must be 'continuous' or 'discrete', got {time!r}")
+        self.time = time
+        self.source = source
+        self.doc = doc
+        self.states = tuple(states)
+        self.inputs = tuple(inputs)
+        self.disturbances = tuple(disturbances)
+        self.outputs = tuple(outputs)
+        self.signals = tuple(signals)
+        self.parameters = tuple(parameters)
+        self._symbols = dict(symbols)  # name -> SX symbol (all variables and parameters)
+        if not self.states:
+            raise ModelError(f"model {name}: no states declared")
+        if not self.inputs:
+            raise ModelError(f"model {name}: no inputs declared")
+        if not self.outputs:
+            raise ModelError(f"model {name}: no outputs declared")
+        self.x = ca.vertcat(*[self._symbols[v.name] for v in self.states])
+        self.u = ca.vertcat(*[self._symbols[v.name] for v in self.inputs])
+        self.w = ca.vertcat(*[self._symbols[v.name] for v in self.disturbances]) \
+            if self.disturbances else ca.SX(0, 1)
+        self.p = ca.vertcat(*[self._symbols[v.name] for v in self.parameters]) \
+            if self.parameters else ca.SX(0, 1)
+        self.f = f
+        self.h = h
+        self.s = s if s is not None else ca.SX(0, 1)
+        if time == "discrete":
+            if Ts is None or not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
+                raise ModelError(f"model {name}: a discrete model needs a positive sampling time Ts, got {Ts!r}")
+            Ts = float(Ts)
+        elif Ts is not None:
+            raise ModelError(f"model {name}: Ts is only for discrete models")
+        self.Ts = Ts
+        self._op_spec = op_spec or _OperatingPointSpec()
+        self._validate()
+        self._fun = ca.Function(
+            f"{self.name}_fhs", [self.x, self.u, self.w, self.p], [self.f, self.h, self.s],
+            ["x", "u", "w", "p"], ["f", "h", "s"],
+        )
+        self._validate_values()
+
+    # ------------------------------------------------------------------ sizes and names
+    @property
+    def nx(self):
+        """Number of states."""
+        return len(self.states)
+
+    @property
+    def nu(self):
+        """Number of inputs."""
+        return len(self.inputs)
+
+    @property
+    def nw(self):
+        """Number of disturbances."""
+        return len(self.disturbances)
+
+    @property
+    def ny(self):
+        """Number of outputs."""
+        return len(self.outputs)
+
+    @property
+    def state_names(self):
+        """Names of the states, in order."""
+        return [v.name for v in self.states]
+
+    @property
+    def input_names(self):
+        """Names of the inputs, in order."""
+        return [v.name for v in self.inputs]
+
+    @property
+    def disturbance_names(self):
+        """Names of the disturbances, in order."""
+        return [v.name for v in self.disturbances]
+
+    @property
+    def output_names(self):
+        """Names of the outputs, in order."""
+        return [v.name for v in self.outputs]
+
+    @property
+    def signal_names(self):
+        """Names of the auxiliary signals, in order."""
+        return [v.name for v in self.signals]
+
+    @property
+    def parameter_names(self):
+        """Names of the parameters, in order."""
+        return [p.name for p in self.parameters]
+
+    @property
+    def parameter_values(self):
+        """Parameter values as a dict name -> float."""
+        return {p.name: p.value for p in self.parameters}
+
+    @property
+    def p_value(self):
+        """Parameter values as a float array in the order of :attr:`p`."""
+        return np.array([p.value for p in self.parameters], dtype=float)
+
+    def symbol(self, name):
+        """Return the SX symbol of a variable or parameter by name."""
+        try:
+            return self._symbols[name]
+        except KeyError:
+            raise ModelError(
+                f"model {self.name} has no variable or parameter {name!r}; known: "
+                + ", ".join(sorted(self._symbols))
+            ) from None
+
+    def kind_of(self, name):
+        """Return ``"state"``, ``"input"``, ``"disturbance"`` or ``"parameter"`` for a name."""
+        for group in (self.states, self.inputs, self.disturbances, self.outputs, self.signals):
+            for v in group:
+                if v.name == name:
+                    return v.kind
+        if name in self.parameter_names:
+            return "parameter"
+        raise ModelError(f"model {self.name} has no variable {name!r}")
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, x, u, w=None):
+        """Evaluate the dynamics, outputs and signals at a point.
+
+        Parameters
+        ----------
+        x, u : array_like
+            State and input, of lengths :attr:`nx` and :attr:`nu`.
+        w : array_like, optional
+            Disturbance (zeros when omitted).
+
+        Returns
+        -------
+        f, h, s : ndarray
+            Dynamics (derivative or next state), outputs and signals.
+        """
+        x = _vector(x, self.nx, "x")
+        u = _vector(u, self.nu, "u")
+        w = np.zeros(self.nw) if w is None else _vector(w, self.nw, "w")
+        res = self._fun(x, u, w, self.p_value)
+        return tuple(np.array(r, dtype=float).reshape(-1) for r in res)
+
+    def casadi_function(self):
+        """The CasADi function ``(x, u, w, p) -> (f, h, s)`` of this model."""
+        return self._fun
+
+    def __repr__(self):
+        return (f"Model({self.name!r}, {self.time}, states={self.state_names}, "
+                f"inputs={self.input_names}, disturbances={self.disturbance_names}, "
+                f"outputs={self.output_names})")
+
+    # ------------------------------------------------------------------ data flow
+    def equilibrium(self, at=None, exact=True, tol=1e-9, release=None):
+        """Solve for the operating point; see :func:`mpcgen.equilibrium.find_equilibrium`."""
+        from .equilibrium import find_equilibrium
+
+        return find_equilibrium(self, at=at, exact=exact, tol=tol, release=release)
+
+    def operating_point(self, x, u, w=None):
+        """An operating point at given values, without solving; see
+        :func:`mpcgen.equilibrium.operating_point`."""
+        from .equilibrium import operating_point
+
+        return operating_point(self, x, u, w)
+
+    def linearize(self, op=None):
+        """Linearise at an operating point; see :func:`mpcgen.linearize.linearize`."""
+        from .linearize import linearize
+
+        return linearize(self, op)
+
+    def symbolic(self, op=None):
+        """Symbolic Jacobians at an operating point; see
+        :func:`mpcgen.linearize.symbolic_linearization`."""
+        from .linearize import symbolic_linearization
+
+        return symbolic_linearization(self, op)
+
+    # ------------------------------------------------------------------ validation
+    def _validate(self):
+        where = f"model {self.name}"
+        names = [v.name for v in self.states + self.inputs + self.disturbances] + self.parameter_names
+        for group in (names, self.output_names, self.signal_names + names):
+            seen = set()
+            for n in group:
+                if n in seen:
+                    raise ModelError(f"{where}: name {n!r} is declared twice")
+                seen.add(n)
+        clash = set(self.output_names) & (set(names) - set(self.state_names))
+        if clash:
+            raise ModelError(f"{where}: output names {sorted(clash)} clash with inputs, disturbances "
+                             "or parameters (an output may only share the name of a state)")
+        for par in self.parameters:
+            if not math.isfinite(par.value):
+                raise ParameterError(f"{where}: parameter {par.name} = {par.value!r} is not finite")
+        for label, expr, n in (("dynamics", self.f, self.nx), ("outputs", self.h, self.ny),
+                               ("signals", self.s, len(self.signals))):
+            if isinstance(expr, ca.MX):
+                raise ModelError(f"{where}: {label} are CasADi MX; mpcgen models use SX")
+            if not isinstance(expr, ca.SX):
+                raise ModelError(f"{where}: {label} must be a CasADi SX expression, got {type(expr).__name__}")
+            if expr.numel() != n or (n and expr.shape[1] != 1):
+                raise ModelError(f"{where}: {label} have shape {expr.shape}, expected ({n}, 1)")
+        declared_names = set(names)
+        for label, expr in (("dynamics", self.f), ("outputs", self.h), ("signals", self.s)):
+            for sym in ca.symvar(expr):
+                nm = sym.name()
+                if nm not in declared_names or not ca.is_equal(sym, self._symbols[nm]):
+                    raise ModelError(
+                        f"{where}: the {label} depend on the symbol {nm!r}, which is not a declared "
+                        "state, input, disturbance or parameter of this model"
+                    )
+        spec = self._op_spec
+        for n in list(spec.fixed) + list(spec.guess):
+            if n not in self.state_names + self.input_names + self.disturbance_names:
+                raise ModelError(
+                    f"{where}: operating point names {n!r}, which is not a state, input or disturbance"
+                )
+            allowed = self.parameter_names if n in spec.fixed else names
+            for d in ca.symvar(spec.fixed.get(n, spec.guess.get(n))):
+                if d.name() not in allowed:
+                    raise ModelError(
+                        f"{where}: operating point value of {n!r} depends on {d.name()!r}; only parameters "
+                        "(and, in a guess, other variables) may appear there"
+                    )
+        both = set(spec.fixed) & set(spec.guess)
+        if both:
+            raise ModelError(f"{where}: operating point both fixes and solves for {sorted(both)}")
+        missing = [n for n in self.state_names + self.input_names
+                   if n not in spec.fixed and n not in spec.guess]
+        if missing:
+            raise ModelError(
+                f"{where}: operating point does not say whether {missing} are fixed or solved for"
+            )
+
+    def _validate_values(self):
+        """The model must evaluate to finite numbers at its operating-point guess."""
+        where = f"model {self.name}"
+        vals = self._spec_values()
+        f, h, s = self.evaluate(vals["x"], vals["u"], vals["w"])
+        for label, arr, nm in (("dynamics", f, self.state_names), ("outputs", h, self.output_names),
+                               ("signals", s, self.signal_names)):
+            bad = [nm[i] for i in range(arr.size) if not np.isfinite(arr[i])]
+            if bad:
+                raise ModelError(
+                    f"{where}: {label} evaluate to NaN/Inf at the operating-point guess for {bad}"
+                )
+
+    def _spec_values(self):
+        """Numeric values of the operating-point spec (fixed values and guesses)."""
+        from .equilibrium import resolve_point_expressions
+
+        exprs = resolve_point_expressions(self, self._op_spec.fixed)
+        fun = ca.Function("pv", [self.p], [ca.vertcat(*exprs.values())])
+        v = np.array(fun(self.p_value), dtype=float).reshape(-1)
+        return {"x": v[: self.nx], "u": v[self.nx: self.nx + self.nu], "w": v[self.nx + self.nu:]}
+
+
+def _vector(value, n, what):
+    """Turn a scalar or sequence into a float vector of length ``n``."""
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} must be numbers, got {value!r}") from None
+    if arr.size != n:
+        raise ModelError(f"{what} has {arr.size} entries, expected {n}")
+    return arr
+
+
+class ModelBuilder:
+    """Declare a model's symbols and expressions, then :meth:`build` it.
+
+    Parameters
+    ----------
+    name : str
+        Model name (a C identifier).
+    time : {"continuous", "discrete"}
+        Whether :meth:`dynamics` gives the state derivative or the next state.
+    Ts : float, optional
+        Sampling time, required for discrete models.
+    doc : str, optional
+        Where the model comes from; defaults to the calling module's docstring.
+    """
+
+    def __init__(self, name, time="continuous", Ts=None, doc=None):
+        self.name = check_identifier(name, "model")
+        self.time = time
+        self.Ts = Ts
+        if doc is None:
+            frame = inspect.currentframe().f_back
+            doc = (frame.f_globals.get("__doc__") or "") if frame else ""
+        self.doc = doc
+        self._symbols = {}
+        self._vars = {"state": [], "input": [], "disturbance": [], "output": [], "signal": []}
+        self._params = []
+        self._dyn = None
+        self._h = []
+        self._s = []
+        self._op = _OperatingPointSpec()
+
+    def _declare(self, name, kind, unit, doc):
+        check_identifier(name, kind)
+        if name in self._symbols or name in [v.name for vs in self._vars.values() for v in vs]:
+            raise ModelError(f"model {self.name}: name {name!r} is declared twice")
+        var = Variable(name, kind, unit, doc)
+        self._vars[kind].append(var)
+        sym = ca.SX.sym(name)
+        self._symbols[name] = sym
+        return sym
+
+    def parameter(self, name, value, unit="", doc=""):
+        """Declare a parameter and return its SX symbol.
+
+        Parameters
+        ----------
+        name : str
+            Parameter name.
+        value : float
+            Its value (the default of ``make_model``, or the user's override).
+        unit, doc : str, optional
+            Unit and description.
+        """
+        check_identifier(name, "parameter")
+        if name in self._symbols:
+            raise ModelError(f"model {self.name}: name {name!r} is declared twice")
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ParameterError(
+                f"model {self.name}: parameter {name} must be a number, got {value!r}"
+            )
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f"model {self.name}: parameter {name} = {value!r} is not finite")
+        self._params.append(Parameter(name, value, unit, doc))
+        sym = ca.SX.sym(name)
+        self._symbols[name] = sym
+        return sym
+
+    def state(self, name, unit="", doc=""):
+        """Declare a state and return its SX symbol."""
+        return self._declare(name, "state", unit, doc)
+
+    def input(self, name, unit="", doc=""):
+        """Declare a manipulated input and return its SX symbol."""
+        return self._declare(name, "input", unit, doc)
+
+    def disturbance(self, name, unit="", doc=""):
+        """Declare an exogenous (disturbance) input and return its SX symbol."""
+        return self._declare(name, "disturbance", unit, doc)
+
+    def output(self, name, expr, unit="", doc=""):
+        """Declare a measured output ``name = expr``."""
+        check_identifier(name, "output")
+        if name in [v.name for vs in self._vars.values() for v in vs] or name in [p.name for p in self._params]:
+            # An output may share the name of the state it measures.
+            if name not in [v.name for v in self._vars["state"]]:
+                raise ModelError(f"model {self.name}: output name {name!r} is declared twice")
+        self._vars["output"].append(Variable(name, "output", unit, doc))
+        self._h.append(_as_sx_scalar(expr, f"model {self.name}: output {name}"))
+
+    def signal(self, name, expr, unit="", doc=""):
+        """Declare a named intermediate expression (linearised and printed with the model)."""
+        check_identifier(name, "signal")
+        if name in self._symbols or name in [v.name for v in self._vars["signal"]]:
+            raise ModelError(f"model {self.name}: signal name {name!r} is declared twice")
+        self._vars["signal"].append(Variable(name, "signal", unit, doc))
+        self._s.append(_as_sx_scalar(expr, f"model {self.name}: signal {name}"))
+
+    def dynamics(self, **exprs):
+        """Give the dynamics, one keyword per state (derivative or next state)."""
+        states = [v.name for v in self._vars["state"]]
+        unknown = [n for n in exprs if n not in states]
+        if unknown:
+            raise ModelError(f"model {self.name}: dynamics given for {unknown}, which are not states {states}")
+        missing = [n for n in states if n not in exprs]
+        if missing:
+            raise ModelError(f"model {self.name}: dynamics missing for states {missing}")
+        self._dyn = {n: _as_sx_scalar(e, f"model {self.name}: dynamics of {n}") for n, e in exprs.items()}
+
+    def operating_point(self, fixed=None, solve=None):
+        """Name the default operating point.
+
+        Parameters
+        ----------
+        fixed : dict, optional
+            Variables held at given values (numbers or SX expressions of the
+            parameters).  Disturbances not named are fixed at 0.
+        solve : dict, optional
+            Variables solved for, with their initial guesses.
+        """
+        fixed = dict(fixed or {})
+        solve = dict(solve or {})
+        self._op = _OperatingPointSpec(
+            {n: _as_sx_scalar(v, f"model {self.name}: operating point value of {n}") for n, v in fixed.items()},
+            {n: _as_sx_scalar(v, f"model {self.name}: operating point guess of {n}") for n, v in solve.items()},
+        )
+
+    def build(self):
+        """Validate and return the :class:`Model`."""
+        if self._dyn is None:
+            raise ModelError(f"model {self.name}: dynamics() was never called")
+        states = self._vars["state"]
+        f = ca.vertcat(*[self._dyn[v.name] for v in states]) if states else ca.SX(0, 1)
+        h = ca.vertcat(*self._h) if self._h else ca.SX(0, 1)
+        s = ca.vertcat(*self._s) if self._s else ca.SX(0, 1)
+        spec = self._op
+        for v in self._vars["disturbance"]:
+            if v.name not in spec.fixed and v.name not in spec.guess:
+                spec.fixed[v.name] = ca.SX(0.0)
+        return Model(
+            self.name, self.time, states, self._vars["input"], self._vars["disturbance"],
+            self._params, self._symbols, f, self._vars["output"], h, self._vars["signal"], s,
+            spec, self.Ts, self.doc,
+        )
+
+
+def load_model(path, **params):
+    """Import a model file and build its model.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A Python file that defines ``make_model(**params) -> Model``; write
+        ``file.py:other_function`` to use another factory in the same file.
+    **params
+        Parameter overrides passed to ``make_model``.
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    ModelLoadError
+        The file is missing, cannot be imported, has no ``make_model``, or
+        ``make_model`` raised or returned something else than a Model.
+    ParameterError
+        A parameter name that ``make_model`` does not take, or a value that is
+        not a finite number.
+    ModelError
+        The model itself is inconsistent (see :class:`Model`).
+    """
+    factory = "make_model"
+    text = str(path)
+    if ":" in text and not Path(text).is_file():
+        text, factory = text.rsplit(":", 1)
+        if not factory.isidentifier():
+            raise ModelLoadError(f"{path}: {factory!r} after ':' is not a function name")
+    path = Path(text)
+    where = str(path)
+    if not path.is_file():
+        raise ModelLoadError(f"{where}: model file not found")
+    if path.suffix != ".py":
+        raise ModelLoadError(f"{where}: a model file must be a Python file (.py)")
+    mod_name = f"mpcgen_model_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}_{abs(hash(str(path.resolve())))}"
+    spec = importlib.util.spec_from_file_location(mod_name, path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # the user's file: report whatever it raised, in one line
+        raise ModelLoadError(f"{where}: importing the model file failed: {type(exc).__name__}: {exc}") from exc
+    make = getattr(module, factory, None)
+    if make is None or not callable(make):
+        raise ModelLoadError(f"{where}: the file does not define a function {factory}(**params)")
+    sig = inspect.signature(make)
+    takes_any = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+    if not takes_any:
+        known = [n for n, p in sig.parameters.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        unknown = [n for n in params if n not in known]
+        if unknown:
+            raise ParameterError(
+                f"{where}: unknown parameter {unknown[0]!r}; {factory} takes: {', '.join(known) or 'nothing'}"
+            )
+    for n, v in params.items():
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"{where}: parameter {n} must be a number, got {v!r}")
+        if not math.isfinite(float(v)):
+            raise ParameterError(f"{where}: parameter {n} = {v!r} is not finite")
+    try:
+        model = make(**params)
+    except ModelError as exc:
+        raise type(exc)(f"{where}: {exc}") from exc
+    except Exception as exc:
+        raise ModelLoadError(f"{where}: {factory} raised {type(exc).__name__}: {exc}") from exc
+    if not isinstance(model, Model):
+        raise ModelLoadError(f"{where}: {factory} returned {type(model).__name__}, expected mpcgen.Model")
+    model.source = where
+    if not model.doc:
+        model.doc = module.__doc__ or ""
+    return model
+
+
+def parse_assignments(items, what):
+    """Parse ``NAME=VALUE`` strings (from the command line) into a dict.
+
+    Values are floats, or names (kept as strings, e.g. a parameter name).
+
+    Parameters
+    ----------
+    items : iterable of str
+        The ``NAME=VALUE`` strings.
+    what : str
+        The option they came from, for error messages.
+    """
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"{what} {item!r}: expected NAME=VALUE")
+        name, value = item.split("=", 1)
+        name = name.strip()
+        value = value.strip()
+        try:
+            num = float(value)
+        except ValueError:
+            if _NAME_RE.match(value):
+                out[name] = value
+                continue
+            raise ParameterError(f"{what} {item!r}: {value!r} is not a number or a parameter name") from None
+        if not math.isfinite(num):
+            raise ParameterError(f"{what} {item!r}: value is not finite")
+        out[name] = num
+    return out

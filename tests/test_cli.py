@@ -1,0 +1,79 @@
+"""The mpcgen command line: output shapes and bad input (one line on stderr, exit 2)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import MODELS, ROOT
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "mpcgen", *args], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_linearize_text():
+    r = run("linearize", "models/maglev.py")
+    assert r.returncode == 0, r.stderr
+    assert "operating point" in r.stdout and "A =" in r.stdout and "I_z" in r.stdout
+    assert "3924" in r.stdout                       # 2 g / Z0 at the solved equilibrium
+
+
+def test_linearize_json_keys():
+    r = run("linearize", "models/maglev.py", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ("states", "inputs", "disturbances", "outputs", "x_eq", "u_eq", "w_eq", "y_eq",
+                "A", "B", "C", "D", "E"):
+        assert key in out
+    assert out["states"] == ["z_a", "v_a", "I_z"] and out["disturbances"] == ["w_f", "wdot_f"]
+    assert len(out["A"]) == 3 and len(out["A"][0]) == 3 and len(out["E"][0]) == 2
+    assert "Ts" not in out
+
+
+def test_linearize_discretized_json():
+    r = run("linearize", "models/two_tank.py", "--discretize", "2", "--method", "tustin", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["Ts"] == 2.0 and out["method"] == "tustin"
+
+
+def test_linearize_symbolic_at_paper_point():
+    r = run("linearize", "models/maglev.py", "--at", "I_z=I0", "--symbolic")
+    assert r.returncode == 0, r.stderr
+    assert "not an exact equilibrium" in r.stderr       # warned, not failed
+    assert "dF_z/dw_f = -2*F0/Z0" in r.stdout and "dF_z/dI_z = 2*F0/I0" in r.stdout
+    assert "4*F0*units/(Z0*m)" in r.stdout
+
+
+def test_param_override():
+    r = run("linearize", "models/maglev.py", "--param", "coils=1", "--at", "I_z=I0", "--json")
+    out = json.loads(r.stdout)
+    L0 = 1.06e-4 / 5e-3 + 0.1891
+    assert out["B"][2][0] == pytest.approx(1 / L0, rel=1e-12)
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["linearize", "models/nothere.py"], "model file not found"),
+    (["linearize", "models/maglev.py", "--param", "foo=1"], "unknown parameter 'foo'"),
+    (["linearize", "models/maglev.py", "--param", "m=heavy"], "--param m=heavy: expected a number"),
+    (["linearize", "models/maglev.py", "--param", "m"], "expected NAME=VALUE"),
+    (["linearize", "models/maglev.py", "--at", "q=1"], "cannot fix 'q'"),
+    (["linearize", "models/maglev.py", "--at", "I_z=1e999"], "not finite"),
+    (["linearize", "models/maglev.py", "--discretize", "-1"], "positive"),
+    (["linearize", "models/first_order.py", "--discretize", "1"], "already discrete"),
+    (["linearize", "models/maglev.py", "--method", "magic"], "Invalid value"),
+])
+def test_bad_input_exit_2(args, fragment):
+    r = run(*args)
+    assert r.returncode == 2
+    assert fragment in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_console_script_help():
+    r = run("--help")
+    assert r.returncode == 0 and "linearize" in r.stdout
+    r = run("linearize", "--help")
+    assert r.returncode == 0 and "--symbolic" in r.stdout
