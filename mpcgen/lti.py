@@ -133,7 +133,11 @@ class _LTI:
         if m != p:
             import control
 
-            return np.sort_complex(np.asarray(control.ss(self.A, self.B, self.C, self.D).zeros()))
+            try:
+                return np.sort_complex(np.asarray(control.ss(self.A, self.B, self.C, self.D).zeros()))
+            except NotImplementedError:  # python-control needs slycot for non-square systems
+                raise LTIError(f"zeros of a non-square system ({m} inputs, {p} outputs) need slycot, "
+                               "which is not installed") from None
         M = np.block([[self.A, self.B], [self.C, self.D]])
         N = np.block([[np.eye(n), np.zeros((n, m))], [np.zeros((p, n)), np.zeros((p, m))]])
         vals = sla.eigvals(M, N)
@@ -300,23 +304,19 @@ class DiscreteLTI(_LTI):
 
     def __init__(self, A, B, C, D=None, E=None, Dw=None, *, Ts, method=None, **kw):
         super().__init__(A, B, C, D, E, Dw, **kw)
-        if not (isinstance(Ts, (int, float, np.floating)) and math.isfinite(Ts) and Ts > 0):
+        if not (isinstance(Ts, (int, float, np.integer, np.floating)) and math.isfinite(Ts) and Ts > 0):
             raise LTIError(f"Ts must be a positive number, got {Ts!r}")
         self.Ts = float(Ts)
         self.method = method
 
-    def delay(self):
+    def delay(self, jmax=None):
         """The delay d >= 1: the smallest j with C A^(j-1) B != 0 (seed 000, section 2.1).
 
         A nonzero D (direct feed-through) is ignored: the predictive laws of
-        seeds 000 and 001 assume strictly proper plants.
+        seeds 000 and 001 assume strictly proper plants.  ``jmax`` (default
+        ``nx``) bounds the search; :class:`LTIError` when nothing is found.
         """
-        save = self.D
-        try:
-            self.D = np.zeros_like(save)
-            return self.relative_degree()
-        finally:
-            self.D = save
+        return DiscreteLTI(self.A, self.B, self.C, Ts=self.Ts).relative_degree(jmax)
 
     def dc_gain(self):
         """Steady-state gain C (I - A)^-1 B + D."""
@@ -369,7 +369,7 @@ def discretize(sys, Ts, method="zoh", prewarp=None):
     """
     if not isinstance(sys, ContinuousLTI):
         raise LTIError(f"discretize needs a ContinuousLTI, got {type(sys).__name__}")
-    if isinstance(Ts, bool) or not isinstance(Ts, (int, float, np.floating)) or not math.isfinite(Ts) or Ts <= 0:
+    if isinstance(Ts, bool) or not isinstance(Ts, (int, float, np.integer, np.floating)) or not math.isfinite(Ts) or Ts <= 0:
         raise LTIError(f"sampling time Ts must be a positive number, got {Ts!r}")
     if method not in DISCRETIZATION_METHODS:
         raise LTIError(f"unknown discretisation method {method!r}; expected one of {', '.join(DISCRETIZATION_METHODS)}")
