@@ -74,8 +74,6 @@ def assert_close_complex(a, b, rtol=1e-9, atol=1e-12):
 
 # s as a function of z for each method (seed 002 chapter 2)
 def s_of_z(method, z, Ts, w0=None):
-    if method == "zoh":
-        return np.log(z) / Ts  # only exact for the poles; not used for ZOH frequency responses
     if method == "euler":
         return (z - 1) / Ts
     if method == "backward":
@@ -383,6 +381,7 @@ def stable_plants(draw, siso=False):
     return ContinuousLTI(A, B, C, D, E), max_imag
 
 
+@pytest.mark.filterwarnings("ignore:logm result may be inaccurate")  # its error estimate; checked below
 @settings(max_examples=50, deadline=None)
 @given(stable_plants(), st.floats(0.01, 1.0))
 def test_property_zoh_logm_round_trip(plant, Ts):
