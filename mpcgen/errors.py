@@ -15,6 +15,7 @@ __all__ = [
     "DimensionError",
     "EquilibriumError",
     "LTIError",
+    "GPCDesignError",
 ]
 
 
@@ -44,3 +45,7 @@ class EquilibriumError(MpcgenError, ValueError):
 
 class LTIError(MpcgenError, ValueError):
     """A linear system is unsuitable for the requested operation."""
+
+
+class GPCDesignError(MpcgenError, ValueError):
+    """A horizon or weight of a predictive controller is out of range."""

@@ -31,7 +31,6 @@ import inspect
 import keyword
 import math
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 import casadi as ca

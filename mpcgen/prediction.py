@@ -83,7 +83,7 @@ def prediction_matrices(sysd, N, d=None, Nu=None):
     if not 1 <= Nu <= L:
         raise LTIError(f"the control horizon Nu must be in 1..N-d+1 = 1..{L}, got {Nu}")
     A, B, C = sysd.A, sysd.B, sysd.C
-    ny, nu, nx = C.shape[0], B.shape[1], A.shape[0]
+    ny, nu = C.shape[0], B.shape[1]
     markov = [C @ np.linalg.matrix_power(A, k) @ B for k in range(N)]   # markov[k] = C A^k B
     if not any(np.any(M != 0) for M in markov[d - 1:]):
         raise LTIError(f"C A^(j-1) B = 0 for every j in {d}..{N}: the input never reaches the predicted outputs")

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from conftest import MODELS, ROOT
+from conftest import ROOT
 
 
 def run(*args):

@@ -85,7 +85,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import DimensionError, LTIError, MpcgenError
+from ..errors import DimensionError, GPCDesignError, LTIError
 
 __all__ = [
     "GPCDesignError",
@@ -104,10 +104,6 @@ __all__ = [
 DELTA = np.array([1.0, -1.0])
 
 _MONIC_TOL = 1e-12
-
-
-class GPCDesignError(MpcgenError, ValueError):
-    """A horizon or weight of a predictive controller is out of range."""
 
 
 class ControllerPolynomials(NamedTuple):
@@ -137,7 +133,7 @@ def _poly(value, name, monic=False, allow_zero=True):
     if not np.all(np.isfinite(arr)):
         raise DimensionError(f"{name} contains NaN or Inf: {arr.tolist()}")
     if monic and abs(arr[0] - 1.0) > _MONIC_TOL:
-        raise LTIError(f"{name} must be monic (coefficient of z^0 equal to 1), got {arr[0]!r}")
+        raise LTIError(f"{name} must be monic (coefficient of z^0 equal to 1), got {float(arr[0])!r}")
     if not allow_zero and not np.any(arr):
         raise LTIError(f"{name} must not be the zero polynomial")
     return arr
@@ -252,6 +248,17 @@ def diophantine(A, j, C=1, integrate=True):
 
 def diophantine_all(A, N2, C=1, integrate=True):
     """E_j, F_j of :func:`diophantine` for every j = 1..N2, by one run of the recursion.
+
+    Parameters
+    ----------
+    A : array_like
+        Monic polynomial A(z^-1).
+    N2 : int
+        Last prediction step, N2 >= 1.
+    C : array_like, optional
+        Noise polynomial C(z^-1), 1 by default.
+    integrate : bool, optional
+        With Δ (default) or without.
 
     Returns
     -------
@@ -438,7 +445,7 @@ class ClarkeGPC:
         N1, N2, Nu = self.N1, self.N2, self.Nu
         ed = diophantine_all(A, N2, C, self.integrate)
         self.E, self.F, self.Gj, self.Gamma = [], [], [], []
-        # step response g_0, g_1, ... of B/(C) ... : the first j terms of E_j B / C
+        # G_j: the first j terms of E_j B / C (step response with Δ, impulse response without)
         for j in range(N1, N2 + 1):
             E, F = ed[j - 1]
             Gj, Gam = _divide(np.convolve(E, B), C, j)
@@ -472,7 +479,6 @@ class ClarkeGPC:
             Gam_k[:Gm.size] += kj * Gm
             F_k[:Fm.size] += kj * Fm
         R0 = _trim(polyadd(C, _shift(Gam_k, 1)))  # C + z^-1 Σ k_j Γ_j   (seed 001: 1 + z^-1 S_p)
-        self._R0 = R0
         S = F_k  # Σ k_j F_j   (seed 001: F_p)
         if self.integrate:
             R = np.convolve(R0, DELTA)
@@ -483,8 +489,7 @@ class ClarkeGPC:
             T = polyadd(S, self.K * R0)  # F_p + (1 + z^-1 S_p) K   (seed 001, eq 36)
             Tv = T
         self._poly = ControllerPolynomials(_trim(R), _trim(S), _trim(T))
-        Tv = _trim(Tv)
-        self._Tv = Tv
+        self._Tv = _trim(Tv)
         self.reset()
 
     # ------------------------------------------------------------ the law

@@ -332,13 +332,12 @@ def stabilizing_lambda_range(sysd, N, lams, d=None):
     lams = np.sort(np.asarray(lams, dtype=float))
     ok = [OptimalGPC(sysd, N, lam, d).is_stable() for lam in lams]
     runs, start = [], None
-    for lam, good in zip(lams, ok):
+    for i, (lam, good) in enumerate(zip(lams, ok)):
         if good and start is None:
             start = lam
         if not good and start is not None:
-            runs.append((start, prev))
+            runs.append((start, lams[i - 1]))
             start = None
-        prev = lam
     if start is not None:
         runs.append((start, lams[-1]))
     return runs
