@@ -1,0 +1,24 @@
+"""Every public name of every mpcgen module has a docstring (numpydoc style)."""
+
+import importlib
+import inspect
+
+import pytest
+
+MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpcgen.linearize",
+           "mpcgen.symbolic", "mpcgen.lti", "mpcgen.prediction", "mpcgen.control", "mpcgen.control.ogpc",
+           "mpcgen.control.clarke", "mpcgen.sim", "mpcgen.metrics", "mpcgen.cli"]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_public_names_documented(name):
+    mod = importlib.import_module(name)
+    assert (mod.__doc__ or "").strip(), f"{name} has no module docstring"
+    for attr in getattr(mod, "__all__", []):
+        obj = getattr(mod, attr)
+        if inspect.isclass(obj) or inspect.isfunction(obj):
+            assert (obj.__doc__ or "").strip(), f"{name}.{attr} has no docstring"
+            if inspect.isclass(obj):
+                for meth_name, meth in vars(obj).items():
+                    if inspect.isfunction(meth) and not meth_name.startswith("_"):
+                        assert (meth.__doc__ or "").strip(), f"{name}.{attr}.{meth_name} has no docstring"
