@@ -124,6 +124,104 @@ def linearize(model_path, params, at, Ts, method, prewarp, symbolic, latex, as_j
     click.echo(f"controllable: {rep['controllable']}, observable: {rep['observable']}")
 
 
+def _complex_list(values):
+    return [[float(np.real(v)), float(np.imag(v))] for v in values]
+
+
+def _gains_dict(built):
+    """The controller's gains as plain lists, by controller type."""
+    from .control import ClarkeGPC, OptimalGPC
+    from .sim import StaticFeedback
+
+    c = built.controller
+    out = {"problem": built.name, "controller": built.problem.controller.type, "Ts": built.sysd.Ts,
+           "states": list(built.sysd.state_names)}
+    if isinstance(c, OptimalGPC):
+        out.update({"N": c.N, "d": c.d, "Phi": c.Phi.tolist(), "F": c.F.tolist(), "Tx": c.Tx.tolist(),
+                    "Tu": c.Tu.tolist(), "Jtilde": None if c.Jtilde is None else c.Jtilde.tolist(),
+                    "Etilde": c.Etilde.tolist(), "poles": _complex_list(c.poles()),
+                    "dc_gain": c.dc_gain().tolist(),
+                    "kalman_gain": None if c.observer is None else c.observer.K.tolist()})
+    elif isinstance(c, ClarkeGPC):
+        pol = c.controller_polynomials()
+        out.update({"N1": c.N1, "N2": c.N2, "Nu": c.Nu, "R": pol.R.tolist(), "S": pol.S.tolist(),
+                    "T": pol.T.tolist(), "k": np.asarray(c.k).tolist(),
+                    "poles": _complex_list(c.closed_loop_poles())})
+        if not c.integrate:
+            out["open_loop_gain"] = c.open_loop_gain()
+    elif isinstance(c, StaticFeedback):
+        sysd = built.sysd
+        out.update({"K": c.K.tolist(), "poles": _complex_list(np.linalg.eigvals(sysd.A - sysd.B @ c.K))})
+        if built.linear.continuous:
+            lin = built.linear
+            out["continuous_poles"] = _complex_list(np.linalg.eigvals(lin.A - lin.B @ c.K))
+    return out
+
+
+def _print_gains(g):
+    click.echo(f"problem {g['problem']}: controller {g['controller']}, Ts = {g['Ts']:g}")
+    for key, val in g.items():
+        if key in ("problem", "controller", "Ts"):
+            continue
+        if key.endswith("poles"):
+            val = ", ".join(f"{re:.6g}{im:+.6g}j" if abs(im) > 1e-12 else f"{re:.6g}" for re, im in val)
+        elif isinstance(val, list):
+            arr = np.array(val, dtype=float) if val and not isinstance(val[0], str) else val
+            val = np.array2string(np.asarray(arr), precision=6, max_line_width=100) if isinstance(arr, np.ndarray) \
+                else ", ".join(val)
+        click.echo(f"{key}: {val}")
+
+
+@cli.command()
+@click.argument("problem_path", metavar="PROBLEM.toml")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def gains(problem_path, as_json):
+    """Design the problem's controller and print its gains and closed-loop poles."""
+    from .problem import build, load_problem
+
+    built = build(*load_problem(problem_path))
+    g = _gains_dict(built)
+    if as_json:
+        click.echo(json.dumps(g, indent=2))
+    else:
+        _print_gains(g)
+
+
+@cli.command()
+@click.argument("problem_path", metavar="PROBLEM.toml")
+@click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Write a PNG of the run.")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None, help="Write the trajectories as CSV.")
+@click.option("--json", "as_json", is_flag=True, help="Print t, y, u, r and metrics as JSON.")
+def simulate(problem_path, steps, plot_path, csv_path, as_json):
+    """Run the problem's closed-loop scenario and print its metrics."""
+    from .output import atomic_write_text
+    from .problem import build, load_problem
+    from .scenario import run_problem, scenario_metrics
+
+    built = build(*load_problem(problem_path))
+    res = run_problem(built, steps)
+    metrics = scenario_metrics(res)
+    if csv_path:
+        cols = ["t"] + [f"y_{n}" for n in res.names["y"]] + [f"r_{n}" for n in res.names["y"]] \
+            + [f"u_{n}" for n in res.names["u"]] + [f"x_{n}" for n in res.names["x"]]
+        rows = np.column_stack([res.t, res.y, res.r, res.u, res.x])
+        text = ",".join(cols) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows) + "\n"
+        atomic_write_text(csv_path, text)
+    if plot_path:
+        from .plots import plot_run
+
+        plot_run(res, title=built.name, path=plot_path)
+    if as_json:
+        click.echo(json.dumps({"t": res.t.tolist(), "y": res.y.tolist(), "u": res.u.tolist(),
+                               "r": res.r.tolist(), "metrics": metrics}))
+        return
+    click.echo(f"problem {built.name}: {len(res.t)} samples of {built.sysd.Ts:g} s, "
+               f"{built.problem.simulation.plant} plant")
+    for k, v in metrics.items():
+        click.echo(f"  {k:<14s} {v:.6g}")
+
+
 def main(argv=None):
     """Entry point of the ``mpcgen`` console script."""
     try:

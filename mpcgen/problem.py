@@ -1,0 +1,446 @@
+"""Problem files: the TOML schema under ``problems/``, validated with pydantic.
+
+A problem names a model, its operating point and discretisation, a controller
+and a simulation scenario::
+
+    [model]
+    path = "../models/two_tank.py"      # relative to the problem file
+    params = {}
+
+    [discretization]
+    Ts = 2.0
+    method = "zoh"
+
+    [controller]
+    type = "ogpc"                       # ogpc | clarke | pd (static state feedback)
+    N = 30
+    lam = 0.1
+    xi = 0.5
+    observer = "kalman"
+
+    [simulation]
+    steps = 200
+    plant = "linear"                    # or "nonlinear": the CasADi model between samples
+    setpoint = { type = "step", value = 1.0 }
+
+Every error names the file, the key path, what was expected and what was
+found; unknown keys are errors with a "did you mean".  :func:`load_problem`
+validates; :func:`build` turns a problem into the objects of the data flow.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Dict, List, Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import MpcgenError
+
+__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec"]
+
+
+class ProblemError(MpcgenError, ValueError):
+    """A problem file is missing, not TOML, or does not follow the schema."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+PositiveFinite = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegFinite = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
+class ModelSection(_Strict):
+    """``[model]``: which model file (relative to the problem file) and its parameter overrides."""
+
+    path: str
+    params: Dict[str, Finite] = Field(default_factory=dict)
+
+
+class OperatingPointSection(_Strict):
+    """``[operating_point]``: variables to fix (numbers or parameter names)."""
+
+    at: Dict[str, Union[Finite, str]] = Field(default_factory=dict)
+    exact: bool = False
+
+
+class DiscretizationSection(_Strict):
+    """``[discretization]``: sampling time and method (ignored for discrete models)."""
+
+    Ts: PositiveFinite
+    method: Literal["zoh", "euler", "backward", "tustin", "prewarp"] = "zoh"
+    prewarp: Optional[PositiveFinite] = None
+
+
+class OGPCController(_Strict):
+    """``type = "ogpc"``: the optimal GPC of seed 000."""
+
+    type: Literal["ogpc"]
+    N: Annotated[int, Field(ge=1)]
+    lam: Union[NonNegFinite, List[NonNegFinite]]
+    d: Optional[Annotated[int, Field(ge=1)]] = None
+    xi: Optional[Annotated[float, Field(ge=0, lt=1)]] = None
+    observer: Literal["none", "kalman"] = "none"
+    meas_var: PositiveFinite = 1e-3
+
+
+class ClarkeController(_Strict):
+    """``type = "clarke"``: Clarke's GPC (seed 000 section 3.1, seed 001 section 4.1)."""
+
+    type: Literal["clarke"]
+    N1: Annotated[int, Field(ge=1)] = 1
+    N2: Annotated[int, Field(ge=1)]
+    Nu: Optional[Annotated[int, Field(ge=1)]] = None
+    lam: NonNegFinite
+    C: List[Finite] = Field(default_factory=lambda: [1.0])
+    integrate: bool = True
+
+    @model_validator(mode="after")
+    def _horizons(self):
+        if self.N2 < self.N1:
+            raise ValueError(f"N2 = {self.N2} must be >= N1 = {self.N1}")
+        if self.Nu is not None and self.Nu > self.N2:
+            raise ValueError(f"Nu = {self.Nu} must be <= N2 = {self.N2}")
+        return self
+
+
+class PDController(_Strict):
+    """``type = "pd"``: static state feedback u = -K x (the PD laws of seed 003, Tables 1-2).
+
+    ``gains`` maps state names to gains; ``gain_sets`` names alternatives and
+    ``use`` picks one.
+    """
+
+    type: Literal["pd"]
+    gains: Optional[Dict[str, Finite]] = None
+    gain_sets: Optional[Dict[str, Dict[str, Finite]]] = None
+    use: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.gains is None) == (self.gain_sets is None):
+            raise ValueError("give either 'gains' or 'gain_sets' (with 'use')")
+        if self.gain_sets is not None:
+            if self.use is None:
+                raise ValueError(f"'use' must name one of the gain sets {sorted(self.gain_sets)}")
+            if self.use not in self.gain_sets:
+                hint = difflib.get_close_matches(self.use, list(self.gain_sets), n=1)
+                raise ValueError(f"use = {self.use!r} is not a gain set; expected one of "
+                                 f"{sorted(self.gain_sets)}" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        return self
+
+    def selected(self):
+        """The gains in force, name -> value."""
+        return dict(self.gains if self.gains is not None else self.gain_sets[self.use])
+
+
+Controller = Annotated[Union[OGPCController, ClarkeController, PDController], Field(discriminator="type")]
+
+
+class SignalSpec(_Strict):
+    """A scalar or per-channel signal over time (set point, disturbance, frame motion).
+
+    ``type``: ``constant`` (value), ``step`` (value from sample ``at``, or from
+    time ``at_time`` in seconds), ``square`` (amplitude, period in samples,
+    starting positive), ``random`` (band-limited periodic random motion with
+    standard deviation ``std`` and band ``band`` Hz, seeded; its derivative is
+    exact), ``sequence`` (values, last one held), ``rate`` (the time
+    derivative of the disturbance named by ``of``: exact for ``random``, zero
+    between the jumps of a step).
+    """
+
+    type: Literal["constant", "step", "square", "random", "sequence", "rate"]
+    value: Union[Finite, List[Finite]] = 0.0
+    before: Union[Finite, List[Finite]] = 0.0
+    at: Annotated[int, Field(ge=0)] = 0
+    at_time: Optional[NonNegFinite] = None
+    amplitude: Finite = 1.0
+    period: Optional[Annotated[int, Field(ge=2)]] = None
+    std: Optional[PositiveFinite] = None
+    band: Optional[List[NonNegFinite]] = None
+    seed: int = 0
+    values: Optional[List[Finite]] = None
+    of: Optional[str] = None
+
+    @model_validator(mode="after")
+    def _fields_of_type(self):
+        if self.type == "square" and self.period is None:
+            raise ValueError("a square signal needs 'period' (in samples)")
+        if self.type == "random" and (self.std is None or self.band is None or len(self.band) != 2
+                                      or not self.band[0] < self.band[1]):
+            raise ValueError("a random signal needs 'std' and 'band' = [f_low, f_high] with f_low < f_high (Hz)")
+        if self.type == "rate" and not self.of:
+            raise ValueError("a rate signal needs 'of', the name of the disturbance it differentiates")
+        if self.type == "sequence" and not self.values:
+            raise ValueError("a sequence signal needs a non-empty 'values' list")
+        return self
+
+
+class SimulationSection(_Strict):
+    """``[simulation]``: the closed-loop scenario."""
+
+    steps: Annotated[int, Field(ge=1)]
+    plant: Literal["linear", "nonlinear"] = "linear"
+    setpoint: Optional[SignalSpec] = None
+    input_disturbance: Optional[SignalSpec] = None
+    output_disturbance: Optional[SignalSpec] = None
+    disturbance: Dict[str, SignalSpec] = Field(default_factory=dict)
+    noise_std: NonNegFinite = 0.0
+    seed: int = 0
+    feedback_cut: Optional[Annotated[int, Field(ge=0)]] = None
+    x0: Dict[str, Finite] = Field(default_factory=dict)
+
+
+class Problem(_Strict):
+    """A whole problem file."""
+
+    name: Optional[str] = None
+    description: str = ""
+    model: ModelSection
+    operating_point: OperatingPointSection = Field(default_factory=OperatingPointSection)
+    discretization: Optional[DiscretizationSection] = None
+    controller: Controller
+    simulation: Optional[SimulationSection] = None
+
+
+# ---------------------------------------------------------------------------------------- loading
+
+def _key_path(loc):
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("ogpc", "clarke", "pd") and out.endswith("controller"):
+            continue  # pydantic's discriminator tag is not a key of the file
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _known_keys(loc):
+    """The allowed keys at the parent of ``loc`` (for 'did you mean')."""
+    model = Problem
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        fld = getattr(model, "model_fields", {}).get(part)
+        if fld is None:
+            for cand in (OGPCController, ClarkeController, PDController):
+                if cand.model_fields["type"].annotation.__args__[0] == part:
+                    model = cand
+                    break
+            continue
+        ann = fld.annotation
+        found = None
+        for t in getattr(ann, "__args__", ()) + (ann,):
+            if isinstance(t, type) and issubclass(t, BaseModel):
+                found = t
+        if found is None:
+            return []
+        model = found
+    return list(getattr(model, "model_fields", {}))
+
+
+def _format_error(path, err, data):
+    loc = err["loc"]
+    key = _key_path(loc)
+    typ = err["type"]
+    if typ == "extra_forbidden":
+        known = _known_keys(loc)
+        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
+        msg = f"unknown key; expected one of {', '.join(known)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
+    elif typ == "missing":
+        msg = "required key is missing"
+    else:
+        msg = err["msg"].removeprefix("Value error, ")
+        if "input" in err and not isinstance(err["input"], dict):
+            msg += f"; got {err['input']!r}"
+    return f"{path}: {key}: {msg}"
+
+
+def load_problem(path):
+    """Read and validate a problem file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    (Problem, pathlib.Path)
+        The validated problem and the resolved file path.
+
+    Raises
+    ------
+    ProblemError
+        Missing file, invalid TOML, or a schema violation (file, key path,
+        expected and found in the message; the first violation only).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ProblemError(f"{path}: problem file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        problem = Problem.model_validate(data)
+    except ValidationError as exc:
+        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
+        first = _format_error(path, errs[0], data)
+        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
+        raise ProblemError(first + more) from None
+    return problem, path.resolve()
+
+
+# ---------------------------------------------------------------------------------------- signals
+
+def signal_from_spec(spec, steps, Ts, n=1, where="signal"):
+    """Sample a :class:`SignalSpec` into an array (steps, n) and, for random motion, its derivative.
+
+    Returns
+    -------
+    values : ndarray, shape (steps, n)
+    rates : ndarray or None
+        The exact time derivative for ``random`` signals, else None.
+    """
+    k = np.arange(steps)
+    t = k * Ts
+
+    def vec(v):
+        arr = np.atleast_1d(np.asarray(v, dtype=float))
+        if arr.size == 1:
+            return np.repeat(arr, n)
+        if arr.size != n:
+            raise ProblemError(f"{where}: expected 1 or {n} values, got {arr.size}")
+        return arr
+
+    if spec.type == "constant":
+        return np.tile(vec(spec.value), (steps, 1)), None
+    if spec.type == "step":
+        start = spec.at if spec.at_time is None else int(round(spec.at_time / Ts))
+        out = np.tile(vec(spec.before), (steps, 1))
+        out[start:] = vec(spec.value)
+        return out, None
+    if spec.type == "square":
+        phase = (k // (spec.period // 2)) % 2
+        col = np.where(phase == 0, spec.amplitude, -spec.amplitude)
+        return np.tile(col.reshape(-1, 1), (1, n)), None
+    if spec.type == "sequence":
+        vals = np.asarray(spec.values, dtype=float)
+        idx = np.minimum(k, vals.size - 1)
+        return np.tile(vals[idx].reshape(-1, 1), (1, n)), None
+    # random: periodic random motion, equal amplitudes in the band, random phases (seeded)
+    rng = np.random.default_rng(spec.seed)
+    period = steps * Ts
+    f0 = 1.0 / period
+    freqs = np.arange(1, int(spec.band[1] / f0) + 1) * f0
+    freqs = freqs[freqs >= max(spec.band[0], f0)]
+    if freqs.size == 0:
+        raise ProblemError(f"{where}: the band {spec.band} Hz holds no harmonic of the run length {period:g} s")
+    phases = rng.uniform(0, 2 * np.pi, freqs.size)
+    arg = 2 * np.pi * np.outer(t, freqs) + phases
+    x = np.sin(arg).sum(axis=1)
+    xd = (2 * np.pi * freqs * np.cos(arg)).sum(axis=1)
+    scale = spec.std / np.std(x)
+    return np.tile((x * scale).reshape(-1, 1), (1, n)), np.tile((xd * scale).reshape(-1, 1), (1, n))
+
+
+# ---------------------------------------------------------------------------------------- building
+
+@dataclass
+class BuiltProblem:
+    """The objects of the data flow for one problem."""
+
+    problem: Problem
+    path: Path
+    model: Any
+    op: Any
+    linear: Any          # ContinuousLTI or DiscreteLTI at the operating point
+    sysd: Any            # DiscreteLTI used for design
+    controller: Any      # OptimalGPC, ClarkeGPC or StaticFeedback
+
+    @property
+    def name(self):
+        """The problem's name (the file stem unless given)."""
+        return self.problem.name or self.path.stem
+
+
+def _model_path(problem, path):
+    p = Path(problem.model.path)
+    text = problem.model.path
+    factory = ""
+    if ":" in text and not (path.parent / p).is_file():
+        text, factory = text.rsplit(":", 1)
+        factory = ":" + factory
+    full = (path.parent / text).resolve()
+    if not full.is_file():
+        raise ProblemError(f"{path}: model.path: model file {text!r} not found (relative to {path.parent})")
+    return f"{full}{factory}"
+
+
+def build(problem, path):
+    """Turn a validated problem into model, operating point, linear models and controller.
+
+    Parameters
+    ----------
+    problem : Problem
+    path : pathlib.Path
+        The problem file (paths inside are relative to it).
+
+    Returns
+    -------
+    BuiltProblem
+    """
+    from .control import ClarkeGPC, KalmanPredictor, OptimalGPC
+    from .model import load_model
+    from .sim import StaticFeedback
+
+    where = str(path)
+    try:
+        model = load_model(_model_path(problem, path), **problem.model.params)
+    except MpcgenError as exc:
+        raise type(exc)(f"{where}: model: {exc}") from None
+    op = model.equilibrium(at=dict(problem.operating_point.at), exact=problem.operating_point.exact)
+    linear = model.linearize(op)
+    if model.time == "discrete":
+        if problem.discretization is not None and problem.discretization.Ts != model.Ts:
+            raise ProblemError(f"{where}: discretization.Ts: the model is discrete with Ts = {model.Ts:g}; "
+                               f"remove [discretization] or set Ts = {model.Ts:g}")
+        sysd = linear
+    else:
+        if problem.discretization is None:
+            raise ProblemError(f"{where}: discretization: required for the continuous model {model.name}")
+        d = problem.discretization
+        sysd = linear.discretize(d.Ts, d.method, d.prewarp)
+    c = problem.controller
+    try:
+        if c.type == "ogpc":
+            obs = None if c.observer == "none" else KalmanPredictor(sysd, meas_var=c.meas_var)
+            lam = np.asarray(c.lam, dtype=float)
+            ctrl = OptimalGPC(sysd, c.N, lam, d=c.d, xi=c.xi, observer=obs)
+        elif c.type == "clarke":
+            ctrl = ClarkeGPC.from_lti(sysd, c.N1, c.N2, c.Nu if c.Nu is not None else c.N2, c.lam,
+                                      C_poly=np.asarray(c.C), integrate=c.integrate)
+        else:
+            gains = c.selected()
+            unknown = [k for k in gains if k not in sysd.state_names]
+            if unknown:
+                hint = difflib.get_close_matches(unknown[0], list(sysd.state_names), n=1)
+                raise ProblemError(f"{where}: controller.gains: {unknown[0]!r} is not a state of {model.name}; "
+                                   f"expected {', '.join(sysd.state_names)}"
+                                   + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+            K = np.array([[gains.get(n, 0.0) for n in sysd.state_names]])
+            ctrl = StaticFeedback(K)
+    except ProblemError:
+        raise
+    except MpcgenError as exc:
+        raise type(exc)(f"{where}: controller: {exc}") from None
+    return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)

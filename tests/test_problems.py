@@ -1,0 +1,179 @@
+"""Problem files: the schema's errors, every shipped problem, and the gains/simulate commands."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from scipy.signal import welch
+
+import mpcgen
+from conftest import ROOT
+from mpcgen.problem import ProblemError, build, load_problem
+from mpcgen.scenario import run_problem
+
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+
+GOOD = """
+[model]
+path = "{model}"
+[discretization]
+Ts = 2.0
+[controller]
+type = "ogpc"
+N = 30
+lam = 0.1
+[simulation]
+steps = 20
+setpoint = {{ type = "step", value = 1.0 }}
+"""
+
+
+def write(tmp_path, text, name="p.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text).replace("{model}", str(ROOT / "models" / "two_tank.py")))
+    return path
+
+
+def test_shipped_problems_exist():
+    names = {p.stem for p in PROBLEMS}
+    assert {"tank_ogpc", "tank_clarke", "maglev_pd_step", "maglev_pd_random"} <= names
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.stem)
+def test_every_shipped_problem_builds(path):
+    problem, p = load_problem(path)
+    built = build(problem, p)
+    assert built.sysd.Ts > 0 and built.controller is not None
+    assert problem.description
+
+
+def test_good_file_runs(tmp_path):
+    built = build(*load_problem(write(tmp_path, GOOD.replace("{{", "{").replace("}}", "}"))))
+    res = run_problem(built)
+    assert res.y.shape == (20, 1) and res.r[-1, 0] == 1.0
+
+
+BAD = [
+    ("typo_key", GOOD.replace("lam = 0.1", "lamda = 0.1"), "controller.lamda: unknown key", "did you mean 'lam'?"),
+    ("missing", GOOD.replace("N = 30\n", ""), "controller.N: required key is missing", None),
+    ("wrong_type", GOOD.replace("N = 30", 'N = "thirty"'), "controller.N:", "got 'thirty'"),
+    ("negative_Ts", GOOD.replace("Ts = 2.0", "Ts = -2.0"), "discretization.Ts:", "greater than 0"),
+    ("bad_method", GOOD.replace("Ts = 2.0", 'Ts = 2.0\nmethod = "rk4"'), "discretization.method:", "'rk4'"),
+    ("bad_controller", GOOD.replace('type = "ogpc"', 'type = "lqg"'), "controller:", "'lqg'"),
+    ("xi_range", GOOD.replace("lam = 0.1", "lam = 0.1\nxi = 1.5"), "controller.xi:", "less than 1"),
+    ("top_level", "colour = 1\n" + GOOD, "colour: unknown key", None),
+    ("not_toml", "[model\npath=", "not valid TOML", None),
+    ("nan", GOOD.replace("lam = 0.1", "lam = nan"), "controller.lam", "finite"),
+    ("signal", GOOD.replace('type = "step", value = 1.0', 'type = "square"'), "simulation.setpoint",
+     "needs 'period'"),
+]
+
+
+@pytest.mark.parametrize("case, text, fragment, extra", BAD, ids=[b[0] for b in BAD])
+def test_schema_errors_name_file_and_key(tmp_path, case, text, fragment, extra):
+    path = write(tmp_path, text.replace("{{", "{").replace("}}", "}"))
+    with pytest.raises(ProblemError) as info:
+        load_problem(path)
+    msg = str(info.value)
+    assert msg.startswith(str(path)) and fragment in msg
+    if extra:
+        assert extra in msg
+
+
+def test_build_errors(tmp_path):
+    text = GOOD.replace("{{", "{").replace("}}", "}")
+    with pytest.raises(ProblemError, match="model file 'nope.py' not found"):
+        build(*load_problem(write(tmp_path, text.replace(str(ROOT / "models" / "two_tank.py"), "nope.py")
+                                  .replace("{model}", "nope.py"))))
+    pd = text.replace('type = "ogpc"\nN = 30\nlam = 0.1', 'type = "pd"\ngains = { x3 = 1.0 }')
+    with pytest.raises(ProblemError, match="'x3' is not a state of two_tank"):
+        build(*load_problem(write(tmp_path, pd)))
+    no_disc = text.replace("[discretization]\nTs = 2.0\n", "")
+    with pytest.raises(ProblemError, match="discretization: required"):
+        build(*load_problem(write(tmp_path, no_disc)))
+    with pytest.raises(mpcgen.ParameterError, match="unknown parameter 'zz'"):
+        build(*load_problem(write(tmp_path, text.replace('path = "{model}"', 'path = "{model}"\nparams = { zz = 1.0 }'))))
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "mpcgen", *args], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_gains_json_ogpc():
+    r = _cli("gains", "problems/tank_ogpc.toml", "--json")
+    assert r.returncode == 0, r.stderr
+    g = json.loads(r.stdout)
+    assert g["controller"] == "ogpc" and len(g["Phi"][0]) == 30 and len(g["F"][0]) == 2
+    assert g["dc_gain"] == [[pytest.approx(1.0, abs=1e-12)]] and g["Jtilde"] is not None
+    assert all(np.hypot(*p) < 1 for p in g["poles"])
+
+
+def test_gains_text_clarke_and_pd():
+    r = _cli("gains", "problems/tank_clarke.toml")
+    assert r.returncode == 0 and "R:" in r.stdout and "S:" in r.stdout
+    r = _cli("gains", "problems/maglev_pd_step.toml", "--json")
+    g = json.loads(r.stdout)
+    assert g["K"] == [[6300.0, 260.0, 0.0]] and all(p[0] < 0 for p in g["continuous_poles"])
+
+
+def test_simulate_json_and_files(tmp_path):
+    png, csv = tmp_path / "run.png", tmp_path / "run.csv"
+    r = _cli("simulate", "problems/tank_ogpc.toml", "--steps", "120", "--json", "--plot", str(png), "--csv", str(csv))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert set(out) == {"t", "y", "u", "r", "metrics"}
+    assert len(out["t"]) == 120 and len(out["y"][0]) == 1 and "iae" in out["metrics"]
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("t,y_y,r_y,u_u") and len(lines) == 121
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["gains", "problems/none.toml"], "problem file not found"),
+    (["simulate", "problems/tank_ogpc.toml", "--csv", "/nonexistent/dir/x.csv"], "does not exist"),
+])
+def test_cli_bad_input(args, fragment):
+    r = _cli(*args)
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.fixture(scope="module")
+def random_runs():
+    prob, path = load_problem(ROOT / "problems" / "maglev_pd_random.toml")
+    out = {}
+    for use in ("No1", "No2"):
+        p = prob.model_copy(update={"controller": prob.controller.model_copy(update={"use": use})})
+        res = run_problem(build(p, path), steps=12500)
+        out[use] = (res.x[2500:, 0], res.w[:, 0])
+    return out
+
+
+def test_maglev_random_excitation_table2(random_runs):
+    """Seed 003 section 5.4: plate std below the frame's (6.01e-5 m), lower with Table 2 No.2.
+
+    No.2 gives 1.50e-5 m against the paper's measured 1.54e-5 m (25 %); No.1 gives 39 %
+    against the paper's 46 % (simulation) and 50 % (experiment).
+    """
+    s1 = random_runs["No1"][0].std() / 6.01e-5
+    s2 = random_runs["No2"][0].std() / 6.01e-5
+    assert s2 < s1 < 0.6
+    assert random_runs["No2"][0].std() == pytest.approx(1.54e-5, rel=0.1)
+    assert random_runs["No1"][1].std() == pytest.approx(6.01e-5, rel=1e-12)   # frame, Fig. 14
+
+
+def test_maglev_random_resonance_frequencies(random_runs):
+    """The plate spectrum peaks at the closed-loop resonance: 22 Hz (No.1), 31 Hz (No.2).
+
+    The paper reports a peak near 15 Hz with No.1 and none with No.2; with its parameters No.2's
+    pair is the less damped one (zeta 0.085 vs 0.129), so the model shows both peaks (README).
+    """
+    peaks = {}
+    for use, (z, wf) in random_runs.items():
+        f, Pz = welch(z, fs=5000, nperseg=4096)
+        band = (f > 5) & (f < 50)
+        peaks[use] = f[band][np.argmax(Pz[band])]
+    assert peaks["No1"] == pytest.approx(22.1, abs=2.0)
+    assert peaks["No2"] == pytest.approx(31.0, abs=2.0)
