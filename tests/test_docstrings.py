@@ -7,7 +7,8 @@ import pytest
 
 MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpcgen.linearize",
            "mpcgen.symbolic", "mpcgen.lti", "mpcgen.prediction", "mpcgen.control", "mpcgen.control.ogpc",
-           "mpcgen.control.clarke", "mpcgen.sim", "mpcgen.metrics", "mpcgen.cli"]
+           "mpcgen.control.clarke", "mpcgen.control.frequency", "mpcgen.sim", "mpcgen.metrics",
+           "mpcgen.problem", "mpcgen.scenario", "mpcgen.output", "mpcgen.plots", "mpcgen.cli"]
 
 
 @pytest.mark.parametrize("name", MODULES)
