@@ -246,6 +246,17 @@ class OptimalGPC:
                                  f"got shape {np.shape(r_future)}")
         return r[: self.N + 1]
 
+    def measurement(self, y_or_x):
+        """(x, y) used at this sample: the measured state, or the estimate and the measured output."""
+        meas = np.asarray(y_or_x, dtype=float).reshape(-1)
+        if self.observer is None:
+            if meas.size != self.sys.nx:
+                raise DimensionError(f"step expects the state x ({self.sys.nx} values), got {meas.size}")
+            return meas, self.sys.C @ meas
+        if meas.size != self.sys.ny:
+            raise DimensionError(f"step expects the output y ({self.sys.ny} values), got {meas.size}")
+        return self.xhat, meas
+
     def law(self, x, r_future, sigma=None):
         """u(t) = Phi R(t+d) - F x(t) (+ J~ sigma) without touching the controller state."""
         r = self._setpoints(r_future)
@@ -272,17 +283,7 @@ class OptimalGPC:
             The input u(t).
         """
         r = self._setpoints(r_future)
-        meas = np.asarray(y_or_x, dtype=float).reshape(-1)
-        if self.observer is None:
-            if meas.size != self.sys.nx:
-                raise DimensionError(f"step expects the state x ({self.sys.nx} values), got {meas.size}")
-            x = meas
-            y = self.sys.C @ x
-        else:
-            if meas.size != self.sys.ny:
-                raise DimensionError(f"step expects the output y ({self.sys.ny} values), got {meas.size}")
-            x = self.xhat
-            y = meas
+        x, y = self.measurement(y_or_x)
         R = r[self.d:].reshape(-1)
         r_now = r[0]
         if self.Jtilde is not None and self._prev is not None:

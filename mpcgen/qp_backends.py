@@ -1,0 +1,169 @@
+"""Solving a :class:`~mpcgen.dense_qp.DenseQP` with an installed QP solver.
+
+``make_solver(qp, backend)`` returns an object whose ``solve(f, lo, hi)`` is
+called once per sample.  Backends that can keep their set-up between calls
+do so (OSQP: one ``osqp.OSQP`` object, updated with ``update(q=, l=, u=)``;
+qpsolvers rebuilds its solver on each call, which costs milliseconds):
+
+* ``"quadprog"``: Goldfarb-Idnani, exact (two-sided rows split in two);
+* ``"daqp"``: DAQP's own Python entry (exact dual active set);
+* ``"osqp"``: persistent OSQP object (ADMM; tolerances 1e-9 here);
+* ``"mpcgen"``: mpcgen's own dense dual active-set solver (:mod:`mpcgen.qp`),
+  the reference of the generated C, warm-started from the previous active set;
+* any other name: :func:`qpsolvers.solve_qp` with that solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import MpcgenError
+
+__all__ = ["QPSolution", "make_solver", "BACKENDS"]
+
+BACKENDS = ("mpcgen", "quadprog", "daqp", "osqp")
+
+
+@dataclass
+class QPSolution:
+    """What a backend returns: the minimiser, whether it is solved, and the backend's own details."""
+
+    z: np.ndarray
+    solved: bool
+    status: str
+    iterations: int = 0
+    active: object = None
+
+
+class _Quadprog:
+    def __init__(self, qp):
+        import quadprog
+
+        self._solve = quadprog.solve_qp
+        self.H = qp.H
+        self.Ac = qp.Ac
+
+    def solve(self, f, lo, hi):
+        rows, b = [], []
+        for i in range(self.Ac.shape[0]):
+            if lo[i] == hi[i]:
+                continue
+            if np.isfinite(lo[i]):
+                rows.append(self.Ac[i]); b.append(lo[i])
+            if np.isfinite(hi[i]):
+                rows.append(-self.Ac[i]); b.append(-hi[i])
+        eq = [i for i in range(self.Ac.shape[0]) if lo[i] == hi[i]]
+        C = np.array([self.Ac[i] for i in eq] + rows).reshape(-1, self.H.shape[0])
+        bb = np.array([lo[i] for i in eq] + b, dtype=float)
+        try:
+            if C.shape[0]:
+                z = self._solve(self.H, -f, C.T, bb, len(eq))[0]
+            else:
+                z = self._solve(self.H, -f)[0]
+        except ValueError as exc:
+            return QPSolution(np.full(self.H.shape[0], np.nan), False, f"quadprog: {exc}")
+        return QPSolution(np.asarray(z), True, "solved")
+
+
+class _Daqp:
+    def __init__(self, qp):
+        import daqp
+
+        self._daqp = daqp
+        self.H = np.ascontiguousarray(qp.H)
+        self.Ac = np.ascontiguousarray(qp.Ac)
+
+    def solve(self, f, lo, hi):
+        big = 1e30
+        lo = np.where(np.isfinite(lo), lo, -big)
+        hi = np.where(np.isfinite(hi), hi, big)
+        sense = np.zeros(self.Ac.shape[0], dtype=np.int32)
+        x, _, exitflag, info = self._daqp.solve(self.H, np.asarray(f, dtype=float), self.Ac,
+                                                np.ascontiguousarray(hi), np.ascontiguousarray(lo), sense,
+                                                primal_tol=1e-12)
+        ok = exitflag >= 1
+        return QPSolution(np.asarray(x), bool(ok), "solved" if ok else f"daqp exit flag {exitflag}",
+                          int(info.get("iterations", 0)) if isinstance(info, dict) else 0)
+
+
+class _Osqp:
+    def __init__(self, qp):
+        import osqp
+        import scipy.sparse as sp
+
+        self.nz = qp.nz
+        A = qp.Ac if qp.nc else np.zeros((1, qp.nz))
+        self._empty = qp.nc == 0
+        self.m = osqp.OSQP()
+        self.m.setup(P=sp.csc_matrix(np.triu(qp.H)), q=np.zeros(qp.nz), A=sp.csc_matrix(A),
+                     l=np.full(A.shape[0], -np.inf), u=np.full(A.shape[0], np.inf), verbose=False,
+                     eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200000)
+
+    def solve(self, f, lo, hi):
+        if self._empty:
+            lo, hi = np.array([-np.inf]), np.array([np.inf])
+        self.m.update(q=np.asarray(f, dtype=float), l=np.asarray(lo, dtype=float), u=np.asarray(hi, dtype=float))
+        res = self.m.solve()
+        status = str(res.info.status)
+        ok = "solved" in status.lower() and "inaccurate" not in status.lower()
+        return QPSolution(np.asarray(res.x, dtype=float), ok, status, int(res.info.iter))
+
+
+class _Mpcgen:
+    def __init__(self, qp):
+        from .qp import QPWorkspace, solve
+
+        self._solve = solve
+        self.ws = QPWorkspace(qp.H, qp.Ac)
+        self.active = None
+
+    def solve(self, f, lo, hi):
+        res = self._solve(self.ws, f, lo, hi, active=self.active)
+        ok = int(res.status) == 0
+        if ok:
+            self.active = res.active
+        return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
+                          res.status.name.lower(), res.iterations, res.active)
+
+
+class _Qpsolvers:
+    def __init__(self, qp, name):
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            raise MpcgenError(f"QP backend {name!r} is not installed; available: "
+                              f"{', '.join(sorted(set(BACKENDS) | set(qpsolvers.available_solvers)))}")
+        self.qpsolvers = qpsolvers
+        self.name = name
+        self.H, self.Ac = qp.H, qp.Ac
+
+    def solve(self, f, lo, hi):
+        G = np.vstack([self.Ac, -self.Ac])
+        h = np.concatenate([hi, -lo])
+        keep = np.isfinite(h)
+        z = self.qpsolvers.solve_qp(self.H, f, G[keep], h[keep], solver=self.name)
+        ok = z is not None
+        return QPSolution(np.asarray(z) if ok else np.full(self.H.shape[0], np.nan), ok,
+                          "solved" if ok else "failed")
+
+
+def make_solver(qp, backend="quadprog"):
+    """A persistent solver for a DenseQP.
+
+    Parameters
+    ----------
+    qp : DenseQP
+    backend : str
+        ``"mpcgen"``, ``"quadprog"``, ``"daqp"``, ``"osqp"`` or any qpsolvers solver name.
+    """
+    if backend == "quadprog":
+        return _Quadprog(qp)
+    if backend == "daqp":
+        return _Daqp(qp)
+    if backend == "osqp":
+        return _Osqp(qp)
+    if backend == "mpcgen":
+        return _Mpcgen(qp)
+    return _Qpsolvers(qp, backend)
