@@ -38,7 +38,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..dense_qp import Constraints, DenseQP, QPDefinitionError
-from ..errors import DimensionError
 from ..qp_backends import make_solver
 from .ogpc import OptimalGPC
 
