@@ -53,6 +53,75 @@ def hold_matrix(L, Nu, nu):
     return M
 
 
+def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None):
+    """Constraint rows shared by every condensed predictive QP.
+
+    Parameters
+    ----------
+    c : Constraints
+        Normalised constraints.
+    Nu, nu, ny, nz, npar : int
+        Free moves, inputs, outputs, decision variables, parameters; the
+        first ``Nu * nu`` decision variables are the moves V.
+    i_up : slice or None
+        Where u(t-1) sits in p (rate bounds).
+    shift : ndarray (nu, npar)
+        Applied input = V_k + shift p (the integrator term of the GPC).
+    GV, Ybase : ndarray, optional
+        Predicted outputs = GV V + Ybase p (soft output bounds); then the
+        decision variables after V are one slack per output channel.
+
+    Returns
+    -------
+    Ac, L, l0, U, u0, kinds
+        Rows l0 + L p <= Ac z <= u0 + U p and what each row is.
+    """
+    nV = Nu * nu
+    rows = []  # (a, Lrow, Urow, lo, hi, kind)
+    if c.u_min is not None or c.u_max is not None:
+        umin = c.u_min if c.u_min is not None else np.full(nu, -np.inf)
+        umax = c.u_max if c.u_max is not None else np.full(nu, np.inf)
+        for k in range(Nu):
+            for j in range(nu):
+                a = np.zeros(nz); a[k * nu + j] = 1.0
+                rows.append((a, -shift[j], -shift[j], umin[j], umax[j], "u"))
+    if c.has_rate:
+        dmin = c.du_min if c.du_min is not None else np.full(nu, -np.inf)
+        dmax = c.du_max if c.du_max is not None else np.full(nu, np.inf)
+        for k in range(Nu):
+            for j in range(nu):
+                a = np.zeros(nz); a[k * nu + j] = 1.0
+                Lrow = np.zeros(npar)
+                if k == 0:
+                    Lrow[i_up.start + j] = 1.0
+                    Lrow -= shift[j]
+                else:
+                    a[(k - 1) * nu + j] = -1.0
+                rows.append((a, Lrow, Lrow.copy(), dmin[j], dmax[j], "du0" if k == 0 else "du"))
+    if GV is not None:
+        ymin = c.y_min if c.y_min is not None else np.full(ny, -np.inf)
+        ymax = c.y_max if c.y_max is not None else np.full(ny, np.inf)
+        zero = np.zeros(npar)
+        for row in range(GV.shape[0]):
+            j = row % ny
+            if np.isfinite(ymax[j]):
+                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = -1.0
+                rows.append((a, zero, -Ybase[row], -np.inf, ymax[j], "y_max"))
+            if np.isfinite(ymin[j]):
+                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = 1.0
+                rows.append((a, -Ybase[row], zero, ymin[j], np.inf, "y_min"))
+        for j in range(ny):
+            a = np.zeros(nz); a[nV + j] = 1.0
+            rows.append((a, zero, zero, 0.0, np.inf, "slack"))
+    nc = len(rows)
+    Ac = np.array([r[0] for r in rows]).reshape(nc, nz)
+    L = np.array([r[1] for r in rows]).reshape(nc, npar)
+    U = np.array([r[2] for r in rows]).reshape(nc, npar)
+    l0 = np.array([r[3] for r in rows], dtype=float)
+    u0 = np.array([r[4] for r in rows], dtype=float)
+    return Ac, L, l0, U, u0, [r[5] for r in rows]
+
+
 def ogpc_qp(g, constraints=None, Nu=None):
     """The dense QP of an :class:`OptimalGPC` with optional constraints.
 
@@ -112,65 +181,20 @@ def ogpc_qp(g, constraints=None, Nu=None):
         eps = 1e-8 * max(1.0, np.max(np.diag(Hv)))
         H[nV:, nV:] = eps * np.eye(ns)
         f0[nV:] = c.soft_weight
-    rows_A, rows_L, rows_U, l0, u0, kinds = [], [], [], [], [], []
-
-    def add(a, Lrow, Urow, lo, hi, kind):
-        rows_A.append(a); rows_L.append(Lrow); rows_U.append(Urow); l0.append(lo); u0.append(hi); kinds.append(kind)
-
-    Jt = g.Jtilde
-    if c.u_min is not None or c.u_max is not None:
-        umin = c.u_min if c.u_min is not None else np.full(nu, -np.inf)
-        umax = c.u_max if c.u_max is not None else np.full(nu, np.inf)
-        for k in range(Nu):
-            for j in range(nu):
-                a = np.zeros(nz); a[k * nu + j] = 1.0
-                Lrow = np.zeros(npar)
-                if i_sig is not None:
-                    Lrow[i_sig] = -Jt[j]
-                add(a, Lrow, Lrow.copy(), umin[j], umax[j], "u")
-    if c.has_rate:
-        dmin = c.du_min if c.du_min is not None else np.full(nu, -np.inf)
-        dmax = c.du_max if c.du_max is not None else np.full(nu, np.inf)
-        for k in range(Nu):
-            for j in range(nu):
-                a = np.zeros(nz); a[k * nu + j] = 1.0
-                Lrow = np.zeros(npar)
-                if k == 0:
-                    Lrow[i_up.start + j] = 1.0
-                    if i_sig is not None:
-                        Lrow[i_sig] = -Jt[j]
-                else:
-                    a[(k - 1) * nu + j] = -1.0
-                add(a, Lrow, Lrow.copy(), dmin[j], dmax[j], "du0" if k == 0 else "du")
+    shift = np.zeros((nu, npar))        # applied input = V_k + shift p
+    if i_sig is not None:
+        shift[:, i_sig] = g.Jtilde
+    Ybase = None
     if ns:
-        GM = G1 @ M
-        off_sig = G1 @ ones @ Jt if i_sig is not None else None
-        ymin = c.y_min if c.y_min is not None else np.full(ny, -np.inf)
-        ymax = c.y_max if c.y_max is not None else np.full(ny, np.inf)
-        for i in range(L):
-            for j in range(ny):
-                row = i * ny + j
-                base = np.zeros(npar)
-                base[i_x] = -G2[row]
-                if off_sig is not None:
-                    base[i_sig] = -off_sig[row]
-                if np.isfinite(ymax[j]):
-                    a = np.zeros(nz); a[:nV] = GM[row]; a[nV + j] = -1.0
-                    add(a, np.zeros(npar), base.copy(), -np.inf, ymax[j], "y_max")
-                if np.isfinite(ymin[j]):
-                    a = np.zeros(nz); a[:nV] = GM[row]; a[nV + j] = 1.0
-                    add(a, base.copy(), np.zeros(npar), ymin[j], np.inf, "y_min")
-        for j in range(ny):
-            a = np.zeros(nz); a[nV + j] = 1.0
-            add(a, np.zeros(npar), np.zeros(npar), 0.0, np.inf, "slack")
-    nc = len(rows_A)
-    Ac = np.array(rows_A).reshape(nc, nz)
-    Lm = np.array(rows_L).reshape(nc, npar)
-    Um = np.array(rows_U).reshape(nc, npar)
+        Ybase = np.zeros((ny * L, npar))  # predicted outputs = G1 M V + Ybase p
+        Ybase[:, i_x] = G2
+        if i_sig is not None:
+            Ybase[:, i_sig] = G1 @ ones @ g.Jtilde
+    Ac, Lm, l0, Um, u0, kinds = constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift,
+                                                G1 @ M if ns else None, Ybase)
     z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
         [f"slack[{n}]" for n in sysd.output_names][:ns]
-    qp = DenseQP(H, F, f0, Ac, Lm, np.array(l0, dtype=float), Um, np.array(u0, dtype=float),
-                 names, z_names, kinds)
+    qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
     qp.layout = {"x": i_x, "R": i_R, "u_prev": i_up, "sigma": i_sig, "nV": nV, "Nu": Nu}
     qp.constraints = c
     return qp

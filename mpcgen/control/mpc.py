@@ -1,0 +1,206 @@
+"""General linear MPC condensed to the same dense QP as the constrained GPC.
+
+For x+ = A x + B u, y = C x and a set point r (square plants: the target
+x_s = Tx r, u_s = Tu r of seed 000 eq 18; r = 0 regulates any plant), the cost
+
+    J = Σ_{k=0}^{N-1} [ |x_k - x_s|²_Q + |u_k - u_s|²_R + |Δu_k|²_S ] + |x_N - x_s|²_P,
+
+Δu_0 = u_0 - u(t-1), with P the solution of the discrete algebraic Riccati
+equation of (A, B, Q, R) by default (so that without constraints and with
+S = 0 the first move is the infinite-horizon LQR law), is condensed with
+X = Φ x_0 + Γ U into ½ UᵀHU + (F p)ᵀU, p = [x_0; r; u(t-1)]:
+
+    H = ΓᵀQ̄Γ + R̄ + DᵀS̄D,
+    F p = ΓᵀQ̄Φ (x_0 - Tx r) - (ΓᵀQ̄Γ + R̄) 1 Tu r - DᵀS̄E u(t-1).
+
+Output weights ``Qy`` add CᵀQyC to Q.  Constraints are those of
+:class:`~mpcgen.dense_qp.Constraints`, through the same rows as the GPC.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..dense_qp import Constraints, DenseQP, QPDefinitionError
+from ..errors import DimensionError
+from ..lti import DiscreteLTI
+from ..qp_backends import make_solver
+from .constrained import _relax_rate_conflicts, constraint_rows, hold_matrix
+from .ogpc import steady_state_gains
+
+__all__ = ["MPC"]
+
+
+def _square(M, n, name):
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    if M.shape == (1, 1) and n > 1:
+        M = M[0, 0] * np.eye(n)
+    elif M.ndim == 2 and M.shape[0] == 1 and M.shape[1] == n and n > 1:
+        M = np.diag(M[0])
+    if M.shape != (n, n):
+        raise DimensionError(f"{name} must be a scalar, {n} diagonal entries or {n}x{n}, got shape {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise DimensionError(f"{name} contains NaN or Inf")
+    M = 0.5 * (M + M.T)
+    if np.min(np.linalg.eigvalsh(M)) < -1e-12 * max(1.0, np.abs(M).max()):
+        raise QPDefinitionError(f"{name} must be positive semidefinite (smallest eigenvalue "
+                                f"{np.min(np.linalg.eigvalsh(M)):.3g})")
+    return M
+
+
+class MPC:
+    """Linear MPC with quadratic cost and optional constraints, solved as a dense QP.
+
+    Parameters
+    ----------
+    sysd : DiscreteLTI
+    N : int
+        Prediction horizon.
+    Q : array_like
+        State weight (scalar, diagonal or nx x nx), positive semidefinite.
+    R : array_like
+        Input weight (nu x nu), positive definite unless S makes H positive definite.
+    S : array_like, optional
+        Input-rate weight, zero by default.
+    P : array_like or "dare", optional
+        Terminal weight; the DARE solution by default.
+    Qy : array_like, optional
+        Output weight added as CᵀQyC.
+    constraints : Constraints, optional
+    Nu : int, optional
+        Control horizon, N by default.
+    solver : str, optional
+        QP backend, ``"quadprog"`` by default.
+    """
+
+    measures = "state"
+
+    def __init__(self, sysd, N, Q, R, S=None, P="dare", Qy=None, constraints=None, Nu=None, solver="quadprog"):
+        if not isinstance(sysd, DiscreteLTI):
+            raise QPDefinitionError(f"MPC needs a DiscreteLTI, got {type(sysd).__name__}")
+        if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
+            raise QPDefinitionError(f"N must be a positive integer, got {N!r}")
+        A, B, C = sysd.A, sysd.B, sysd.C
+        nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
+        self.sys, self.N = sysd, int(N)
+        self.horizon = self.N
+        Q = _square(Q, nx, "Q")
+        if Qy is not None:
+            Q = Q + C.T @ _square(Qy, ny, "Qy") @ C
+        R = _square(R, nu, "R")
+        S = np.zeros((nu, nu)) if S is None else _square(S, nu, "S")
+        if isinstance(P, str):
+            if P != "dare":
+                raise QPDefinitionError(f"P must be a matrix or 'dare', got {P!r}")
+            try:
+                P = sla.solve_discrete_are(A, B, Q, R)
+            except (np.linalg.LinAlgError, ValueError) as exc:
+                raise QPDefinitionError(f"the Riccati equation for the terminal weight has no solution ({exc}); "
+                                        "give P explicitly") from None
+        else:
+            P = _square(P, nx, "P")
+        self.Q, self.R, self.S, self.P = Q, R, S, P
+        Nu = self.N if Nu is None else int(Nu)
+        if not 1 <= Nu <= self.N:
+            raise QPDefinitionError(f"control horizon Nu must be in 1..{self.N}, got {Nu}")
+        self.Nu = Nu
+        self.tracking = nu == ny
+        if self.tracking:
+            self.Tx, self.Tu = steady_state_gains(sysd)
+        else:
+            self.Tx, self.Tu = np.zeros((nx, ny)), np.zeros((nu, ny))
+        c = (constraints or Constraints()).normalised(nu, ny)
+        self.constraints = c
+        self.qp = self._condense(c)
+        self.solver = make_solver(self.qp, solver)
+        self.reset()
+
+    def _condense(self, c):
+        A, B, C = self.sys.A, self.sys.B, self.sys.C
+        nx, nu, ny = self.sys.nx, self.sys.nu, self.sys.ny
+        N, Nu = self.N, self.Nu
+        Phi = np.vstack([np.linalg.matrix_power(A, k + 1) for k in range(N)])        # x_1 .. x_N
+        Gam = np.zeros((N * nx, N * nu))
+        for i in range(N):
+            for j in range(i + 1):
+                Gam[i * nx:(i + 1) * nx, j * nu:(j + 1) * nu] = np.linalg.matrix_power(A, i - j) @ B
+        Qbar = sla.block_diag(*([self.Q] * (N - 1) + [self.P]))
+        Rbar = np.kron(np.eye(N), self.R)
+        Sbar = np.kron(np.eye(N), self.S)
+        D = np.eye(N * nu) - np.kron(np.eye(N, k=-1), np.eye(nu))
+        E = np.zeros((N * nu, nu)); E[:nu] = np.eye(nu)
+        M = hold_matrix(N, Nu, nu)
+        ones = np.kron(np.ones((N, 1)), np.eye(nu))
+        Hu = Gam.T @ Qbar @ Gam + Rbar + D.T @ Sbar @ D
+        nV = Nu * nu
+        ns = ny if c.has_output else 0
+        nz = nV + ns
+        names = [f"x[{n}]" for n in self.sys.state_names] + [f"r[{n}]" for n in self.sys.output_names] + \
+            [f"u(t-1)[{n}]" for n in self.sys.input_names]
+        npar = nx + ny + nu
+        i_x, i_r, i_up = slice(0, nx), slice(nx, nx + ny), slice(nx + ny, npar)
+        H = np.zeros((nz, nz))
+        H[:nV, :nV] = M.T @ Hu @ M
+        F = np.zeros((nz, npar))
+        GQ = M.T @ Gam.T @ Qbar
+        F[:nV, i_x] = GQ @ Phi
+        F[:nV, i_r] = -GQ @ Phi @ self.Tx - M.T @ (Gam.T @ Qbar @ Gam + Rbar) @ ones @ self.Tu
+        F[:nV, i_up] = -M.T @ D.T @ Sbar @ E
+        f0 = np.zeros(nz)
+        if ns:
+            H[nV:, nV:] = 1e-8 * max(1.0, np.max(np.diag(H[:nV, :nV]))) * np.eye(ns)
+            f0[nV:] = c.soft_weight
+        Cbar = np.kron(np.eye(N), C)
+        Ybase = None
+        if ns:
+            Ybase = np.zeros((N * ny, npar))
+            Ybase[:, i_x] = Cbar @ Phi
+        Ac, Lm, l0, Um, u0, kinds = constraint_rows(c, Nu, nu, ny, nz, npar, i_up if c.has_rate else None,
+                                                    np.zeros((nu, npar)), Cbar @ Gam @ M if ns else None, Ybase)
+        z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in self.sys.input_names] + \
+            [f"slack[{n}]" for n in self.sys.output_names][:ns]
+        qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
+        qp.layout = {"x": i_x, "r": i_r, "u_prev": i_up, "nV": nV, "Nu": Nu}
+        qp.constraints = c
+        return qp
+
+    def reset(self, x0=None):
+        """Forget the previous input."""
+        self.u_prev = np.zeros(self.sys.nu)
+        self.last_info = {}
+
+    def parameter(self, x, r):
+        """p = [x; r; u(t-1)]."""
+        return np.concatenate([np.asarray(x, dtype=float).reshape(-1), np.asarray(r, dtype=float).reshape(-1),
+                               self.u_prev])
+
+    def step(self, x, r_future):
+        """u(t) for the measured state and the set point r(t) (first row of ``r_future``)."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.size != self.sys.nx:
+            raise DimensionError(f"step expects the state x ({self.sys.nx} values), got {x.size}")
+        r = np.atleast_2d(np.asarray(r_future, dtype=float))
+        r0 = r[0] if r.shape[-1] == self.sys.ny else np.full(self.sys.ny, float(r.reshape(-1)[0]))
+        p = self.parameter(x, r0)
+        _, f, _, lo, hi = self.qp.at(p)
+        lo, hi = lo.copy(), hi.copy()
+        relaxed = _relax_rate_conflicts(self.qp, lo, hi)
+        sol = self.solver.solve(f, lo, hi)
+        z = sol.z if sol.solved and np.all(np.isfinite(sol.z)) else self.qp.unconstrained(p)
+        u = z[:self.sys.nu].copy()
+        c = self.constraints
+        if c.u_min is not None:
+            u = np.maximum(u, c.u_min)
+        if c.u_max is not None:
+            u = np.minimum(u, c.u_max)
+        self.last_info = {"status": sol.status, "iterations": sol.iterations, "rate_relaxed": relaxed,
+                          "solved": sol.solved}
+        self.u_prev = u.copy()
+        return u
+
+    def lqr_gain(self):
+        """The infinite-horizon LQR gain K of (A, B, Q, R) (u = u_s - K (x - x_s))."""
+        A, B = self.sys.A, self.sys.B
+        P = sla.solve_discrete_are(A, B, self.Q, self.R)
+        return np.linalg.solve(self.R + B.T @ P @ B, B.T @ P @ A)
