@@ -7,7 +7,7 @@ import control
 import mpcgen
 from conftest import MODELS
 from mpcgen.control.mpc import MPC
-from mpcgen.dense_qp import Constraints, QPDefinitionError
+from mpcgen.dense_qp import Constraints
 from mpcgen.sim import LinearPlant, NonlinearPlant, simulate
 
 
