@@ -133,10 +133,26 @@ def _gains_dict(built):
     from .control import ClarkeGPC, OptimalGPC
     from .sim import StaticFeedback
 
+    from .control.constrained import ConstrainedOGPC, SaturatedOGPC
+    from .control.constrained_clarke import ConstrainedClarkeGPC
+    from .control.mpc import MPC
+
     c = built.controller
     out = {"problem": built.name, "controller": built.problem.controller.type, "Ts": built.sysd.Ts,
            "states": list(built.sysd.state_names)}
-    if isinstance(c, OptimalGPC):
+    qp = getattr(c, "qp", None)
+    if qp is not None:
+        out["qp"] = {"variables": qp.nz, "rows": qp.nc, "parameters": qp.np}
+    if isinstance(c, (ConstrainedOGPC, SaturatedOGPC)):
+        out["limit_handling"] = built.problem.controller.limit_handling
+        c = c.g
+    elif isinstance(c, ConstrainedClarkeGPC):
+        c = c.c
+    if isinstance(c, MPC):
+        K = c.lqr_gain()
+        out.update({"N": c.N, "Nu": c.Nu, "K_lqr": K.tolist(), "P": c.P.tolist(),
+                    "poles_unconstrained": _complex_list(np.linalg.eigvals(c.sys.A - c.sys.B @ K))})
+    elif isinstance(c, OptimalGPC):
         out.update({"N": c.N, "d": c.d, "Phi": c.Phi.tolist(), "F": c.F.tolist(), "Tx": c.Tx.tolist(),
                     "Tu": c.Tu.tolist(), "Jtilde": None if c.Jtilde is None else c.Jtilde.tolist(),
                     "Etilde": c.Etilde.tolist(), "poles": _complex_list(c.poles()),
@@ -185,6 +201,73 @@ def gains(problem_path, as_json):
         click.echo(json.dumps(g, indent=2))
     else:
         _print_gains(g)
+
+
+def _floats(text, what):
+    if text is None:
+        return None
+    try:
+        vals = [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise MpcgenError(f"{what} {text!r}: expected numbers separated by commas") from None
+    if not vals or not all(np.isfinite(vals)):
+        raise MpcgenError(f"{what} {text!r}: expected finite numbers")
+    return np.array(vals)
+
+
+@cli.command()
+@click.argument("problem_path", metavar="PROBLEM.toml")
+@click.option("--x", "x_text", default=None, metavar="X1,X2,...", help="State (deviation from the operating point).")
+@click.option("--r", "r_text", default=None, metavar="R", help="Set point (one value per output, held over the horizon).")
+@click.option("--u-prev", "u_text", default=None, metavar="U", help="Previous input (rate bounds).")
+@click.option("--sigma", "s_text", default=None, metavar="S", help="Integrator state (optimal GPC with xi).")
+@click.option("--json", "as_json", is_flag=True, help="Print the QP data and solution as JSON.")
+def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
+    """Print the problem's QP (H, F, constraint rows) and its solution at one parameter."""
+    from .control.constrained import ConstrainedOGPC
+    from .control.mpc import MPC
+    from .problem import build, load_problem
+
+    built = build(*load_problem(problem_path))
+    c = built.controller
+    if not isinstance(c, (ConstrainedOGPC, MPC)):
+        raise MpcgenError(f"{problem_path}: the controller has no QP (add [constraints] to an ogpc or use mpc)")
+    sysd = built.sysd
+    x = _floats(x_text, "--x")
+    x = np.zeros(sysd.nx) if x is None else x
+    if x.size != sysd.nx:
+        raise MpcgenError(f"--x has {x.size} values, expected {sysd.nx} ({', '.join(sysd.state_names)})")
+    r = _floats(r_text, "--r")
+    r = np.zeros(sysd.ny) if r is None else (np.repeat(r, sysd.ny) if r.size == 1 else r)
+    if r.size != sysd.ny:
+        raise MpcgenError(f"--r has {r.size} values, expected {sysd.ny}")
+    u_prev = _floats(u_text, "--u-prev")
+    c.reset()
+    if u_prev is not None:
+        if u_prev.size != sysd.nu:
+            raise MpcgenError(f"--u-prev has {u_prev.size} values, expected {sysd.nu}")
+        c.u_prev = u_prev
+    if isinstance(c, MPC):
+        p = c.parameter(x, r)
+    else:
+        sigma = _floats(s_text, "--sigma")
+        sigma = np.zeros(sysd.ny) if sigma is None else sigma
+        R = np.tile(r, c.g.L)
+        p = c.parameter(x, R, sigma)
+    _, f, Ac, lo, hi = c.qp.at(p)
+    sol = c.solver.solve(f, lo.copy(), hi.copy())
+    out = c.qp.as_dict()
+    out.update({"p": p.tolist(), "f": f.tolist(), "lo": [str(v) if not np.isfinite(v) else float(v) for v in lo],
+                "hi": [str(v) if not np.isfinite(v) else float(v) for v in hi], "z": sol.z.tolist(),
+                "status": sol.status, "unconstrained": c.qp.unconstrained(p).tolist()})
+    if as_json:
+        click.echo(json.dumps(out))
+        return
+    click.echo(f"QP of {built.name}: {c.qp.nz} variables, {c.qp.nc} rows, {c.qp.np} parameters")
+    click.echo("parameters: " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(c.qp.p_names, p)))
+    click.echo(f"status: {sol.status}")
+    for n, v, u0 in zip(c.qp.z_names, sol.z, out["unconstrained"]):
+        click.echo(f"  {n:<18s} {v: .9g}   (unconstrained {u0: .6g})")
 
 
 @cli.command()

@@ -12,11 +12,15 @@ and a simulation scenario::
     method = "zoh"
 
     [controller]
-    type = "ogpc"                       # ogpc | clarke | pd (static state feedback)
+    type = "ogpc"                       # ogpc | clarke | mpc | pd (static state feedback)
     N = 30
     lam = 0.1
     xi = 0.5
     observer = "kalman"
+
+    [constraints]                       # optional: u_min, u_max, du_min, du_max, y_min, y_max
+    u_min = 0.0
+    u_max = 1.0
 
     [simulation]
     steps = 200
@@ -89,6 +93,24 @@ class OGPCController(_Strict):
     xi: Optional[Annotated[float, Field(ge=0, lt=1)]] = None
     observer: Literal["none", "kalman"] = "none"
     meas_var: PositiveFinite = 1e-3
+    Nu: Optional[Annotated[int, Field(ge=1)]] = None
+    limit_handling: Literal["qp", "clip", "clip_conditional", "clip_back_calculation"] = "qp"
+
+
+Weight = Union[NonNegFinite, List[NonNegFinite], List[List[Finite]]]
+
+
+class MPCController(_Strict):
+    """``type = "mpc"``: linear MPC with quadratic state/input/rate weights and a terminal weight."""
+
+    type: Literal["mpc"]
+    N: Annotated[int, Field(ge=1)]
+    Q: Weight
+    R: Weight
+    S: Optional[Weight] = None
+    P: Union[Literal["dare"], List[List[Finite]]] = "dare"
+    Qy: Optional[Weight] = None
+    Nu: Optional[Annotated[int, Field(ge=1)]] = None
 
 
 class ClarkeController(_Strict):
@@ -141,7 +163,29 @@ class PDController(_Strict):
         return dict(self.gains if self.gains is not None else self.gain_sets[self.use])
 
 
-Controller = Annotated[Union[OGPCController, ClarkeController, PDController], Field(discriminator="type")]
+Controller = Annotated[Union[OGPCController, ClarkeController, MPCController, PDController],
+                      Field(discriminator="type")]
+
+
+Bound = Optional[Union[Finite, List[Finite]]]
+
+
+class ConstraintsSection(_Strict):
+    """``[constraints]``: input amplitude and rate bounds, soft output bounds (per channel or one value)."""
+
+    u_min: Bound = None
+    u_max: Bound = None
+    du_min: Bound = None
+    du_max: Bound = None
+    y_min: Bound = None
+    y_max: Bound = None
+    soft_weight: PositiveFinite = 1e4
+
+
+class SolverSection(_Strict):
+    """``[solver]``: the QP backend for simulation (mpcgen, quadprog, daqp, osqp or a qpsolvers name)."""
+
+    backend: str = "quadprog"
 
 
 class SignalSpec(_Strict):
@@ -207,6 +251,8 @@ class Problem(_Strict):
     operating_point: OperatingPointSection = Field(default_factory=OperatingPointSection)
     discretization: Optional[DiscretizationSection] = None
     controller: Controller
+    constraints: Optional[ConstraintsSection] = None
+    solver: SolverSection = Field(default_factory=SolverSection)
     simulation: Optional[SimulationSection] = None
 
 
@@ -217,7 +263,7 @@ def _key_path(loc):
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("ogpc", "clarke", "pd") and out.endswith("controller"):
+        elif part in ("ogpc", "clarke", "mpc", "pd") and out.endswith("controller"):
             continue  # pydantic's discriminator tag is not a key of the file
         else:
             out += ("." if out else "") + str(part)
@@ -232,7 +278,7 @@ def _known_keys(loc):
             continue
         fld = getattr(model, "model_fields", {}).get(part)
         if fld is None:
-            for cand in (OGPCController, ClarkeController, PDController):
+            for cand in (OGPCController, ClarkeController, MPCController, PDController):
                 if cand.model_fields["type"].annotation.__args__[0] == part:
                     model = cand
                     break
@@ -400,6 +446,10 @@ def build(problem, path):
     BuiltProblem
     """
     from .control import ClarkeGPC, KalmanPredictor, OptimalGPC
+    from .control.constrained import ConstrainedOGPC, SaturatedOGPC
+    from .control.constrained_clarke import ConstrainedClarkeGPC
+    from .control.mpc import MPC
+    from .dense_qp import Constraints
     from .model import load_model
     from .sim import StaticFeedback
 
@@ -421,14 +471,39 @@ def build(problem, path):
         d = problem.discretization
         sysd = linear.discretize(d.Ts, d.method, d.prewarp)
     c = problem.controller
+    cons = None
+    if problem.constraints is not None:
+        k = problem.constraints
+        cons = Constraints(k.u_min, k.u_max, k.du_min, k.du_max, k.y_min, k.y_max, k.soft_weight)
+    backend = problem.solver.backend
     try:
         if c.type == "ogpc":
             obs = None if c.observer == "none" else KalmanPredictor(sysd, meas_var=c.meas_var)
             lam = np.asarray(c.lam, dtype=float)
             ctrl = OptimalGPC(sysd, c.N, lam, d=c.d, xi=c.xi, observer=obs)
+            if cons is not None and cons.any:
+                if c.limit_handling == "qp":
+                    ctrl = ConstrainedOGPC(ctrl, cons, Nu=c.Nu, solver=backend)
+                else:
+                    if cons.has_rate or cons.has_output:
+                        raise ProblemError(f"{where}: controller.limit_handling = {c.limit_handling!r} handles "
+                                           "amplitude bounds only; use 'qp' for rate or output bounds")
+                    mode = {"clip": "none", "clip_conditional": "conditional",
+                            "clip_back_calculation": "back_calculation"}[c.limit_handling]
+                    ctrl = SaturatedOGPC(ctrl, cons.u_min, cons.u_max, mode)
+            elif c.Nu is not None:
+                raise ProblemError(f"{where}: controller.Nu: a control horizon needs the QP form: add [constraints]")
         elif c.type == "clarke":
             ctrl = ClarkeGPC.from_lti(sysd, c.N1, c.N2, c.Nu if c.Nu is not None else c.N2, c.lam,
                                       C_poly=np.asarray(c.C), integrate=c.integrate)
+            if cons is not None and cons.any:
+                ctrl = ConstrainedClarkeGPC(ctrl, cons, solver=backend)
+        elif c.type == "mpc":
+            ctrl = MPC(sysd, c.N, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
+                       S=None if c.S is None else np.asarray(c.S, dtype=float),
+                       P=c.P if isinstance(c.P, str) else np.asarray(c.P, dtype=float),
+                       Qy=None if c.Qy is None else np.asarray(c.Qy, dtype=float),
+                       constraints=cons, Nu=c.Nu, solver=backend)
         else:
             gains = c.selected()
             unknown = [k for k in gains if k not in sysd.state_names]

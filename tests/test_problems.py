@@ -177,3 +177,27 @@ def test_maglev_random_resonance_frequencies(random_runs):
         peaks[use] = f[band][np.argmax(Pz[band])]
     assert peaks["No1"] == pytest.approx(22.1, abs=2.0)
     assert peaks["No2"] == pytest.approx(31.0, abs=2.0)
+
+
+def test_qp_command_json():
+    r = _cli("qp", "problems/tank_ogpc_constrained.toml", "--r", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["H"]) == 30 and len(out["Ac"]) == 30 and len(out["p"]) == 33
+    assert out["status"] == "solved" and out["z"][0] == pytest.approx(0.8)
+    assert out["unconstrained"][0] > 0.8           # the pump limit is active at the step
+
+
+def test_qp_command_errors():
+    r = _cli("qp", "problems/tank_ogpc.toml")
+    assert r.returncode == 2 and "has no QP" in r.stderr
+    r = _cli("qp", "problems/maglev_mpc.toml", "--x", "1,2")
+    assert r.returncode == 2 and "--x has 2 values, expected 3" in r.stderr
+
+
+@pytest.mark.parametrize("mode", ["qp", "clip", "clip_conditional", "clip_back_calculation"])
+def test_limit_handling_modes_respect_the_pump_limit(mode):
+    prob, path = load_problem(ROOT / "problems" / "tank_ogpc_constrained.toml")
+    p = prob.model_copy(update={"controller": prob.controller.model_copy(update={"limit_handling": mode})})
+    res = run_problem(build(p, path), steps=150)
+    assert res.u.max() <= 0.8 + 1e-12 and res.u.min() >= -1e-12
