@@ -185,7 +185,7 @@ class ConstraintsSection(_Strict):
 class SolverSection(_Strict):
     """``[solver]``: the QP backend for simulation (mpcgen, quadprog, daqp, osqp or a qpsolvers name)."""
 
-    backend: str = "quadprog"
+    backend: str = "osqp"
 
 
 class SignalSpec(_Strict):

@@ -97,15 +97,18 @@ class _Osqp:
         A = qp.Ac if qp.nc else np.zeros((1, qp.nz))
         self._empty = qp.nc == 0
         self.m = osqp.OSQP()
+        major = int(str(getattr(osqp, "__version__", "1")).split(".")[0])
+        polish = {"polishing": True} if major >= 1 else {"polish": True}
         self.m.setup(P=sp.csc_matrix(np.triu(qp.H)), q=np.zeros(qp.nz), A=sp.csc_matrix(A),
                      l=np.full(A.shape[0], -np.inf), u=np.full(A.shape[0], np.inf), verbose=False,
-                     eps_abs=1e-9, eps_rel=1e-9, polish=True, max_iter=200000)
+                     eps_abs=1e-9, eps_rel=1e-9, max_iter=200000, **polish)
+        self._kw = {"raise_error": False} if major >= 1 else {}
 
     def solve(self, f, lo, hi):
         if self._empty:
             lo, hi = np.array([-np.inf]), np.array([np.inf])
         self.m.update(q=np.asarray(f, dtype=float), l=np.asarray(lo, dtype=float), u=np.asarray(hi, dtype=float))
-        res = self.m.solve()
+        res = self.m.solve(**self._kw)
         status = str(res.info.status)
         ok = "solved" in status.lower() and "inaccurate" not in status.lower()
         return QPSolution(np.asarray(res.x, dtype=float), ok, status, int(res.info.iter))
@@ -149,7 +152,7 @@ class _Qpsolvers:
                           "solved" if ok else "failed")
 
 
-def make_solver(qp, backend="quadprog"):
+def make_solver(qp, backend="osqp"):
     """A persistent solver for a DenseQP.
 
     Parameters

@@ -7,11 +7,17 @@ from hypothesis import given, settings, strategies as st
 import mpcgen
 from conftest import MODELS
 from mpcgen.control import OptimalGPC
-from mpcgen.control.constrained import ConstrainedOGPC, SaturatedOGPC, ogpc_qp
+from mpcgen.control.constrained import ConstrainedOGPC as _ConstrainedOGPC
+from mpcgen.control.constrained import SaturatedOGPC, ogpc_qp
 from mpcgen.dense_qp import Constraints, QPDefinitionError
 from mpcgen.metrics import iae
 from mpcgen.scenario import loop_controller
 from mpcgen.sim import LinearPlant, simulate
+
+
+def ConstrainedOGPC(g, constraints, Nu=None, solver="quadprog"):
+    """The exact backend for these tests (the default, OSQP, stops at its tolerances)."""
+    return _ConstrainedOGPC(g, constraints, Nu, solver)
 
 
 @pytest.fixture(scope="module")

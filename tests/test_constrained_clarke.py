@@ -6,10 +6,15 @@ import pytest
 import mpcgen
 from conftest import MODELS
 from mpcgen.control import ClarkeGPC
-from mpcgen.control.constrained_clarke import ConstrainedClarkeGPC
+from mpcgen.control.constrained_clarke import ConstrainedClarkeGPC as _ConstrainedClarkeGPC
 from mpcgen.dense_qp import Constraints, QPDefinitionError
 from mpcgen.scenario import loop_controller
 from mpcgen.sim import LinearPlant, simulate
+
+
+def ConstrainedClarkeGPC(c, constraints, solver="quadprog"):
+    """The exact backend for these tests."""
+    return _ConstrainedClarkeGPC(c, constraints, solver)
 
 
 @pytest.fixture(scope="module")

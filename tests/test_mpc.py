@@ -6,9 +6,14 @@ import control
 
 import mpcgen
 from conftest import MODELS
-from mpcgen.control.mpc import MPC
+from mpcgen.control.mpc import MPC as _MPC
 from mpcgen.dense_qp import Constraints
 from mpcgen.sim import LinearPlant, NonlinearPlant, simulate
+
+
+def MPC(*args, solver="quadprog", **kw):
+    """The exact backend for these tests."""
+    return _MPC(*args, solver=solver, **kw)
 
 
 @pytest.fixture(scope="module")

@@ -287,7 +287,7 @@ class ConstrainedOGPC(_IntegratingLaw):
     Nu : int, optional
         Control horizon.
     solver : str, optional
-        QP backend (see :mod:`mpcgen.qp_backends`); ``"quadprog"`` by default.
+        QP backend (see :mod:`mpcgen.qp_backends`); ``"osqp"`` by default.
 
     Attributes
     ----------
@@ -298,7 +298,7 @@ class ConstrainedOGPC(_IntegratingLaw):
         unconstrained law).
     """
 
-    def __init__(self, g, constraints, Nu=None, solver="quadprog"):
+    def __init__(self, g, constraints, Nu=None, solver="osqp"):
         super().__init__(g)
         self.qp = ogpc_qp(g, constraints, Nu)
         self.solver_name = solver

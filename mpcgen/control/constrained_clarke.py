@@ -96,12 +96,12 @@ class ConstrainedClarkeGPC:
     constraints : Constraints
         ``u_min``/``u_max`` and ``du_min``/``du_max`` (scalars: SISO).
     solver : str, optional
-        QP backend, ``"quadprog"`` by default.
+        QP backend, ``"osqp"`` by default.
     """
 
     measures = "output"
 
-    def __init__(self, c, constraints, solver="quadprog"):
+    def __init__(self, c, constraints, solver="osqp"):
         self.c = c
         self.qp = clarke_qp(c, constraints)
         self.solver = make_solver(self.qp, solver)

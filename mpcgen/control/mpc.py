@@ -71,12 +71,12 @@ class MPC:
     Nu : int, optional
         Control horizon, N by default.
     solver : str, optional
-        QP backend, ``"quadprog"`` by default.
+        QP backend, ``"osqp"`` by default.
     """
 
     measures = "state"
 
-    def __init__(self, sysd, N, Q, R, S=None, P="dare", Qy=None, constraints=None, Nu=None, solver="quadprog"):
+    def __init__(self, sysd, N, Q, R, S=None, P="dare", Qy=None, constraints=None, Nu=None, solver="osqp"):
         if not isinstance(sysd, DiscreteLTI):
             raise QPDefinitionError(f"MPC needs a DiscreteLTI, got {type(sysd).__name__}")
         if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
