@@ -148,7 +148,20 @@ def _gains_dict(built):
         c = c.g
     elif isinstance(c, ConstrainedClarkeGPC):
         c = c.c
-    if isinstance(c, MPC):
+    from .control import SelfTuningGPC, StronglyStableGPC
+
+    if isinstance(c, SelfTuningGPC):
+        A0, B0 = c.estimated_polynomials()
+        out.update({"A0": A0.tolist(), "B0": B0.tolist(), "alpha": c.alpha})
+        c = c.law
+    if isinstance(c, StronglyStableGPC):
+        R, S, T = c.controller_polynomials()
+        out.update({"R": np.asarray(R).tolist(), "S": np.asarray(S).tolist(), "T": np.asarray(T).tolist(),
+                    "alpha": c.alpha, "youla_U": float(c.U), "strong_stability_rate": float(c.s),
+                    "open_loop_gain": float(c.open_loop_gain()),
+                    "controller_poles": _complex_list(np.atleast_1d(c.controller_poles())),
+                    "closed_loop_gain": float(c.closed_loop_gain())})
+    elif isinstance(c, MPC):
         K = c.lqr_gain()
         out.update({"N": c.N, "Nu": c.Nu, "K_lqr": K.tolist(), "P": c.P.tolist(),
                     "poles_unconstrained": _complex_list(np.linalg.eigvals(c.sys.A - c.sys.B @ K))})

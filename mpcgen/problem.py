@@ -12,7 +12,7 @@ and a simulation scenario::
     method = "zoh"
 
     [controller]
-    type = "ogpc"                       # ogpc | clarke | mpc | pd (static state feedback)
+    type = "ogpc"                       # ogpc | clarke | mpc | strong | stc | pd (state feedback)
     N = 30
     lam = 0.1
     xi = 0.5
@@ -133,6 +133,35 @@ class ClarkeController(_Strict):
         return self
 
 
+class StrongController(_Strict):
+    """``type = "strong"``: the strongly stable GPC of seed 001 (eq 52) with parameter alpha."""
+
+    type: Literal["strong"]
+    N1: Annotated[int, Field(ge=1)] = 1
+    N2: Annotated[int, Field(ge=1)] = 1
+    Nu: Annotated[int, Field(ge=1)] = 1
+    lam: NonNegFinite
+    alpha: Finite = 1.0
+
+
+class STCController(_Strict):
+    """``type = "stc"``: the self-tuning strongly stable GPC of seed 001 (RLS, eqs 55-59).
+
+    ``nominal`` scales the true (model) parameters to give the initial estimate
+    (0.8 in the paper).
+    """
+
+    type: Literal["stc"]
+    N1: Annotated[int, Field(ge=1)] = 1
+    N2: Annotated[int, Field(ge=1)] = 1
+    Nu: Annotated[int, Field(ge=1)] = 1
+    lam: NonNegFinite
+    alpha: Finite = 1.0
+    nominal: PositiveFinite = 0.8
+    Gamma0: PositiveFinite = 10.0
+    forgetting: Annotated[float, Field(gt=0, le=1)] = 1.0
+
+
 class PDController(_Strict):
     """``type = "pd"``: static state feedback u = -K x (the PD laws of seed 003, Tables 1-2).
 
@@ -163,7 +192,8 @@ class PDController(_Strict):
         return dict(self.gains if self.gains is not None else self.gain_sets[self.use])
 
 
-Controller = Annotated[Union[OGPCController, ClarkeController, MPCController, PDController],
+Controller = Annotated[Union[OGPCController, ClarkeController, MPCController, StrongController, STCController,
+                            PDController],
                       Field(discriminator="type")]
 
 
@@ -237,6 +267,7 @@ class SimulationSection(_Strict):
     output_disturbance: Optional[SignalSpec] = None
     disturbance: Dict[str, SignalSpec] = Field(default_factory=dict)
     noise_std: NonNegFinite = 0.0
+    process_noise_std: NonNegFinite = 0.0
     seed: int = 0
     feedback_cut: Optional[Annotated[int, Field(ge=0)]] = None
     x0: Dict[str, Finite] = Field(default_factory=dict)
@@ -263,7 +294,7 @@ def _key_path(loc):
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("ogpc", "clarke", "mpc", "pd") and out.endswith("controller"):
+        elif part in ("ogpc", "clarke", "mpc", "strong", "stc", "pd") and out.endswith("controller"):
             continue  # pydantic's discriminator tag is not a key of the file
         else:
             out += ("." if out else "") + str(part)
@@ -278,7 +309,8 @@ def _known_keys(loc):
             continue
         fld = getattr(model, "model_fields", {}).get(part)
         if fld is None:
-            for cand in (OGPCController, ClarkeController, MPCController, PDController):
+            for cand in (OGPCController, ClarkeController, MPCController, StrongController, STCController,
+                         PDController):
                 if cand.model_fields["type"].annotation.__args__[0] == part:
                     model = cand
                     break
@@ -445,7 +477,7 @@ def build(problem, path):
     -------
     BuiltProblem
     """
-    from .control import ClarkeGPC, KalmanPredictor, OptimalGPC
+    from .control import ClarkeGPC, KalmanPredictor, OptimalGPC, SelfTuningGPC, StronglyStableGPC
     from .control.constrained import ConstrainedOGPC, SaturatedOGPC
     from .control.constrained_clarke import ConstrainedClarkeGPC
     from .control.mpc import MPC
@@ -498,6 +530,15 @@ def build(problem, path):
                                       C_poly=np.asarray(c.C), integrate=c.integrate)
             if cons is not None and cons.any:
                 ctrl = ConstrainedClarkeGPC(ctrl, cons, solver=backend)
+        elif c.type == "strong":
+            ctrl = StronglyStableGPC.from_lti(sysd, c.N1, c.N2, c.Nu, c.lam, c.alpha)
+        elif c.type == "stc":
+            A, B = ClarkeGPC.polynomials_from_lti(sysd)
+            delay = int(np.argmax(np.abs(B) > 0)) + 1
+            B = B[delay - 1:]
+            A0 = np.concatenate([[1.0], c.nominal * A[1:]])
+            ctrl = SelfTuningGPC(A0, c.nominal * B, c.N1, c.N2, c.Nu, c.lam, c.alpha, Gamma0=c.Gamma0,
+                                 forgetting=c.forgetting, delay=delay)
         elif c.type == "mpc":
             ctrl = MPC(sysd, c.N, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
                        S=None if c.S is None else np.asarray(c.S, dtype=float),

@@ -124,7 +124,8 @@ def run_problem(built, steps=None):
                                    f"{', '.join(plant.state_names)}")
             x0[list(plant.state_names).index(k)] += v
     return simulate(plant, ctrl, T, r=r, x0=x0, w=w, input_disturbance=du, output_disturbance=dy,
-                    noise_std=sim.noise_std, seed=sim.seed, feedback_cut=sim.feedback_cut)
+                    noise_std=sim.noise_std, seed=sim.seed, feedback_cut=sim.feedback_cut,
+                    process_noise_std=sim.process_noise_std)
 
 
 def scenario_metrics(res, channel=0):

@@ -187,7 +187,7 @@ def _rows(value, T, n, name):
 
 
 def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbance=None,
-             output_disturbance=None, noise_std=0.0, seed=0, feedback_cut=None):
+             output_disturbance=None, noise_std=0.0, seed=0, feedback_cut=None, process_noise_std=0.0):
     """Run a controller in closed loop with a plant.
 
     Parameters
@@ -211,8 +211,14 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
     noise_std : float, optional
         Standard deviation of white measurement noise (seeded by ``seed``).
     feedback_cut : int, optional
-        From this sample on, the controller no longer sees the plant: its
-        measurement is frozen at the operating point (seed 001, Figs 5-7).
+        From this sample on the feedback path is cut (seed 001, Figs 5-7): a
+        controller whose ``step`` takes ``feedback=`` gets the measurement
+        with ``feedback=False`` (so an identifier inside it still sees the
+        plant); any other controller gets the operating-point value.
+    process_noise_std : float, optional
+        White noise added to every state after each sample (seeded with
+        ``seed``); for the first-order plant of seed 001 this is the
+        equation noise of A y = z^-1 B u + e.
 
     Returns
     -------
@@ -248,20 +254,27 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
         controller.reset()
     X, Y, U, Wl = np.zeros((T, nx)), np.zeros((T, ny)), np.zeros((T, nu)), np.zeros((T, nw))
     u_prev = plant.u_op.copy()
+    import inspect
+
+    cut_aware = "feedback" in inspect.signature(controller.step).parameters
     for k in range(T):
         wk = plant.w_op + W[k]
         y = plant.output(x, u_prev, wk) + Dy[k]
         if noise_std:
             y = y + noise_std * rng.standard_normal(ny)
         cut = feedback_cut is not None and k >= feedback_cut
-        if controller.measures == "state":
-            meas = np.zeros(nx) if cut else x - plant.x_op
+        meas = x - plant.x_op if controller.measures == "state" else y - plant.y_op
+        rk = rr[k:k + H + 1] - plant.y_op
+        if cut and cut_aware:
+            du = controller.step(meas, rk, feedback=False)
         else:
-            meas = np.zeros(ny) if cut else y - plant.y_op
-        du = np.asarray(controller.step(meas, rr[k:k + H + 1] - plant.y_op), dtype=float).reshape(nu)
+            du = controller.step(np.zeros_like(meas) if cut else meas, rk)
+        du = np.asarray(du, dtype=float).reshape(nu)
         u = plant.u_op + du
         X[k], Y[k], U[k], Wl[k] = x, y, u, wk
         x = plant.advance(x, u + Du[k], wk)
+        if process_noise_std:
+            x = x + process_noise_std * rng.standard_normal(nx)
         u_prev = u
         if not np.all(np.isfinite(x)):
             raise MpcgenError(f"the closed loop diverged at sample {k} (state {x})")

@@ -7,7 +7,9 @@ import pytest
 
 MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpcgen.linearize",
            "mpcgen.symbolic", "mpcgen.lti", "mpcgen.prediction", "mpcgen.control", "mpcgen.control.ogpc",
-           "mpcgen.control.clarke", "mpcgen.control.frequency", "mpcgen.sim", "mpcgen.metrics",
+           "mpcgen.control.clarke", "mpcgen.control.frequency",
+           "mpcgen.control.strong_stability", "mpcgen.control.rls", "mpcgen.control.constrained",
+           "mpcgen.control.constrained_clarke", "mpcgen.control.mpc", "mpcgen.dense_qp", "mpcgen.qp_backends", "mpcgen.sim", "mpcgen.metrics",
            "mpcgen.problem", "mpcgen.scenario", "mpcgen.output", "mpcgen.plots", "mpcgen.cli"]
 
 

@@ -201,3 +201,35 @@ def test_limit_handling_modes_respect_the_pump_limit(mode):
     p = prob.model_copy(update={"controller": prob.controller.model_copy(update={"limit_handling": mode})})
     res = run_problem(build(p, path), steps=150)
     assert res.u.max() <= 0.8 + 1e-12 and res.u.min() >= -1e-12
+
+
+def test_first_order_gpc_settles_at_s_alpha_after_the_cut():
+    """Seed 001: with the feedback cut, y settles at s(alpha) w; s(0.3) = 1.326 (eq 16)."""
+    built = build(*load_problem(ROOT / "problems" / "first_order_gpc.toml"))
+    res = run_problem(built)
+    s = built.controller.s
+    assert s == pytest.approx(1.326003, abs=1e-6)
+    for start in (400, 600, 700, 800):          # before (s = 1 by feedback) and after the cut
+        level = res.y[start + 95, 0] / res.r[start + 95, 0]
+        assert level == pytest.approx(1.0 if start < 500 else s, abs=1e-4)
+
+
+def test_first_order_stc_tracks_after_the_cut():
+    """The self-tuning law with alpha = 1 tracks the square wave after the cut (s(1) = 1)."""
+    built = build(*load_problem(ROOT / "problems" / "first_order_stc.toml"))
+    res = run_problem(built)
+    # Settled level y / w over the second half of each post-cut half period.  Open loop, the
+    # equation noise (std 0.1) gives y a std of 0.23 correlated over ~10 samples, so the mean over
+    # these 250 samples has a std of about 0.065; alpha = 0.3 would sit at s = 1.326.
+    idx = np.concatenate([np.arange(k + 50, k + 100) for k in range(500, 1000, 100)])
+    level = np.mean(res.y[idx, 0] * np.sign(res.r[idx, 0]))
+    assert level == pytest.approx(1.0, abs=0.2)
+    theta = built.controller.theta
+    assert theta[0] == pytest.approx(-0.9, abs=0.03) and theta[1] == pytest.approx(0.8, abs=0.08)
+
+
+def test_gains_of_the_strongly_stable_gpc():
+    r = _cli("gains", "problems/first_order_gpc.toml", "--json")
+    g = json.loads(r.stdout)
+    assert g["strong_stability_rate"] == pytest.approx(1.326003, abs=1e-6)
+    assert g["youla_U"] == pytest.approx(-0.104302 * 0.3, abs=1e-6)

@@ -1,0 +1,239 @@
+"""Recursive least squares (RLS) identification of an ARX model (seed 001, eqs 55-59).
+
+Seed 001 (Yanou, Minami, Matsuno, *A self-tuning controller using the strong
+stability rate*, section 4.2) identifies the plant
+
+    A(z^-1) y(t) = z^-km B(z^-1) u(t),   A = 1 + a_1 z^-1 + ... + a_n z^-n,
+                                         B = b_0 + b_1 z^-1 + ... + b_m z^-m,
+
+written as y(t) = θᵀψ(t) + (noise) with (eqs 58-59)::
+
+    θ    = [a_1, ..., a_n, b_0, ..., b_m]ᵀ,
+    ψ(t) = [-y(t-1), ..., -y(t-n), u(t-km), ..., u(t-km-m)]ᵀ,
+
+by the recursion (eqs 55-57)::
+
+    ε(t) = y(t) - θ̂ᵀ(t-1) ψ(t)
+    θ̂(t) = θ̂(t-1) + Γ(t-1) ψ(t) ε(t) / (1 + ψᵀ(t) Γ(t-1) ψ(t))
+    Γ(t) = Γ(t-1) - Γ(t-1) ψ(t) ψᵀ(t) Γ(t-1) / (1 + ψᵀ(t) Γ(t-1) ψ(t))
+
+with Γ(0) = 10 I in the paper.  The sign convention is the paper's: the
+coefficients of A are estimated, so for its plant y = 0.8 z^-1/(1 - 0.9 z^-1) u
+(eq 41) the true values are a_1 = -0.9, b_0 = 0.8 (the regressor carries
+-y(t-1)).
+
+An optional forgetting factor ρ in (0, 1] (not in the paper; ρ = 1 gives
+eqs 55-56 exactly) replaces the 1 in both denominators by ρ and divides the
+updated Γ by ρ, so that old data are discounted by ρ per sample.
+
+Under the equation-error model A y = z^-km B u + ξ with white ξ the
+estimates are consistent; if the noise is added to the measured output
+instead (y_m = y + ξ) the regression error A ξ is coloured and correlated
+with ψ, and the estimates are biased (see
+:mod:`mpcgen.control.strong_stability` for the effect on seed 001's example).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import DimensionError, GPCDesignError
+
+__all__ = ["RecursiveLeastSquares", "recursive_least_squares", "arx_regressor"]
+
+
+def _vector(value, name, size=None):
+    """The one input normaliser for vectors: a finite 1-D float array (of ``size`` entries)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"{name} must be a sequence of numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != 1:
+        raise DimensionError(f"{name} must be a 1-D array, got shape {arr.shape}")
+    if size is not None and arr.size != size:
+        raise DimensionError(f"{name} must have {size} entries, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError(f"{name} contains NaN or Inf: {arr.tolist()}")
+    return arr
+
+
+def _forgetting(value):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise GPCDesignError(f"forgetting must be a number in (0, 1], got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or not 0.0 < value <= 1.0:
+        raise GPCDesignError(f"forgetting must be a number in (0, 1], got {value!r}")
+    return value
+
+
+def _gamma0(value, n):
+    """Γ(0): a positive scalar (times I) or a symmetric positive definite n x n matrix."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise DimensionError(f"Gamma0 must be a positive number or a {n} x {n} matrix, got {value!r}") from None
+    if arr.ndim == 0:
+        if not math.isfinite(float(arr)) or float(arr) <= 0.0:
+            raise GPCDesignError(f"Gamma0 must be positive definite: a scalar Gamma0 must be a finite "
+                                 f"number > 0, got {float(arr)!r}")
+        return float(arr) * np.eye(n)
+    if arr.shape != (n, n):
+        raise DimensionError(f"Gamma0 must be a positive number or a {n} x {n} matrix, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise DimensionError("Gamma0 contains NaN or Inf")
+    scale = max(np.abs(arr).max(), 1e-300)
+    if np.abs(arr - arr.T).max() > 1e-12 * scale:
+        raise GPCDesignError(f"Gamma0 must be symmetric positive definite, got a non-symmetric matrix "
+                             f"{arr.tolist()}")
+    eig = np.linalg.eigvalsh(arr)
+    if eig.min() <= 0.0:
+        raise GPCDesignError(f"Gamma0 must be positive definite, got eigenvalues {eig.tolist()}")
+    return 0.5 * (arr + arr.T)
+
+
+def arx_regressor(y_past, u_past, n, m, delay=1):
+    """ψ(t) of seed 001, eq 59, from the past signals.
+
+    Parameters
+    ----------
+    y_past : array_like
+        [y(t-1), y(t-2), ...], at least ``n`` values.
+    u_past : array_like
+        [u(t-1), u(t-2), ...], at least ``delay + m`` values.
+    n : int
+        Degree of A (number of a_i), n >= 0.
+    m : int
+        Degree of B (b_0 ... b_m), m >= 0.
+    delay : int, optional
+        The delay k_m >= 1 of eq 59 (1 in the paper's example, eq 17).
+
+    Returns
+    -------
+    ndarray
+        [-y(t-1), ..., -y(t-n), u(t-km), ..., u(t-km-m)], of length n + m + 1.
+
+    Raises
+    ------
+    DimensionError
+        Too few past values, or non-finite ones.
+    GPCDesignError
+        n or m negative, delay < 1.
+    """
+    n, m, delay = _order(n, "n", 0), _order(m, "m", 0), _order(delay, "delay", 1)
+    y_past = _vector(y_past, "y_past") if n else np.zeros(0)
+    u_past = _vector(u_past, "u_past")
+    if y_past.size < n:
+        raise DimensionError(f"y_past needs at least n = {n} values [y(t-1), ...], got {y_past.size}")
+    if u_past.size < delay + m:
+        raise DimensionError(f"u_past needs at least delay + m = {delay + m} values [u(t-1), ...], "
+                             f"got {u_past.size}")
+    return np.concatenate([-y_past[:n], u_past[delay - 1:delay + m]])
+
+
+def _order(value, name, minimum):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise GPCDesignError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise GPCDesignError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+class RecursiveLeastSquares:
+    """The RLS estimator of seed 001, eqs 55-57, with an optional forgetting factor.
+
+    Parameters
+    ----------
+    theta0 : array_like
+        Initial estimate θ̂(0) (the nominal parameters; 0.8 × the true ones in
+        the paper's simulation).
+    Gamma0 : float or array_like, optional
+        Initial covariance Γ(0): a number g > 0 (Γ(0) = g I; the paper uses 10)
+        or a symmetric positive definite matrix.
+    forgetting : float, optional
+        Forgetting factor ρ in (0, 1]; 1 (default) is eqs 55-56.
+
+    Attributes
+    ----------
+    theta : ndarray
+        The current estimate θ̂(t).
+    Gamma : ndarray
+        The current covariance Γ(t).
+    epsilon : float
+        The last prediction error ε(t) (eq 57); NaN before the first update.
+    n_updates : int
+        How many updates have been made.
+
+    Raises
+    ------
+    DimensionError
+        theta0 not a finite 1-D array, Gamma0 of the wrong shape.
+    GPCDesignError
+        Gamma0 not positive definite, forgetting outside (0, 1].
+    """
+
+    def __init__(self, theta0, Gamma0=10.0, forgetting=1.0):
+        self.theta0 = _vector(theta0, "theta0")
+        if self.theta0.size == 0:
+            raise DimensionError("theta0 must have at least one entry, got an empty array")
+        self.Gamma0 = _gamma0(Gamma0, self.theta0.size)
+        self.forgetting = _forgetting(forgetting)
+        self.reset()
+
+    @property
+    def n_params(self):
+        """Number of parameters (len θ)."""
+        return self.theta0.size
+
+    def reset(self):
+        """Return to θ̂(0) and Γ(0)."""
+        self.theta = self.theta0.copy()
+        self.Gamma = self.Gamma0.copy()
+        self.epsilon = math.nan
+        self.n_updates = 0
+
+    def predict(self, psi):
+        """The one-step prediction θ̂ᵀ(t-1) ψ(t) of y(t)."""
+        return float(self.theta @ _vector(psi, "psi", self.n_params))
+
+    def update(self, psi, y):
+        """One step of eqs 55-57 with the regressor ψ(t) and the measurement y(t).
+
+        Parameters
+        ----------
+        psi : array_like
+            ψ(t), see :func:`arx_regressor` (eq 59).
+        y : float
+            y(t).
+
+        Returns
+        -------
+        ndarray
+            A copy of the new estimate θ̂(t).
+        """
+        psi = _vector(psi, "psi", self.n_params)
+        y = float(y)
+        if not math.isfinite(y):
+            raise DimensionError(f"y must be a finite number, got {y!r}")
+        rho = self.forgetting
+        eps = y - self.theta @ psi                      # eq 57
+        Gpsi = self.Gamma @ psi
+        denom = rho + psi @ Gpsi                        # 1 + ψᵀΓψ for ρ = 1
+        self.theta = self.theta + Gpsi * (eps / denom)  # eq 55
+        G = (self.Gamma - np.outer(Gpsi, Gpsi) / denom) / rho   # eq 56
+        self.Gamma = 0.5 * (G + G.T)                    # keep it symmetric against rounding
+        self.epsilon = float(eps)
+        self.n_updates += 1
+        return self.theta.copy()
+
+    def __repr__(self):
+        return (f"RecursiveLeastSquares(n_params={self.n_params}, forgetting={self.forgetting:g}, "
+                f"updates={self.n_updates})")
+
+
+def recursive_least_squares(theta0, Gamma0=10.0, forgetting=1.0):
+    """Make a :class:`RecursiveLeastSquares` (the lowercase factory)."""
+    return RecursiveLeastSquares(theta0, Gamma0=Gamma0, forgetting=forgetting)
