@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from .output import atomic_write_bytes  # noqa: E402
 
-__all__ = ["plot_run", "save_figure"]
+__all__ = ["plot_run", "save_figure", "plot_gain_characteristics", "plot_pole_loci"]
 
 
 def save_figure(fig, path, dpi=110):
@@ -53,6 +53,63 @@ def plot_run(res, title="", path=None, bounds=None):
     ax2.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_gain_characteristics(curves, Ts, path=None, title="Gain characteristics (seed 000, Fig. 5)"):
+    """The two gain plots of seed 000 Fig. 5: input sensitivity (a) and noise to input (b).
+
+    Parameters
+    ----------
+    curves : dict
+        label -> the dict of :func:`mpcgen.control.frequency.gain_characteristics`.
+    Ts : float
+        Sampling time (the frequency axis ends at the Nyquist frequency pi/Ts).
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    """
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for label, g in curves.items():
+        ax1.semilogx(g["omega"], g["input_sensitivity_db"], label=label)
+        ax2.semilogx(g["omega"], g["noise_to_input_db"], label=label)
+    for ax, sub in ((ax1, "(a) input sensitivity"), (ax2, "(b) observation noise to input")):
+        ax.set_xlabel("frequency [rad/s]")
+        ax.set_ylabel("gain [dB]")
+        ax.set_title(sub, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.axvline(3.141592653589793 / Ts, color="k", lw=0.6, ls=":")
+    ax2.legend(fontsize=8)
+    fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Closed-loop poles against lambda"):
+    """Pole loci of the optimal GPC over lambda (seed 000, section 2.2), with the unit circle."""
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    th = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), "k", lw=0.6)
+    sc = None
+    for j in range(loci.shape[1]):
+        sc = ax.scatter(loci[:, j].real, loci[:, j].imag, c=np.log10(lams), s=8, cmap="viridis")
+    if zeros is not None and len(zeros):
+        ax.plot(np.real(zeros), np.imag(zeros), "o", mfc="none", mec="r", label="plant zeros (lambda -> 0)")
+    if open_loop is not None:
+        ax.plot(np.real(open_loop), np.imag(open_loop), "x", color="r", label="eig(A) (lambda -> inf)")
+    if sc is not None:
+        fig.colorbar(sc, ax=ax, label="log10 lambda")
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re")
+    ax.set_ylabel("Im")
+    ax.legend(fontsize=8, loc="lower left")
+    ax.set_title(title, fontsize=10)
     if path is None:
         return fig
     save_figure(fig, path)

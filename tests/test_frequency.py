@@ -61,3 +61,20 @@ def test_integral_action_means_zero_input_sensitivity_at_dc(tank):
 def test_needs_an_observer(tank):
     with pytest.raises(mpcgen.LTIError, match="needs the Kalman predictor"):
         ogpc_feedback_controller(OptimalGPC(tank, 30, 0.1, xi=0.5))
+
+
+def test_fig5_and_pole_loci_plots(tank, tmp_path):
+    from mpcgen.control import pole_loci
+    from mpcgen.plots import plot_gain_characteristics, plot_pole_loci
+
+    curves = {f"xi = {xi}": gain_characteristics(tank, ogpc_feedback_controller(
+        OptimalGPC(tank, 30, 0.1, xi=xi, observer="kalman")), W) for xi in (0.0, 0.5, 0.9)}
+    pol = ClarkeGPC.from_lti(tank, 1, 30, 30, 25.0).controller_polynomials()
+    curves["Clarke"] = gain_characteristics(tank, rst_feedback_controller(pol.R, pol.S, 2.0), W)
+    path = tmp_path / "fig5.png"
+    plot_gain_characteristics(curves, 2.0, path)
+    assert path.read_bytes()[:4] == b"\x89PNG" and path.stat().st_size > 10_000
+    lams = np.logspace(-6, 4, 40)
+    path2 = tmp_path / "loci.png"
+    plot_pole_loci(lams, pole_loci(tank, 30, lams), tank.zeros(), tank.poles(), path2)
+    assert path2.read_bytes()[:4] == b"\x89PNG"
