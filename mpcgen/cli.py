@@ -318,6 +318,21 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
         click.echo(f"  {k:<14s} {v:.6g}")
 
 
+@cli.command()
+@click.argument("problem_path", metavar="PROBLEM.toml")
+@click.option("-o", "--out", "out", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default: generated/NAME).")
+@click.option("--precision", type=click.Choice(["double", "float"]), default="double", show_default=True)
+@click.option("--prefix", default=None, help="C symbol prefix (default: the problem's name).")
+@click.option("--target", type=click.Choice(["host"]), default="host", show_default=True)
+def generate(problem_path, out, precision, prefix, target):
+    """Generate standalone C99 for the problem's controller."""
+    from .codegen import generate as _generate
+
+    folder = _generate(problem_path, out=out, precision=precision, prefix=prefix, target=target)
+    click.echo(f"wrote {folder}")
+
+
 def main(argv=None):
     """Entry point of the ``mpcgen`` console script."""
     try:

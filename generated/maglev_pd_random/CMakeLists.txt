@@ -1,0 +1,12 @@
+# CMake build of the generated controller maglev_pd_random (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(maglev_pd_random C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(maglev_pd_random STATIC src/maglev_pd_random.c src/maglev_pd_random_data.c)
+target_include_directories(maglev_pd_random PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(maglev_pd_random PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(maglev_pd_random_demo example/main.c)
+target_link_libraries(maglev_pd_random_demo maglev_pd_random)

@@ -1,0 +1,12 @@
+# CMake build of the generated controller maglev_pd_step (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(maglev_pd_step C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(maglev_pd_step STATIC src/maglev_pd_step.c src/maglev_pd_step_data.c)
+target_include_directories(maglev_pd_step PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(maglev_pd_step PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(maglev_pd_step_demo example/main.c)
+target_link_libraries(maglev_pd_step_demo maglev_pd_step)

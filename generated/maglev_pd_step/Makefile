@@ -1,0 +1,26 @@
+# Makefile of the generated controller maglev_pd_step (mpcgen 0.1.0).
+#   make          builds libmaglev_pd_step.a and the demo example/maglev_pd_step_demo
+#   make run      runs the demo (closed loop on the linear model)
+CC ?= cc
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CPPFLAGS += -Iinclude -Isrc
+AR ?= ar
+
+SRC = src/maglev_pd_step.c src/maglev_pd_step_data.c
+OBJ = $(SRC:.c=.o)
+
+all: libmaglev_pd_step.a example/maglev_pd_step_demo
+
+libmaglev_pd_step.a: $(OBJ)
+	$(AR) rcs $@ $(OBJ)
+
+example/maglev_pd_step_demo: example/main.c libmaglev_pd_step.a
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ example/main.c libmaglev_pd_step.a
+
+run: example/maglev_pd_step_demo
+	./example/maglev_pd_step_demo
+
+clean:
+	rm -f $(OBJ) libmaglev_pd_step.a example/maglev_pd_step_demo
+
+.PHONY: all run clean

@@ -1,0 +1,12 @@
+# CMake build of the generated controller tank_ogpc (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(tank_ogpc C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(tank_ogpc STATIC src/tank_ogpc.c src/tank_ogpc_data.c)
+target_include_directories(tank_ogpc PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(tank_ogpc PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(tank_ogpc_demo example/main.c)
+target_link_libraries(tank_ogpc_demo tank_ogpc)

@@ -1,0 +1,133 @@
+"""Compile a generated folder and call it from Python (tests, verification, benchmarks).
+
+:func:`build_library` compiles ``src/*.c`` into a shared library with the
+strict flags of the generated code and checks the compiler's return code
+(showing its errors); :class:`CController` loads it with ctypes and offers
+the same ``step`` as the Python controller.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import MpcgenError
+
+__all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController"]
+
+STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
+
+
+class BuildError(MpcgenError, RuntimeError):
+    """The C compiler is missing or rejected the generated code."""
+
+
+def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
+    """Compile a generated folder into a shared library.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A folder written by :func:`mpcgen.codegen.generate`.
+    out_dir : str or Path, optional
+        Where the library goes (a new temporary folder by default).
+    cc : str
+        The compiler.
+    opt : str
+        Optimisation flag.
+    extra_flags : sequence of str
+        More flags (e.g. sanitizers).
+
+    Returns
+    -------
+    Path
+        The shared library.
+    """
+    folder = Path(folder)
+    metas = [p for p in folder.glob("*.json")]
+    if not metas:
+        raise BuildError(f"{folder}: not a generated folder (no NAME.json)")
+    meta = json.loads(metas[0].read_text())
+    prefix = meta["prefix"]
+    if shutil.which(cc) is None:
+        raise BuildError(f"C compiler {cc!r} not found")
+    out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="mpcgen_build_"))
+    lib = out_dir / f"lib{prefix}.so"
+    cmd = [cc, *STRICT_FLAGS, opt, "-fPIC", "-shared", *extra_flags, "-I", str(folder / "include"),
+           "-I", str(folder / "src"), str(folder / "src" / f"{prefix}.c"), str(folder / "src" / f"{prefix}_data.c"),
+           "-o", str(lib)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise BuildError(f"compiling {folder} failed ({' '.join(cmd)}):\n{res.stderr.strip()}")
+    return lib
+
+
+class CController:
+    """A compiled controller loaded with ctypes, with the Python controller's ``step``.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The generated folder.
+    lib : str or Path, optional
+        A library built from it (built on the fly when omitted).
+    """
+
+    def __init__(self, folder, lib=None):
+        folder = Path(folder)
+        meta = json.loads(next(folder.glob("*.json")).read_text())
+        self.meta = meta
+        self.prefix = p = meta["prefix"]
+        self.precision = meta["precision"]
+        self._ct = ctypes.c_double if self.precision == "double" else ctypes.c_float
+        self._np = np.float64 if self.precision == "double" else np.float32
+        self.lib_path = Path(lib) if lib is not None else build_library(folder)
+        self._lib = ctypes.CDLL(str(self.lib_path))
+        sizes = meta["sizes"]
+        self.nx, self.nu, self.ny, self.N = sizes["nx"], sizes["nu"], sizes["ny"], sizes["N"]
+        self.nr, self.nmeas = sizes["nr"], sizes["nmeas"]
+        self.measures = meta["measures"]
+        self.horizon = self.N
+        size = getattr(self._lib, f"{p}_workspace_size")
+        size.restype = ctypes.c_size_t
+        self._ws = ctypes.create_string_buffer(int(size()))
+        self._step = getattr(self._lib, f"{p}_step")
+        ptr = ctypes.POINTER(self._ct)
+        self._step.argtypes = [ctypes.c_void_p, ptr, ptr, ptr]
+        self._step.restype = ctypes.c_int
+        self._reset = getattr(self._lib, f"{p}_reset")
+        self._reset.argtypes = [ctypes.c_void_p, ptr]
+        getattr(self._lib, f"{p}_init").argtypes = [ctypes.c_void_p]
+        getattr(self._lib, f"{p}_init")(self._ws)
+        self.status = 0
+
+    def _buf(self, values, n, what):
+        arr = np.ascontiguousarray(np.asarray(values, dtype=self._np).reshape(-1))
+        if arr.size != n:
+            raise MpcgenError(f"{what} has {arr.size} values, expected {n}")
+        return arr, arr.ctypes.data_as(ctypes.POINTER(self._ct))
+
+    def reset(self, x0=None):
+        """Reset the workspace (state estimate x0, zeros when omitted)."""
+        if x0 is None:
+            self._reset(self._ws, None)
+        else:
+            arr, ptr = self._buf(x0, self.nx, "x0")
+            self._reset(self._ws, ptr)
+
+    def step(self, meas, r_future):
+        """u(t) from the measurement and r(t) ... r(t+N) (a scalar for a constant set point)."""
+        r = np.asarray(r_future, dtype=float)
+        if r.size == 1 or (r.ndim == 1 and r.size == self.ny):
+            r = np.tile(r.reshape(-1), self.N + 1)
+        m_arr, m_ptr = self._buf(meas, self.nmeas, "measurement")
+        r_arr, r_ptr = self._buf(r.reshape(-1)[: self.nr], self.nr, "r_future")
+        u = np.zeros(self.nu, dtype=self._np)
+        self.status = int(self._step(self._ws, m_ptr, r_ptr, u.ctypes.data_as(ctypes.POINTER(self._ct))))
+        return u.astype(float)

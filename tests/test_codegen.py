@@ -1,0 +1,282 @@
+"""Generated C: strict compilation, sanitizers, no heap, determinism, and equality with Python."""
+
+import json
+import shutil
+import subprocess
+import textwrap
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, require_tool
+from mpcgen.build import STRICT_FLAGS, CController, build_library
+from mpcgen.codegen import CodegenError, generate
+from mpcgen.problem import build, load_problem
+from mpcgen.scenario import loop_controller, run_problem
+from mpcgen.sim import NonlinearPlant, simulate
+
+SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _cc():
+    require_tool("cc")
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    base = tmp_path_factory.mktemp("gen")
+    out = {}
+    for name in SUPPORTED:
+        for precision in ("double", "float"):
+            folder = generate(ROOT / "problems" / f"{name}.toml", out=base / f"{name}_{precision}",
+                              precision=precision)
+            out[name, precision] = folder
+    return out
+
+
+def _python_controller(name):
+    return build(*load_problem(ROOT / "problems" / f"{name}.toml")).controller
+
+
+def _random_inputs(ctrl_c, rng, scale):
+    meas = rng.standard_normal(ctrl_c.nmeas) * scale
+    r = rng.standard_normal(ctrl_c.nr) * scale
+    return meas, r
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_repository_generated_folder_is_up_to_date(name, tmp_path):
+    """generated/NAME in the repository equals a fresh generation byte for byte."""
+    fresh = generate(ROOT / "problems" / f"{name}.toml", out=tmp_path / name)
+    committed = ROOT / "generated" / name
+    files = sorted(p.relative_to(fresh) for p in fresh.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(committed) for p in committed.rglob("*")
+                           if p.is_file() and p.suffix not in (".o", ".a", ".so") and not p.name.endswith("_demo"))
+    for rel in files:
+        assert (fresh / rel).read_bytes() == (committed / rel).read_bytes(), f"{name}/{rel} is stale"
+
+
+def test_generation_is_deterministic(tmp_path):
+    a = generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "a")
+    b = generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "b")
+    for p in a.rglob("*"):
+        if p.is_file():
+            assert p.read_bytes() == (b / p.relative_to(a)).read_bytes()
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_double_equals_python_on_random_inputs(generated, name):
+    """1,000 random measurement/set-point sequences: the C step equals the Python step to 1e-12."""
+    c = CController(generated[name, "double"])
+    py = loop_controller(_python_controller(name))
+    rng = np.random.default_rng(7)
+    c.reset()
+    if hasattr(py, "reset"):
+        py.reset()
+    worst = 0.0
+    for _ in range(1000):
+        meas, r = _random_inputs(c, rng, 1.0)
+        u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
+        u_c = c.step(meas, r)
+        assert c.status == 0
+        worst = max(worst, np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py))))
+    assert worst < 1e-12
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_float_within_1e4_of_double(generated, name):
+    d = CController(generated[name, "double"])
+    f = CController(generated[name, "float"])
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(1000):
+        meas, r = _random_inputs(d, rng, 1.0)
+        ud, uf = d.step(meas, r), f.step(meas, r)
+        worst = max(worst, np.max(np.abs(uf - ud)) / max(1.0, np.max(np.abs(ud))))
+    assert worst < 1e-4
+
+
+def test_closed_loop_nonlinear_maglev_c_equals_python(generated):
+    """2,500 samples at 0.2 ms on the nonlinear maglev (frame step): C and Python loops agree to 1e-9."""
+    built = build(*load_problem(ROOT / "problems" / "maglev_pd_step.toml"))
+    c = CController(generated["maglev_pd_step", "double"])
+    a = run_problem(built, steps=2500)
+    plant = NonlinearPlant(built.model, Ts=built.sysd.Ts, op=built.op)
+    w = a.w - built.op.w
+    b = simulate(plant, c, 2500, w=w)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9 * max(1.0, np.abs(a.u).max())
+    assert np.max(np.abs(a.x - b.x)) < 1e-9
+
+
+def test_closed_loop_tank_c_equals_python(generated):
+    built = build(*load_problem(ROOT / "problems" / "tank_ogpc.toml"))
+    a = run_problem(built, steps=2000)
+    built2 = build(*load_problem(ROOT / "problems" / "tank_ogpc.toml"))
+    c = CController(generated["tank_ogpc", "double"])
+    from mpcgen.problem import signal_from_spec
+    from mpcgen.sim import LinearPlant
+
+    sim = built2.problem.simulation
+    r, _ = signal_from_spec(sim.setpoint, 2000 + 31, 2.0, 1)
+    du, _ = signal_from_spec(sim.input_disturbance, 2000, 2.0, 1)
+    b = simulate(LinearPlant(built2.sysd), c, 2000, r=r, input_disturbance=du)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9
+
+
+def test_nan_input_returns_error_and_last_input(generated):
+    c = CController(generated["tank_ogpc", "double"])
+    u1 = c.step([0.3], np.ones(31))
+    assert c.status == 0
+    for bad in (np.nan, np.inf, -np.inf):
+        u = c.step([bad], np.ones(31))
+        assert c.status == 1 and np.array_equal(u, u1)
+        u = c.step([0.3], np.full(31, bad))
+        assert c.status == 1 and np.array_equal(u, u1)
+    # the state was not touched: the next valid step equals a controller that never saw the NaN
+    ref = CController(generated["tank_ogpc", "double"])
+    ref.step([0.3], np.ones(31))
+    assert np.array_equal(c.step([0.2], np.ones(31)), ref.step([0.2], np.ones(31)))
+
+
+def _objects(folder, tmp_path, flags=()):
+    prefix = json.loads(next(folder.glob("*.json")).read_text())["prefix"]
+    objs = []
+    for src in (f"{prefix}.c", f"{prefix}_data.c"):
+        obj = tmp_path / (src[:-2] + ".o")
+        subprocess.run(["cc", *STRICT_FLAGS, "-O2", *flags, "-c", "-I", str(folder / "include"), "-I",
+                        str(folder / "src"), str(folder / "src" / src), "-o", str(obj)], check=True)
+        objs.append(obj)
+    return prefix, objs
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_no_heap_no_stdio_in_the_controller(generated, name, tmp_path):
+    require_tool("nm")
+    _, objs = _objects(generated[name, "double"], tmp_path)
+    undefined = subprocess.run(["nm", "-u", *map(str, objs)], capture_output=True, text=True).stdout
+    for sym in ("malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts"):
+        assert f" {sym}\n" not in undefined and not undefined.strip().endswith(f" {sym}")
+    for path in (generated[name, "double"] / "src").glob("*.c"):
+        text = path.read_text()
+        assert "#include <stdio.h>" not in text and "malloc" not in text
+
+
+def test_two_controllers_link_into_one_binary(generated, tmp_path):
+    main = tmp_path / "two.c"
+    main.write_text(textwrap.dedent("""
+        #include "tank_ogpc.h"
+        #include "maglev_pd_step.h"
+        int main(void) {
+            tank_ogpc_workspace a; maglev_pd_step_workspace b;
+            tank_ogpc_real ma[TANK_OGPC_NMEAS] = {0}, ra[TANK_OGPC_NR] = {0}, ua[TANK_OGPC_NU];
+            maglev_pd_step_real mb[MAGLEV_PD_STEP_NMEAS] = {0}, rb[MAGLEV_PD_STEP_NR] = {0}, ub[MAGLEV_PD_STEP_NU];
+            tank_ogpc_init(&a); maglev_pd_step_init(&b);
+            return (int)tank_ogpc_step(&a, ma, ra, ua) + (int)maglev_pd_step_step(&b, mb, rb, ub);
+        }
+    """))
+    objs = []
+    incs = []
+    for name in ("tank_ogpc", "maglev_pd_step"):
+        folder = generated[name, "double"]
+        _, o = _objects(folder, tmp_path)
+        objs += o
+        incs += ["-I", str(folder / "include")]
+    exe = tmp_path / "two"
+    subprocess.run(["cc", *STRICT_FLAGS, *incs, str(main), *map(str, objs), "-o", str(exe)], check=True)
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+FUZZ = r"""
+#include <stdio.h>
+#include "pfx.h"
+static unsigned long long s = 88172645463325252ULL;
+static double rnd(void) { s ^= s << 13; s ^= s >> 7; s ^= s << 17; return (double)(s >> 11) / 9007199254740992.0; }
+static pfx_real pick(void) {
+    volatile double zero = 0.0;
+    double k = rnd();
+    if (k < 0.02) return (pfx_real)(zero / zero);      /* NaN */
+    if (k < 0.04) return (pfx_real)(1.0 / zero);       /* +Inf */
+    if (k < 0.06) return (pfx_real)(-1.0 / zero);      /* -Inf */
+    if (k < 0.10) return (pfx_real)((rnd() - 0.5) * 1e30);
+    return (pfx_real)((rnd() - 0.5) * 10.0);
+}
+int main(void) {
+    pfx_workspace ws; pfx_real m[PFX_NMEAS], r[PFX_NR], u[PFX_NU];
+    long n, bad = 0; int i;
+    pfx_init(&ws);
+    for (n = 0; n < 100000; ++n) {
+        for (i = 0; i < PFX_NMEAS; ++i) m[i] = pick();
+        for (i = 0; i < PFX_NR; ++i) r[i] = pick();
+        if (n % 1000 == 0) pfx_reset(&ws, 0);
+        if (pfx_step(&ws, m, r, u) != PFX_OK) ++bad;
+    }
+    printf("%ld\n", bad);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_fuzz_under_asan_ubsan(generated, name, tmp_path):
+    """1e5 random and adversarial inputs (NaN, Inf, 1e30) under -fsanitize=address,undefined: no report."""
+    folder = generated[name, "double"]
+    prefix = name
+    src = tmp_path / "fuzz.c"
+    src.write_text(FUZZ.replace("PFX_", prefix.upper() + "_").replace("pfx", prefix))
+    exe = tmp_path / "fuzz"
+    san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+    cmd = ["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I", str(folder / "src"),
+           str(src), str(folder / "src" / f"{prefix}.c"), str(folder / "src" / f"{prefix}_data.c"), "-o", str(exe)]
+    subprocess.run(cmd, check=True)
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stderr == ""
+    assert int(res.stdout) > 10_000          # the bad inputs were rejected with the error status
+
+
+@pytest.mark.parametrize("name", SUPPORTED)
+def test_demo_builds_with_make_and_runs_under_sanitizers(generated, name, tmp_path):
+    require_tool("make")
+    work = tmp_path / name
+    shutil.copytree(generated[name, "double"], work)
+    flags = "-std=c99 -O1 -g -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -fsanitize=address,undefined"
+    res = subprocess.run(["make", "-s", "run", f"CFLAGS={flags}", f"LDFLAGS=-fsanitize=address,undefined"],
+                         cwd=work, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.strip().splitlines()
+    assert len(lines) == 60 and lines[0].startswith("0 ")
+
+
+def test_refuses_foreign_folder_and_bad_prefix(tmp_path):
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    with pytest.raises(CodegenError, match="was not made by mpcgen"):
+        generate(ROOT / "problems" / "tank_ogpc.toml", out=foreign)
+    assert (foreign / "notes.txt").read_text() == "keep me"
+    with pytest.raises(CodegenError, match="prefix 'int' is a C or Python keyword"):
+        generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "x", prefix="int")
+    with pytest.raises(CodegenError, match="does not support the ConstrainedOGPC controller yet"):
+        generate(ROOT / "problems" / "tank_ogpc_constrained.toml", out=tmp_path / "y")
+    assert not (tmp_path / "y").exists()
+
+
+def test_regeneration_replaces_an_mpcgen_folder(tmp_path):
+    out = generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "t")
+    (out / "src" / "tank_ogpc.c").write_text("garbage")
+    generate(ROOT / "problems" / "tank_ogpc.toml", out=out)
+    assert "garbage" not in (out / "src" / "tank_ogpc.c").read_text()
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())   # no temporary folders left
+
+
+def test_cli_generate(tmp_path):
+    import sys
+    res = subprocess.run([sys.executable, "-m", "mpcgen", "generate", "problems/tank_ogpc.toml", "-o",
+                          str(tmp_path / "g"), "--precision", "float", "--prefix", "tank"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "g" / "include" / "tank_config.h").read_text()
+    assert "typedef float tank_real;" in text
+    data = (tmp_path / "g" / "src" / "tank_data.c").read_text()
+    assert "f," in data or "f\n" in data
+    build_library(tmp_path / "g")
