@@ -324,7 +324,7 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
               help="Output folder (default: generated/NAME).")
 @click.option("--precision", type=click.Choice(["double", "float"]), default="double", show_default=True)
 @click.option("--prefix", default=None, help="C symbol prefix (default: the problem's name).")
-@click.option("--target", type=click.Choice(["host"]), default="host", show_default=True)
+@click.option("--target", type=click.Choice(["host", "cortex-m4-qemu"]), default="host", show_default=True)
 def generate(problem_path, out, precision, prefix, target):
     """Generate standalone C99 for the problem's controller."""
     from .codegen import generate as _generate

@@ -30,8 +30,12 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
     precision : {"double", "float"}
     prefix : str, optional
         Symbol prefix (a lowercase C identifier); the problem's name by default.
-    target : {"host"}
-        Only the host target is generated so far.
+    target : {"host", "cortex-m4-qemu"}
+        ``cortex-m4-qemu`` adds ``qemu/``: a bare-metal runner for QEMU's
+        mps2-an386 board (start-up code, linker script, semihosting output,
+        seeded test vectors with the Python reference's answers in
+        ``qemu/expected.json``), and the README reports flash, RAM and stack
+        measured with arm-none-eabi-gcc when it is installed.
 
     Returns
     -------
@@ -42,8 +46,8 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
 
     if precision not in ("double", "float"):
         raise CodegenError(f"precision must be 'double' or 'float', got {precision!r}")
-    if target != "host":
-        raise CodegenError(f"target {target!r} is not available yet; expected 'host'")
+    if target not in ("host", "cortex-m4-qemu"):
+        raise CodegenError(f"target {target!r} is unknown; expected 'host' or 'cortex-m4-qemu'")
     problem, path = load_problem(problem_path)
     built = build(problem, path)
     prefix = check_prefix(prefix or built.name)
@@ -56,6 +60,9 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
     problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
     files = render(ir, prefix, "double" if precision == "double" else "float",
                    f"{built.name} ({problem_file})", problem.description or built.name, problem_file, options)
+    if target == "cortex-m4-qemu":
+        options += " --target cortex-m4-qemu"
+        files.update(_qemu_files(built, ir, prefix, precision, files))
     model_text = Path(str(built.model.source).split(":")[0]).read_text() if built.model.source else ""
     meta = {
         "generator": "mpcgen", "mpcgen_version": __version__, "prefix": prefix, "precision": precision,
@@ -65,3 +72,79 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
         "measures": ir.measures, "controller": ir.kind,
     }
     return write_folder(out, files, meta)
+
+
+QEMU_STEPS = 200
+
+
+def _qemu_files(built, ir, prefix, precision, files):
+    """The qemu/ folder: runner, start-up, linker script, vectors, expected answers; README section."""
+    import numpy as np
+
+    from ..scenario import loop_controller
+    from .emit import c_array_body, render_qemu
+
+    rng = np.random.default_rng(0)
+    meas = rng.standard_normal((QEMU_STEPS, ir.nmeas))
+    r = rng.standard_normal((QEMU_STEPS, ir.nr))
+    real = "double" if precision == "double" else "float"
+    if real == "float":  # the Python answers are for the inputs the board actually sees
+        meas = meas.astype(np.float32).astype(float)
+        r = r.astype(np.float32).astype(float)
+    ctrl = loop_controller(built.controller)
+    if hasattr(ctrl, "reset"):
+        ctrl.reset()
+    expected = [np.asarray(ctrl.step(m, rr.reshape(ir.N + 1, ir.ny)), dtype=float).tolist()
+                for m, rr in zip(meas, r)]
+    out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real))
+    out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
+    files_now = dict(files)
+    files_now.update(out)
+    out["README.md"] = files["README.md"] + _m4_report(prefix, files_now, ir, real)
+    return out
+
+
+def _m4_report(prefix, files, ir, real):
+    """Flash, RAM and stack of the controller on a Cortex-M4F, measured with arm-none-eabi-gcc."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    head = "\n## Cortex-M4F (QEMU mps2-an386)\n\n"
+    how = ("`make -C qemu run` cross-compiles with `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
+           "-mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2` and runs the test vectors under "
+           "`qemu-system-arm -M mps2-an386 -nographic -semihosting`.\n")
+    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
+        return head + how + "\nFlash and RAM: not measured (arm-none-eabi-gcc was not installed at generation).\n"
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for rel, text in files.items():
+            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / rel).write_text(text)
+        objs = []
+        for src in (f"{prefix}.c", f"{prefix}_data.c"):
+            obj = tmp / (src[:-2] + ".o")
+            cmd = ["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+                   "-O2", "-std=c99", "-fstack-usage", "-I", str(tmp / "include"), "-I", str(tmp / "src"),
+                   "-c", str(tmp / "src" / src), "-o", str(obj)]
+            res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
+            if res.returncode != 0:
+                raise CodegenError(f"cross-compiling {src} for the Cortex-M4F failed:\n{res.stderr.strip()}")
+            objs.append(obj)
+        res = subprocess.run(["arm-none-eabi-size", "-B", *map(str, objs)], capture_output=True, text=True)
+        text = data = bss = 0
+        for line in res.stdout.splitlines()[1:]:
+            parts = line.split()
+            text, data, bss = text + int(parts[0]), data + int(parts[1]), bss + int(parts[2])
+        stack = 0
+        su = tmp / f"{prefix}.su"
+        if su.exists():
+            for line in su.read_text().splitlines():
+                if f"{prefix}_step" in line:
+                    stack = int(line.split()[-2])
+    size = 8 if real == "double" else 4
+    ws = size * (2 * ir.nx + 4 * ir.ny + ir.nu) + 8
+    return (head + how + "\n| what | bytes |\n| --- | --- |\n"
+            f"| flash (code + constant data: text + data) | {text + data} |\n"
+            f"| RAM (workspace {ws} + data + bss) | {ws + data + bss} |\n"
+            f"| stack of `{prefix}_step` (-fstack-usage) | {stack} |\n")

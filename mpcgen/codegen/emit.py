@@ -25,7 +25,7 @@ from .. import __version__
 from ..model import _C_KEYWORDS
 from .ir import CodegenError
 
-__all__ = ["c_number", "c_array_body", "render", "write_folder", "check_prefix"]
+__all__ = ["c_number", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
 
 _TEMPLATES = Path(__file__).parent / "templates"
 
@@ -85,8 +85,7 @@ _DOCS = {
 
 def render(ir, prefix, real, problem_comment, description, problem_file, options, demo_steps=60):
     """Render every file of the folder: a dict relative path -> text."""
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), keep_trailing_newline=True,
-                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env = _env()
     arrays = []
     data_bytes = 0
     size_of = 8 if real == "double" else 4
@@ -122,6 +121,25 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "README.md": env.get_template("README.md.j2").render(ctx),
     }
     return files
+
+
+def _env():
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), keep_trailing_newline=True,
+                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+
+
+def render_qemu(prefix, real, steps, meas_body, r_body):
+    """The files of ``qemu/`` (start-up, linker script, runner, vectors, Makefile)."""
+    env = _env()
+    ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
+           "fmt": "%.17g" if real == "double" else "%.9g"}
+    return {
+        "qemu/startup.c": env.get_template("qemu_startup.c.j2").render(ctx),
+        "qemu/link.ld": env.get_template("qemu_link.ld.j2").render(ctx),
+        "qemu/runner.c": env.get_template("qemu_runner.c.j2").render(ctx),
+        "qemu/vectors.h": env.get_template("qemu_vectors.h.j2").render(ctx),
+        "qemu/Makefile": env.get_template("qemu_Makefile.j2").render(ctx),
+    }
 
 
 def _is_mpcgen_folder(path):

@@ -1,0 +1,46 @@
+"""The generated controllers on a Cortex-M4F under QEMU (mps2-an386), against the host/Python results."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, require_tool
+from mpcgen.codegen import generate
+
+CASES = [("tank_ogpc", "float"), ("tank_ogpc", "double"), ("maglev_pd_step", "float")]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _tools():
+    for tool in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm", "make"):
+        require_tool(tool)
+
+
+@pytest.mark.parametrize("name, precision", CASES)
+def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
+    folder = generate(ROOT / "problems" / f"{name}.toml", out=tmp_path / name, precision=precision,
+                      target="cortex-m4-qemu")
+    build = subprocess.run(["make", "-s", "-C", str(folder / "qemu")], capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run(["qemu-system-arm", "-M", "mps2-an386", "-nographic", "-semihosting", "-kernel",
+                          str(folder / "qemu" / "runner.elf")], capture_output=True, text=True, timeout=120)
+    lines = run.stdout.strip().splitlines()
+    assert run.returncode == 0 and lines[-1] == "done", run.stdout[-500:] + run.stderr
+    got = np.array([[float(v) for v in line.split()[1:]] for line in lines[:-1]])
+    expected = np.array(json.loads((folder / "qemu" / "expected.json").read_text())["u"])
+    assert got.shape == expected.shape
+    rel = np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected)))
+    assert rel < (1e-4 if precision == "float" else 1e-12)
+
+
+def test_readme_reports_flash_and_ram(tmp_path):
+    folder = generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "t", precision="float",
+                      target="cortex-m4-qemu")
+    text = (folder / "README.md").read_text()
+    assert "| flash (code + constant data: text + data) |" in text
+    flash = int(text.split("| flash (code + constant data: text + data) | ")[1].split(" ")[0])
+    ram = int(text.split("| RAM (workspace ")[1].split("| ")[1].split(" ")[0])
+    assert 0 < flash <= 8 * 1024 and 0 < ram <= 2 * 1024     # the targets of the benchmark issue
