@@ -240,7 +240,7 @@ def test_demo_builds_with_make_and_runs_under_sanitizers(generated, name, tmp_pa
     work = tmp_path / name
     shutil.copytree(generated[name, "double"], work)
     flags = "-std=c99 -O1 -g -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -fsanitize=address,undefined"
-    res = subprocess.run(["make", "-s", "run", f"CFLAGS={flags}", f"LDFLAGS=-fsanitize=address,undefined"],
+    res = subprocess.run(["make", "-s", "run", f"CFLAGS={flags}", "LDFLAGS=-fsanitize=address,undefined"],
                          cwd=work, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     lines = res.stdout.strip().splitlines()

@@ -1,7 +1,6 @@
 """The generated controllers on a Cortex-M4F under QEMU (mps2-an386), against the host/Python results."""
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
