@@ -333,6 +333,32 @@ def generate(problem_path, out, precision, prefix, target):
     click.echo(f"wrote {folder}")
 
 
+@cli.command()
+@click.option("--out", "out", type=click.Path(file_okay=False), default=None,
+              help="Also write reproduce.md and reproduce.json into this folder.")
+@click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON.")
+def reproduce(out, as_json):
+    """Recompute every number the seed papers print and say whether it agrees.
+
+    Exit code 1 if a check disagrees without a documented reason.
+    """
+    from dataclasses import asdict
+
+    from .reproduce import markdown_table, run_checks, write_report
+
+    checks = run_checks()
+    if out:
+        write_report(checks, out)
+    if as_json:
+        click.echo(json.dumps([asdict(c) for c in checks], indent=1))
+    else:
+        click.echo(markdown_table(checks), nl=False)
+        agree = sum(c.agrees for c in checks)
+        click.echo(f"\n{agree} of {len(checks)} agree; the others are explained in their notes.")
+    if any(not c.agrees and not c.note for c in checks):
+        raise SystemExit(1)
+
+
 def main(argv=None):
     """Entry point of the ``mpcgen`` console script."""
     try:
