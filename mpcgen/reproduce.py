@@ -121,7 +121,6 @@ def _tank():
     out.append(Check("seed 000 Fig. 4", "peak deviation after a 1.5 V input disturbance, xi = 0 / 0.5 / 0.9",
                      "grows with xi", " / ".join(f"{p:.3g}" for p in peaks), "qualitative",
                      peaks[0] < peaks[1] < peaks[2]))
-    A, B, C = sd.A, sd.B, sd.C
     zeros = np.sort_complex(np.concatenate([sd.zeros(), [0.0]]))
     poles = np.sort_complex(OptimalGPC(sd, 30, 1e-14).poles())
     out.append(Check("seed 000 eq 27", "poles as lambda -> 0 (plant zero and origin)",
