@@ -334,6 +334,100 @@ def generate(problem_path, out, precision, prefix, target):
 
 
 @cli.command()
+@click.argument("path", metavar="FILE")
+@click.option("--json", "as_json", is_flag=True, help="Print what the file defines as JSON.")
+def check(path, as_json):
+    """Validate a model (.py) or problem (.toml) file and print what it defines."""
+    from pathlib import Path
+
+    text = str(path)
+    if text.split(":")[0].endswith(".py"):
+        model = load_model(path)
+        op = model.equilibrium(exact=False)
+        info = {"kind": "model", "name": model.name, "time": model.time, "Ts": model.Ts,
+                "states": model.state_names, "inputs": model.input_names,
+                "disturbances": model.disturbance_names, "outputs": model.output_names,
+                "signals": model.signal_names,
+                "parameters": {p.name: {"value": p.value, "unit": p.unit} for p in model.parameters},
+                "equilibrium": op.as_dict()}
+    elif Path(text).suffix == ".toml":
+        from .problem import build, load_problem
+
+        problem, ppath = load_problem(path)
+        built = build(problem, ppath)
+        qp = getattr(built.controller, "qp", None)
+        info = {"kind": "problem", "name": built.name, "model": built.model.name,
+                "controller": problem.controller.type, "Ts": built.sysd.Ts,
+                "states": list(built.sysd.state_names), "inputs": list(built.sysd.input_names),
+                "outputs": list(built.sysd.output_names), "constraints": problem.constraints is not None,
+                "qp": None if qp is None else {"variables": qp.nz, "rows": qp.nc, "parameters": qp.np},
+                "simulation_steps": None if problem.simulation is None else problem.simulation.steps}
+    else:
+        raise MpcgenError(f"{path}: expected a model file (.py) or a problem file (.toml)")
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    click.echo(f"{path}: ok ({info['kind']} {info['name']})")
+    for k, v in info.items():
+        if k not in ("kind", "name", "equilibrium", "parameters"):
+            click.echo(f"  {k}: {v}")
+    if "parameters" in info:
+        click.echo("  parameters: " + ", ".join(f"{n} = {d['value']:g} {d['unit']}".rstrip()
+                                                for n, d in info["parameters"].items()))
+
+
+@cli.command()
+@click.argument("folder", type=click.Path(exists=True, file_okay=False))
+@click.option("--problem", "problem_path", default=None, metavar="PROBLEM.toml",
+              help="The problem it came from (default: the one recorded in NAME.json, relative to the "
+                   "current folder).")
+@click.option("--samples", type=click.IntRange(min=1), default=1000, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--json", "as_json", is_flag=True)
+def verify(folder, problem_path, samples, seed, as_json):
+    """Compile a generated folder and compare it with the Python reference on random inputs.
+
+    Exit code 1 on a mismatch (1e-12 relative in double, 1e-4 in float).
+    """
+    from pathlib import Path
+
+    from .build import CController
+    from .problem import build, load_problem
+    from .scenario import loop_controller
+
+    folder = Path(folder)
+    metas = list(folder.glob("*.json"))
+    if not metas:
+        raise MpcgenError(f"{folder}: not a generated folder (no NAME.json)")
+    meta = json.loads(metas[0].read_text())
+    problem_path = problem_path or meta.get("problem_file")
+    c = CController(folder)
+    py = loop_controller(build(*load_problem(problem_path)).controller)
+    if hasattr(py, "reset"):
+        py.reset()
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(samples):
+        meas = rng.standard_normal(c.nmeas)
+        r = rng.standard_normal(c.nr)
+        if c.precision == "float":
+            meas, r = meas.astype(np.float32).astype(float), r.astype(np.float32).astype(float)
+        u_py = np.asarray(py.step(meas, r.reshape(c.N + 1, c.ny)), dtype=float)
+        u_c = c.step(meas, r)
+        worst = max(worst, float(np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py)))))
+    tol = 1e-12 if c.precision == "double" else 1e-4
+    ok = worst <= tol
+    if as_json:
+        click.echo(json.dumps({"folder": str(folder), "samples": samples, "max_rel_error": worst,
+                               "tolerance": tol, "ok": ok}))
+    else:
+        click.echo(f"{folder}: {samples} random samples, max relative error {worst:.3g} "
+                   f"(tolerance {tol:g}): {'ok' if ok else 'MISMATCH'}")
+    if not ok:
+        raise SystemExit(1)
+
+
+@cli.command()
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Also write reproduce.md and reproduce.json into this folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON.")

@@ -77,3 +77,31 @@ def test_console_script_help():
     assert r.returncode == 0 and "linearize" in r.stdout
     r = run("linearize", "--help")
     assert r.returncode == 0 and "--symbolic" in r.stdout
+
+
+SHIPPED_FILES = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "models").glob("*.py")) + \
+    sorted(str(p.relative_to(ROOT)) for p in (ROOT / "problems").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", SHIPPED_FILES)
+def test_every_shipped_model_and_problem_passes_check(path):
+    r = run("check", path, "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["kind"] in ("model", "problem")
+
+
+def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
+    import shutil
+
+    r = run("verify", "generated/tank_ogpc", "--samples", "200", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["ok"] is True
+    bad = tmp_path / "tank_ogpc"
+    shutil.copytree(ROOT / "generated" / "tank_ogpc", bad)
+    data = bad / "src" / "tank_ogpc_data.c"
+    text = data.read_text()
+    marker = "const tank_ogpc_real tank_ogpc_F[2] = {\n    "
+    i = text.index(marker) + len(marker)
+    data.write_text(text[:i] + "1.0 + " + text[i:])      # tamper with a gain
+    r = run("verify", str(bad), "--problem", "problems/tank_ogpc.toml", "--samples", "50")
+    assert r.returncode == 1 and "MISMATCH" in r.stdout
