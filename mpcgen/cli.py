@@ -428,6 +428,39 @@ def verify(folder, problem_path, samples, seed, as_json):
 
 
 @cli.command()
+@click.argument("study_path", metavar="STUDY.toml")
+@click.option("--out", "out", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default: generated/studies/NAME).")
+@click.option("--workers", type=click.IntRange(min=1), default=None, help="Local worker processes.")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Run on an existing Dask cluster.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option("--json", "as_json", is_flag=True, help="Print the runs' metrics as JSON.")
+def study(study_path, out, workers, scheduler, quiet, as_json):
+    """Run a sweep of a problem (grid or list, Monte Carlo seeds) and write tables, plots and a report."""
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from .study import load_study, run_study, write_study_outputs
+
+    st, path, _, _ = load_study(study_path)
+    out = Path(out) if out else path.parent.parent.parent / "generated" / "studies" / st.name
+    if quiet or as_json:
+        st, runs = run_study(study_path, workers=workers, scheduler=scheduler)
+    else:
+        with Progress(transient=True) as bar:
+            task = bar.add_task(f"study {st.name}", total=None)
+            st, runs = run_study(study_path, workers=workers, scheduler=scheduler,
+                                 progress=lambda d, n: bar.update(task, completed=d, total=n))
+    write_study_outputs(st, runs, out)
+    if as_json:
+        click.echo(json.dumps([{"index": r["index"], "setting": r["setting"], "seed": r["seed"],
+                                "metrics": r["metrics"]} for r in runs], indent=1))
+    else:
+        click.echo(f"{len(runs)} runs; wrote {out}/report.md, runs.csv and plots")
+
+
+@cli.command()
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Also write reproduce.md and reproduce.json into this folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print the checks as JSON.")

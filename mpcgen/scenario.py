@@ -15,7 +15,10 @@ from .metrics import step_metrics
 from .problem import ProblemError, signal_from_spec
 from .sim import LinearPlant, NonlinearPlant, simulate
 
-__all__ = ["loop_controller", "run_problem", "scenario_metrics"]
+__all__ = ["loop_controller", "run_problem", "scenario_metrics", "METRIC_NAMES"]
+
+METRIC_NAMES = ("rise_time", "overshoot_pct", "settling_time", "iae", "offset", "abs_offset", "std",
+                "u_min", "u_max", "u_range")
 
 
 class _OGPCLoop:
@@ -131,6 +134,8 @@ def run_problem(built, steps=None):
 def scenario_metrics(res, channel=0):
     """:func:`mpcgen.metrics.step_metrics` of one output channel of a run, plus input extremes."""
     m = step_metrics(res.t, res.y[:, channel], res.r[:, channel])
+    m["abs_offset"] = abs(m["offset"])
     m["u_min"] = float(np.min(res.u))
     m["u_max"] = float(np.max(res.u))
+    m["u_range"] = m["u_max"] - m["u_min"]
     return m

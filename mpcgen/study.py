@@ -1,0 +1,371 @@
+"""Constrained GPC studies: sweeps over problem fields, metrics per run, tables, plots, a report.
+
+A study file (``problems/studies/NAME.toml``) names a base problem and a
+sweep::
+
+    name = "tank_constrained"
+    base = "../tank_ogpc_constrained.toml"      # relative to the study file
+
+    [sweep]
+    mode = "grid"                                # every combination ("list": the i-th of each)
+    fields = { "constraints.u_max" = [0.6, 0.8], "controller.lam" = [0.1, 1.0] }
+    labels = { "controller.lam" = ["lam 0.1", "lam 1"] }   # optional, per field
+
+    [monte_carlo]
+    seeds = 3                                    # runs per setting with simulation.seed = 0, 1, 2
+
+    [report]
+    metrics = ["iae", "overshoot_pct", "settling_time"]
+
+A swept value may be a whole table (``"controller" = [{type = "ogpc", ...},
+{type = "clarke", ...}]``).  Each run rebuilds the problem from the base file
+with the overrides, validates it with the problem schema (errors name the
+study file, the run and the key), simulates it and computes its metrics.
+
+Runs go to local processes (``workers``) or to an existing Dask distributed
+cluster (``scheduler``); results are ordered by run index, so both give the
+same table.  The output folder gets ``runs.csv``, PNG plots and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import itertools
+import tomllib
+from pathlib import Path
+from typing import Any, Dict, List, Literal, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from .errors import MpcgenError
+from .output import atomic_write_text
+
+__all__ = ["StudyError", "StudyFile", "load_study", "expand_runs", "run_study", "write_study_outputs",
+           "LOWER_IS_BETTER"]
+
+LOWER_IS_BETTER = ("iae", "overshoot_pct", "settling_time", "rise_time", "abs_offset", "u_range", "std")
+
+
+class StudyError(MpcgenError, ValueError):
+    """A study file that cannot be read, or a run whose overrides do not make a valid problem."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SweepSection(_Strict):
+    """``[sweep]``: the fields to vary (dotted key paths of the problem file)."""
+
+    mode: Literal["grid", "list"] = "grid"
+    fields: Dict[str, List[Any]]
+    labels: Dict[str, List[str]] = Field(default_factory=dict)
+
+
+class MonteCarloSection(_Strict):
+    """``[monte_carlo]``: how many seeds per setting (sets ``simulation.seed``)."""
+
+    seeds: int = Field(1, ge=1)
+
+
+class ReportSection(_Strict):
+    """``[report]``: the metrics of the tables and plots."""
+
+    metrics: List[str] = Field(default_factory=lambda: ["iae", "overshoot_pct", "settling_time"])
+    title: Optional[str] = None
+
+
+class StudyFile(_Strict):
+    """A whole study file."""
+
+    name: str
+    description: str = ""
+    base: str
+    steps: Optional[int] = Field(None, ge=1)
+    sweep: SweepSection
+    monte_carlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
+    report: ReportSection = Field(default_factory=ReportSection)
+
+
+def load_study(path):
+    """Read and validate a study file; returns (StudyFile, resolved path, base problem dict)."""
+    from .problem import _format_error
+
+    path = Path(path)
+    if not path.is_file():
+        raise StudyError(f"{path}: study file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        study = StudyFile.model_validate(data)
+    except ValidationError as exc:
+        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
+        msg = _format_error(path, errs[0], data)
+        if errs[0]["type"] == "extra_forbidden":
+            import difflib
+
+            known = list(StudyFile.model_fields)
+            hint = difflib.get_close_matches(str(errs[0]["loc"][0]), known, n=1)
+            msg = f"{path}: {errs[0]['loc'][0]}: unknown key; expected one of {', '.join(known)}" + \
+                (f" (did you mean {hint[0]!r}?)" if hint else "")
+        raise StudyError(msg) from None
+    base = (path.parent / study.base).resolve()
+    if not base.is_file():
+        raise StudyError(f"{path}: base: problem file {study.base!r} not found (relative to {path.parent})")
+    if study.sweep.mode == "list":
+        lengths = {len(v) for v in study.sweep.fields.values()}
+        if len(lengths) > 1:
+            raise StudyError(f"{path}: sweep.fields: mode 'list' needs lists of equal length, got "
+                             f"{ {k: len(v) for k, v in study.sweep.fields.items()} }")
+    for key, labels in study.sweep.labels.items():
+        if key not in study.sweep.fields:
+            raise StudyError(f"{path}: sweep.labels.{key}: not a swept field")
+        if len(labels) != len(study.sweep.fields[key]):
+            raise StudyError(f"{path}: sweep.labels.{key}: {len(labels)} labels for "
+                             f"{len(study.sweep.fields[key])} values")
+    from .scenario import METRIC_NAMES
+
+    for m in study.report.metrics:
+        if m not in METRIC_NAMES:
+            raise StudyError(f"{path}: report.metrics: unknown metric {m!r}; expected one of {', '.join(METRIC_NAMES)}")
+    return study, path.resolve(), tomllib.loads(base.read_text()), base
+
+
+def _set(data, dotted, value, where):
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        if k not in node or not isinstance(node[k], dict):
+            node[k] = {} if k not in node else node[k]
+            if not isinstance(node[k], dict):
+                raise StudyError(f"{where}: sweep field {dotted!r}: {k!r} is not a table in the base problem")
+        node = node[k]
+    node[keys[-1]] = copy.deepcopy(value)
+
+
+def _label(study, key, i, value):
+    labels = study.sweep.labels.get(key)
+    if labels:
+        return labels[i]
+    if isinstance(value, dict):
+        inner = ",".join(f"{k}={v}" for k, v in value.items() if k != "type")
+        return f"{value.get('type', key)}({inner})"
+    return f"{key.split('.')[-1]}={value}"
+
+
+def expand_runs(study):
+    """The runs of a study: a list of dicts with index, overrides, labels and seed."""
+    keys = list(study.sweep.fields)
+    values = [study.sweep.fields[k] for k in keys]
+    if study.sweep.mode == "grid":
+        combos = list(itertools.product(*[list(enumerate(v)) for v in values]))
+    else:
+        combos = [tuple((i, v[i]) for v in values) for i in range(len(values[0]))]
+    runs = []
+    for combo in combos:
+        for seed in range(study.monte_carlo.seeds):
+            overrides = {k: v for k, (_, v) in zip(keys, combo)}
+            labels = {k: _label(study, k, i, v) for k, (i, v) in zip(keys, combo)}
+            runs.append({"index": len(runs), "overrides": overrides, "labels": labels, "seed": seed,
+                         "setting": " | ".join(labels.values())})
+    return runs
+
+
+def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
+    """Build and simulate one run; returns its metrics and trajectories (plain data, picklable)."""
+    from .problem import Problem, _format_error, build
+    from .scenario import run_problem, scenario_metrics
+
+    data = copy.deepcopy(base_data)
+    for k, v in overrides.items():
+        _set(data, k, v, where)
+    data.setdefault("simulation", {})["seed"] = seed
+    try:
+        problem = Problem.model_validate(data)
+    except ValidationError as exc:
+        raise StudyError(_format_error(f"{where} ({', '.join(f'{k}={v}' for k, v in overrides.items())})",
+                                       exc.errors()[0], data)) from None
+    built = build(problem, Path(base_path))
+    res = run_problem(built, steps)
+    m = scenario_metrics(res)
+    c = problem.constraints
+    return {"metrics": m, "t": res.t.tolist(), "y": res.y[:, 0].tolist(), "u": res.u[:, 0].tolist(),
+            "r": res.r[:, 0].tolist(),
+            "u_bounds": [None if c is None or c.u_min is None else float(np.atleast_1d(c.u_min)[0]),
+                         None if c is None or c.u_max is None else float(np.atleast_1d(c.u_max)[0])]}
+
+
+def _run_tuple(args):
+    return run_one(*args)
+
+
+def run_study(study_path, workers=None, scheduler=None, client=None, progress=None):
+    """Run every run of a study, locally or on a Dask cluster.
+
+    Parameters
+    ----------
+    study_path : str or Path
+    workers : int, optional
+        Local worker processes (default: the CPU count); 1 runs in this process.
+    scheduler : str, optional
+        Address of an existing Dask distributed scheduler (``tcp://HOST:PORT``).
+    client : distributed.Client, optional
+        An existing client (used by the tests with a LocalCluster).
+    progress : callable, optional
+        Called with (done, total) after each run.
+
+    Returns
+    -------
+    (StudyFile, list of dict)
+        The study and the runs with their results, ordered by index.
+    """
+    study, path, base_data, base_path = load_study(study_path)
+    runs = expand_runs(study)
+    args = [(base_data, str(base_path), r["overrides"], r["seed"], study.steps, str(path)) for r in runs]
+    results = [None] * len(runs)
+    if scheduler is not None or client is not None:
+        from distributed import Client, as_completed
+
+        own = client is None
+        client = client or Client(scheduler)
+        try:
+            futures = {client.submit(_run_tuple, a, pure=False): i for i, a in enumerate(args)}
+            for done, fut in enumerate(as_completed(futures), 1):
+                results[futures[fut]] = fut.result()
+                if progress:
+                    progress(done, len(runs))
+        finally:
+            if own:
+                client.close()
+    elif workers == 1 or len(runs) == 1:
+        for i, a in enumerate(args):
+            results[i] = _run_tuple(a)
+            if progress:
+                progress(i + 1, len(runs))
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed as cf_completed
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(_run_tuple, a): i for i, a in enumerate(args)}
+            for done, fut in enumerate(cf_completed(futures), 1):
+                results[futures[fut]] = fut.result()
+                if progress:
+                    progress(done, len(runs))
+    for r, res in zip(runs, results):
+        r.update(res)
+    return study, runs
+
+
+def _csv(study, runs):
+    keys = list(study.sweep.fields)
+    metric_names = list(runs[0]["metrics"]) if runs else []
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["index", "setting", "seed"] + keys + metric_names)
+    for r in runs:
+        vals = [r["labels"][k] for k in keys]
+        w.writerow([r["index"], r["setting"], r["seed"]] + vals + [f"{r['metrics'][m]:.10g}" for m in metric_names])
+    return buf.getvalue()
+
+
+def _settings(study, runs):
+    """Mean metrics per setting (over seeds), in order of first appearance."""
+    out = {}
+    for r in runs:
+        s = out.setdefault(r["setting"], {"runs": [], "labels": r["labels"]})
+        s["runs"].append(r)
+    for s in out.values():
+        s["mean"] = {m: float(np.nanmean([r["metrics"][m] for r in s["runs"]])) for m in s["runs"][0]["metrics"]}
+    return out
+
+
+def _plots(study, runs, out):
+    """One PNG of responses per value of the first swept field, other settings overlaid."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .plots import save_figure
+
+    first = list(study.sweep.fields)[0]
+    groups = {}
+    for r in runs:
+        if r["seed"] == 0:
+            groups.setdefault(r["labels"][first], []).append(r)
+    names = []
+    for gi, (glabel, rs) in enumerate(groups.items()):
+        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        for r in rs:
+            rest = " | ".join(v for k, v in r["labels"].items() if k != first) or r["setting"]
+            a1.plot(r["t"], r["y"], label=rest)
+            a2.step(r["t"], r["u"], where="post", label=rest)
+        a1.plot(rs[0]["t"], rs[0]["r"], "k--", lw=0.8, label="set point")
+        for b in rs[0]["u_bounds"]:
+            if b is not None:
+                a2.axhline(b, color="k", ls=":", lw=0.8)
+        a1.set_ylabel("output")
+        a2.set_ylabel("input")
+        a2.set_xlabel("time [s]")
+        a1.legend(fontsize=7)
+        a1.grid(True, alpha=0.3)
+        a2.grid(True, alpha=0.3)
+        fig.suptitle(f"{study.name}: {glabel}")
+        name = f"responses_{gi}.png"
+        save_figure(fig, out / name)
+        names.append((glabel, name))
+    # metric bars per setting
+    settings = _settings(study, runs)
+    for m in study.report.metrics:
+        fig, ax = plt.subplots(figsize=(7, 0.35 * len(settings) + 1.2))
+        labels = list(settings)
+        vals = [settings[s]["mean"][m] for s in labels]
+        ax.barh(range(len(labels)), vals)
+        ax.set_yticks(range(len(labels)))
+        ax.set_yticklabels(labels, fontsize=7)
+        ax.invert_yaxis()
+        ax.set_xlabel(m)
+        ax.grid(True, axis="x", alpha=0.3)
+        fig.suptitle(f"{study.name}: {m}")
+        save_figure(fig, out / f"metric_{m}.png")
+        names.append((m, f"metric_{m}.png"))
+    return names
+
+
+def write_study_outputs(study, runs, out):
+    """Write runs.csv, the plots and report.md into ``out``; returns the folder."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "runs.csv", _csv(study, runs))
+    pics = _plots(study, runs, out)
+    settings = _settings(study, runs)
+    metrics = study.report.metrics
+    lines = [f"# Study {study.name}", "", study.description, "",
+             f"{len(runs)} runs ({len(settings)} settings x {study.monte_carlo.seeds} seed(s)); "
+             "metrics are means over the seeds.", "", "## Which setting won", ""]
+    for m in metrics:
+        vals = {s: d["mean"][m] for s, d in settings.items() if np.isfinite(d["mean"][m])}
+        if not vals:
+            lines.append(f"- {m}: no finite value")
+            continue
+        best = min(vals, key=vals.get) if m in LOWER_IS_BETTER else max(vals, key=vals.get)
+        ties = [s for s in vals if s != best and abs(vals[s] - vals[best]) <= 1e-9 * max(1.0, abs(vals[best]))]
+        tie = f" (tied with {', '.join(f'`{t}`' for t in ties)})" if ties else ""
+        lines.append(f"- **{m}** ({'lower' if m in LOWER_IS_BETTER else 'higher'} is better): "
+                     f"`{best}` with {vals[best]:.4g}{tie}")
+    lines += ["", "## Metrics", "", "| setting | " + " | ".join(metrics) + " |",
+              "| --- | " + " | ".join("---" for _ in metrics) + " |"]
+    for s, d in settings.items():
+        lines.append(f"| {s} | " + " | ".join(f"{d['mean'][m]:.4g}" for m in metrics) + " |")
+    lines += ["", "## Plots", ""]
+    for label, name in pics:
+        lines.append(f"![{label}]({name})")
+        lines.append("")
+    lines.append("All runs: [runs.csv](runs.csv).")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
+    return out

@@ -1,0 +1,114 @@
+"""Studies: sweep expansion, errors, local and Dask runs giving identical results, the report."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from conftest import ROOT
+from mpcgen.study import StudyError, expand_runs, load_study, run_study, write_study_outputs
+
+SMALL = f"""
+name = "small"
+description = "a small sweep for the tests"
+base = "{ROOT / 'problems' / 'tank_ogpc_constrained.toml'}"
+steps = 150
+
+[sweep]
+mode = "grid"
+fields = {{ "constraints.u_max" = [0.6, 1.0], "controller.limit_handling" = ["qp", "clip"] }}
+
+[monte_carlo]
+seeds = 2
+
+[report]
+metrics = ["iae", "overshoot_pct"]
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+def test_grid_expansion(tmp_path):
+    study, *_ = load_study(write(tmp_path, SMALL))
+    runs = expand_runs(study)
+    assert len(runs) == 2 * 2 * 2
+    assert runs[0]["overrides"] == {"constraints.u_max": 0.6, "controller.limit_handling": "qp"}
+    assert [r["seed"] for r in runs[:2]] == [0, 1]
+
+
+def test_local_and_dask_give_identical_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    path = write(tmp_path, SMALL)
+    _, local = run_study(path, workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        _, remote = run_study(path, client=client)
+    assert json.dumps([r["metrics"] for r in local]) == json.dumps([r["metrics"] for r in remote])  # NaN-safe
+    assert [r["u"] for r in local] == [r["u"] for r in remote]
+
+
+def test_report_and_csv(tmp_path):
+    path = write(tmp_path, SMALL)
+    study, runs = run_study(path, workers=1)
+    out = write_study_outputs(study, runs, tmp_path / "out")
+    report = (out / "report.md").read_text()
+    assert "## Which setting won" in report and "**iae**" in report and "![" in report
+    rows = (out / "runs.csv").read_text().splitlines()
+    assert len(rows) == 1 + 8 and rows[0].startswith("index,setting,seed,constraints.u_max")
+    assert (out / "responses_0.png").read_bytes()[:4] == b"\x89PNG"
+    # the QP beats plain saturation on IAE at the tight limit
+    iae = {(r["labels"]["constraints.u_max"], r["labels"]["controller.limit_handling"]): r["metrics"]["iae"]
+           for r in runs if r["seed"] == 0}
+    assert iae[("u_max=0.6", "limit_handling=qp")] < iae[("u_max=0.6", "limit_handling=clip")]
+
+
+BAD = [
+    ("no_base", SMALL.replace("base = ", "bse = "), "bse: unknown key", "did you mean 'base'?"),
+    ("missing_base_file", SMALL.replace("tank_ogpc_constrained.toml", "nope.toml"), "base: problem file", None),
+    ("bad_mode", SMALL.replace('mode = "grid"', 'mode = "random"'), "sweep.mode", None),
+    ("list_lengths", SMALL.replace('mode = "grid"', 'mode = "list"'), None, None),
+    ("bad_metric", SMALL.replace('"overshoot_pct"]', '"overshoot"]'), "unknown metric 'overshoot'", None),
+]
+
+
+@pytest.mark.parametrize("case, text, fragment, extra", BAD, ids=[b[0] for b in BAD])
+def test_bad_study_files(tmp_path, case, text, fragment, extra):
+    path = write(tmp_path, text)
+    if case == "list_lengths":
+        study, *_ = load_study(path)      # equal lengths (2 and 2): accepted
+        assert len(expand_runs(study)) == 2 * 2
+        return
+    with pytest.raises(StudyError) as info:
+        load_study(path)
+    assert str(path) in str(info.value) and fragment in str(info.value)
+    if extra:
+        assert extra in str(info.value)
+
+
+def test_bad_override_names_the_run(tmp_path):
+    path = write(tmp_path, SMALL.replace('"controller.limit_handling" = ["qp", "clip"]',
+                                         '"controller.limit_handling" = ["qp", "magic"]'))
+    with pytest.raises(StudyError, match="limit_handling=magic"):
+        run_study(path, workers=1)
+
+
+def test_cli_study_json(tmp_path):
+    path = write(tmp_path, SMALL)
+    r = subprocess.run([sys.executable, "-m", "mpcgen", "study", str(path), "--out", str(tmp_path / "o"),
+                        "--workers", "2", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out) == 8 and set(out[0]) == {"index", "setting", "seed", "metrics"}
+    assert (tmp_path / "o" / "report.md").exists()
+
+
+def test_shipped_studies_load():
+    for p in (ROOT / "problems" / "studies").glob("*.toml"):
+        study, *_ = load_study(p)
+        assert expand_runs(study)
