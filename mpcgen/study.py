@@ -280,7 +280,11 @@ def _settings(study, runs):
         s = out.setdefault(r["setting"], {"runs": [], "labels": r["labels"]})
         s["runs"].append(r)
     for s in out.values():
-        s["mean"] = {m: float(np.nanmean([r["metrics"][m] for r in s["runs"]])) for m in s["runs"][0]["metrics"]}
+        s["mean"] = {}
+        for m in s["runs"][0]["metrics"]:
+            vals = np.array([r["metrics"][m] for r in s["runs"]], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            s["mean"][m] = float(vals.mean()) if vals.size else float("nan")
     return out
 
 
