@@ -301,9 +301,9 @@ def _key_path(loc):
     return out or "(top level)"
 
 
-def _known_keys(loc):
+def _known_keys(loc, root=None):
     """The allowed keys at the parent of ``loc`` (for 'did you mean')."""
-    model = Problem
+    model = root or Problem
     for part in loc[:-1]:
         if isinstance(part, int):
             continue
@@ -326,12 +326,12 @@ def _known_keys(loc):
     return list(getattr(model, "model_fields", {}))
 
 
-def _format_error(path, err, data):
+def _format_error(path, err, data, root=None):
     loc = err["loc"]
     key = _key_path(loc)
     typ = err["type"]
     if typ == "extra_forbidden":
-        known = _known_keys(loc)
+        known = _known_keys(loc, root)
         hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
         msg = f"unknown key; expected one of {', '.join(known)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
     elif typ == "missing":
@@ -341,6 +341,35 @@ def _format_error(path, err, data):
         if "input" in err and not isinstance(err["input"], dict):
             msg += f"; got {err['input']!r}"
     return f"{path}: {key}: {msg}"
+
+
+def read_toml_file(path, schema, error_cls, what):
+    """Read a TOML file and validate it against a pydantic schema.
+
+    Returns
+    -------
+    (model, dict)
+        The validated object and the raw data.
+
+    Raises
+    ------
+    error_cls
+        Missing file, invalid TOML, or the first schema violation (unknown keys
+        first, with a "did you mean"), naming the file and the key path.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise error_cls(f"{path}: {what} file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise error_cls(f"{path}: not valid TOML: {exc}") from None
+    try:
+        return schema.model_validate(data), data
+    except ValidationError as exc:
+        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
+        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
+        raise error_cls(_format_error(path, errs[0], data, schema) + more) from None
 
 
 def load_problem(path):
@@ -361,21 +390,8 @@ def load_problem(path):
         Missing file, invalid TOML, or a schema violation (file, key path,
         expected and found in the message; the first violation only).
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ProblemError(f"{path}: problem file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemError(f"{path}: not valid TOML: {exc}") from None
-    try:
-        problem = Problem.model_validate(data)
-    except ValidationError as exc:
-        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
-        first = _format_error(path, errs[0], data)
-        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        raise ProblemError(first + more) from None
-    return problem, path.resolve()
+    problem, _ = read_toml_file(path, Problem, ProblemError, "problem")
+    return problem, Path(path).resolve()
 
 
 # ---------------------------------------------------------------------------------------- signals

@@ -72,22 +72,14 @@ def _seed001():
     return out
 
 
-def _tank():
-    import mpcgen
+def tank_step_metrics(sd, T=200):
+    """Step-response metrics of the optimal GPC (lambda = 0.1) and Clarke's GPC (lambda_c = 25) on the tank.
+
+    The two designs of seed 000 section 3.2 (N = 30), each driven by a unit set point from rest.
+    """
     from .control import ClarkeGPC, OptimalGPC
     from .metrics import step_metrics
 
-    lin = mpcgen.load_model(ROOT / "models" / "two_tank.py").linearize()
-    sd = lin.discretize(2.0)
-    out = []
-    tor = mpcgen.load_model(f"{ROOT / 'models' / 'two_tank.py'}:make_torricelli_model").linearize()
-    taus = sorted(-1 / tor.poles().real)
-    out.append(Check("seed 000 sec 3.2", "tank time constants [s]", "64, 47", f"{taus[1]:.4g}, {taus[0]:.4g}",
-                     "1e-9", abs(taus[1] - 64) < 1e-9 and abs(taus[0] - 47) < 1e-9))
-    out.append(Check("seed 000 eq 42", "coupling a12 [1/s] (Torricelli, printed areas)", "0.0128",
-                     _num(tor.A[0, 1], 4), "3 %", abs(tor.A[0, 1] - 0.0128) / 0.0128 < 0.03,
-                     "(85/144)/47 = 0.01256: the printed matrix is not derived from the printed areas"))
-    T = 200
     t = np.arange(T) * 2.0
     res = {}
     for name, ctrl, meas in (("ogpc", OptimalGPC(sd, 30, 0.1), "x"),
@@ -101,6 +93,24 @@ def _tank():
             x = sd.A @ x + sd.B @ u
             ys.append(y[0])
         res[name] = step_metrics(t, ys, np.ones(T))
+    return res
+
+
+def _tank():
+    import mpcgen
+    from .control import OptimalGPC
+
+    lin = mpcgen.load_model(ROOT / "models" / "two_tank.py").linearize()
+    sd = lin.discretize(2.0)
+    out = []
+    tor = mpcgen.load_model(f"{ROOT / 'models' / 'two_tank.py'}:make_torricelli_model").linearize()
+    taus = sorted(-1 / tor.poles().real)
+    out.append(Check("seed 000 sec 3.2", "tank time constants [s]", "64, 47", f"{taus[1]:.4g}, {taus[0]:.4g}",
+                     "1e-9", abs(taus[1] - 64) < 1e-9 and abs(taus[0] - 47) < 1e-9))
+    out.append(Check("seed 000 eq 42", "coupling a12 [1/s] (Torricelli, printed areas)", "0.0128",
+                     _num(tor.A[0, 1], 4), "3 %", abs(tor.A[0, 1] - 0.0128) / 0.0128 < 0.03,
+                     "(85/144)/47 = 0.01256: the printed matrix is not derived from the printed areas"))
+    res = tank_step_metrics(sd)
     ro, rc = res["ogpc"]["rise_time"], res["clarke"]["rise_time"]
     out.append(Check("seed 000 sec 3.2", "rise time, optimal GPC lambda = 0.1 vs Clarke lambda_c = 25 [s]",
                      "about equal", f"{ro:g} vs {rc:g}", "10 %", abs(ro - rc) / ro < 0.1))

@@ -92,28 +92,10 @@ class StudyFile(_Strict):
 
 def load_study(path):
     """Read and validate a study file; returns (StudyFile, resolved path, base problem dict)."""
-    from .problem import _format_error
+    from .problem import read_toml_file
 
+    study, _ = read_toml_file(path, StudyFile, StudyError, "study")
     path = Path(path)
-    if not path.is_file():
-        raise StudyError(f"{path}: study file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise StudyError(f"{path}: not valid TOML: {exc}") from None
-    try:
-        study = StudyFile.model_validate(data)
-    except ValidationError as exc:
-        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-        msg = _format_error(path, errs[0], data)
-        if errs[0]["type"] == "extra_forbidden":
-            import difflib
-
-            known = list(StudyFile.model_fields)
-            hint = difflib.get_close_matches(str(errs[0]["loc"][0]), known, n=1)
-            msg = f"{path}: {errs[0]['loc'][0]}: unknown key; expected one of {', '.join(known)}" + \
-                (f" (did you mean {hint[0]!r}?)" if hint else "")
-        raise StudyError(msg) from None
     base = (path.parent / study.base).resolve()
     if not base.is_file():
         raise StudyError(f"{path}: base: problem file {study.base!r} not found (relative to {path.parent})")
