@@ -74,7 +74,7 @@ def test_rate_and_soft_output_bounds(maglev):
 @pytest.mark.parametrize("kw, fragment", [
     (dict(Q=-1.0, R=1.0), "Q must be positive semidefinite"),
     (dict(Q=1.0, R=[[1.0, 0], [0, 1.0]]), "R must be a scalar, 1 diagonal entries or 1x1"),
-    (dict(Q=0.0, R=0.0, P=np.eye(3)), "not positive definite"),
+    (dict(Q=0.0, R=0.0, P=np.eye(3)), "R = [0.0], S = [0.0] and P do not make the QP strictly convex"),
     (dict(Q=1.0, R=1.0, P="lqr"), "P must be a matrix or 'dare'"),
 ])
 def test_bad_weights(maglev, kw, fragment):

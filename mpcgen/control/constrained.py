@@ -194,7 +194,11 @@ def ogpc_qp(g, constraints=None, Nu=None):
                                                 G1 @ M if ns else None, Ybase)
     z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
         [f"slack[{n}]" for n in sysd.output_names][:ns]
-    qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
+    try:
+        qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
+    except QPDefinitionError as exc:
+        raise QPDefinitionError(f"{exc}: the input weight lambda = {np.diag(g.lam).tolist()} does not make "
+                                "the QP strictly convex; use lambda > 0") from None
     qp.layout = {"x": i_x, "R": i_R, "u_prev": i_up, "sigma": i_sig, "nV": nV, "Nu": Nu}
     qp.constraints = c
     return qp

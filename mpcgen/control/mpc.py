@@ -160,7 +160,12 @@ class MPC:
                                                     np.zeros((nu, npar)), Cbar @ Gam @ M if ns else None, Ybase)
         z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in self.sys.input_names] + \
             [f"slack[{n}]" for n in self.sys.output_names][:ns]
-        qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
+        try:
+            qp = DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, names, z_names, kinds)
+        except QPDefinitionError as exc:
+            raise QPDefinitionError(f"{exc}: the weights Q = {np.diag(self.Q).tolist()} (diagonal), "
+                                    f"R = {np.diag(self.R).tolist()}, S = {np.diag(self.S).tolist()} "
+                                    f"and P do not make the QP strictly convex; increase R or S") from None
         qp.layout = {"x": i_x, "r": i_r, "u_prev": i_up, "nV": nV, "Nu": Nu}
         qp.constraints = c
         return qp
