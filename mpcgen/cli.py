@@ -33,8 +33,32 @@ class _Group(click.Group):
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="mpcgen")
-def cli():
-    """mpcgen: CasADi plant models to predictive control laws and embedded C."""
+@click.option("-q", "--quiet", is_flag=True, help="No warnings or progress bars on stderr.")
+@click.option("-v", "--verbose", is_flag=True, help="Say more on stderr (timings, files written).")
+@click.pass_context
+def cli(ctx, quiet, verbose):
+    """mpcgen: CasADi plant models to predictive control laws and embedded C.
+
+    Exit codes: 0 ok, 1 a check failed (verify, reproduce), 2 bad input.
+    """
+    import time
+
+    ctx.obj = {"quiet": quiet, "verbose": verbose and not quiet, "t0": time.perf_counter()}
+    if ctx.obj["verbose"]:
+        ctx.call_on_close(lambda: click.echo(
+            f"mpcgen: {ctx.invoked_subcommand} took {time.perf_counter() - ctx.obj['t0']:.2f} s", err=True))
+
+
+def _warn(message):
+    """A warning on stderr unless --quiet."""
+    ctx = click.get_current_context(silent=True)
+    if ctx is None or not (ctx.find_root().obj or {}).get("quiet"):
+        click.echo(f"mpcgen: warning: {message}", err=True)
+
+
+def _quiet():
+    ctx = click.get_current_context(silent=True)
+    return bool(ctx is not None and (ctx.find_root().obj or {}).get("quiet"))
 
 
 def _format_matrix(M, rows, cols):
@@ -78,11 +102,8 @@ def linearize(model_path, params, at, Ts, method, prewarp, symbolic, latex, as_j
     op = model.equilibrium(at=parse_assignments(at, "--at"), exact=False)
     if not op.is_equilibrium:
         worst = int(np.argmax(np.abs(op.residual)))
-        click.echo(
-            f"mpcgen: warning: the point is not an exact equilibrium (residual of "
-            f"d{model.state_names[worst]} = {op.residual[worst]:.3g}); the Jacobians are taken there",
-            err=True,
-        )
+        _warn(f"the point is not an exact equilibrium (residual of "
+              f"d{model.state_names[worst]} = {op.residual[worst]:.3g}); the Jacobians are taken there")
     sys_ = model.linearize(op)
     if Ts is not None:
         if model.time == "discrete":
@@ -445,7 +466,7 @@ def study(study_path, out, workers, scheduler, quiet, as_json):
 
     st, path, _, _ = load_study(study_path)
     out = Path(out) if out else path.parent.parent.parent / "generated" / "studies" / st.name
-    if quiet or as_json:
+    if quiet or as_json or _quiet():
         st, runs = run_study(study_path, workers=workers, scheduler=scheduler)
     else:
         with Progress(transient=True) as bar:

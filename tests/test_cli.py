@@ -105,3 +105,10 @@ def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     data.write_text(text[:i] + "1.0 + " + text[i:])      # tamper with a gain
     r = run("verify", str(bad), "--problem", "problems/tank_ogpc.toml", "--samples", "50")
     assert r.returncode == 1 and "MISMATCH" in r.stdout
+
+
+def test_quiet_and_verbose():
+    r = run("-q", "linearize", "models/maglev.py", "--at", "I_z=I0")
+    assert r.returncode == 0 and r.stderr == ""
+    r = run("-v", "gains", "problems/tank_ogpc.toml")
+    assert r.returncode == 0 and "mpcgen: gains took" in r.stderr
