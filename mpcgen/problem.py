@@ -144,19 +144,14 @@ class StrongController(_Strict):
     alpha: Finite = 1.0
 
 
-class STCController(_Strict):
+class STCController(StrongController):
     """``type = "stc"``: the self-tuning strongly stable GPC of seed 001 (RLS, eqs 55-59).
 
-    ``nominal`` scales the true (model) parameters to give the initial estimate
-    (0.8 in the paper).
+    The horizons, lam and alpha as for ``strong``; ``nominal`` scales the true
+    (model) parameters to give the initial estimate (0.8 in the paper).
     """
 
     type: Literal["stc"]
-    N1: Annotated[int, Field(ge=1)] = 1
-    N2: Annotated[int, Field(ge=1)] = 1
-    Nu: Annotated[int, Field(ge=1)] = 1
-    lam: NonNegFinite
-    alpha: Finite = 1.0
     nominal: PositiveFinite = 0.8
     Gamma0: PositiveFinite = 10.0
     forgetting: Annotated[float, Field(gt=0, le=1)] = 1.0
@@ -521,8 +516,7 @@ def build(problem, path):
     c = problem.controller
     cons = None
     if problem.constraints is not None:
-        k = problem.constraints
-        cons = Constraints(k.u_min, k.u_max, k.du_min, k.du_max, k.y_min, k.y_max, k.soft_weight)
+        cons = Constraints(**problem.constraints.model_dump())
     backend = problem.solver.backend
     try:
         if c.type == "ogpc":
