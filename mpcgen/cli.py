@@ -201,7 +201,8 @@ def _gains_dict(built):
             out["open_loop_gain"] = c.open_loop_gain()
     elif isinstance(c, StaticFeedback):
         sysd = built.sysd
-        out.update({"K": c.K.tolist(), "poles": _complex_list(np.linalg.eigvals(sysd.A - sysd.B @ c.K))})
+        out.update({"K": c.K.tolist(), "Kr": None if c.Kr is None else c.Kr.tolist(),
+                    "poles": _complex_list(np.linalg.eigvals(sysd.A - sysd.B @ c.K))})
         if built.linear.continuous:
             lin = built.linear
             out["continuous_poles"] = _complex_list(np.linalg.eigvals(lin.A - lin.B @ c.K))

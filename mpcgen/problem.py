@@ -12,7 +12,7 @@ and a simulation scenario::
     method = "zoh"
 
     [controller]
-    type = "ogpc"                       # ogpc | clarke | mpc | strong | stc | pd (state feedback)
+    type = "ogpc"                       # ogpc | clarke | mpc | strong | stc | lqr | pd
     N = 30
     lam = 0.1
     xi = 0.5
@@ -157,6 +157,16 @@ class STCController(StrongController):
     forgetting: Annotated[float, Field(gt=0, le=1)] = 1.0
 
 
+class LQRController(_Strict):
+    """``type = "lqr"``: discrete LQR state feedback (python-control's ``dlqr``) with set-point
+    feed-forward u = Tu r + K (Tx r - x) for square plants (Tx, Tu of seed 000 eq 18)."""
+
+    type: Literal["lqr"]
+    Q: Weight
+    R: Weight
+    Qy: Optional[Weight] = None
+
+
 class PDController(_Strict):
     """``type = "pd"``: static state feedback u = -K x (the PD laws of seed 003, Tables 1-2).
 
@@ -188,7 +198,7 @@ class PDController(_Strict):
 
 
 Controller = Annotated[Union[OGPCController, ClarkeController, MPCController, StrongController, STCController,
-                            PDController],
+                            LQRController, PDController],
                       Field(discriminator="type")]
 
 
@@ -289,7 +299,7 @@ def _key_path(loc):
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("ogpc", "clarke", "mpc", "strong", "stc", "pd") and out.endswith("controller"):
+        elif part in ("ogpc", "clarke", "mpc", "strong", "stc", "lqr", "pd") and out.endswith("controller"):
             continue  # pydantic's discriminator tag is not a key of the file
         else:
             out += ("." if out else "") + str(part)
@@ -305,7 +315,7 @@ def _known_keys(loc, root=None):
         fld = getattr(model, "model_fields", {}).get(part)
         if fld is None:
             for cand in (OGPCController, ClarkeController, MPCController, StrongController, STCController,
-                         PDController):
+                         LQRController, PDController):
                 if cand.model_fields["type"].annotation.__args__[0] == part:
                     model = cand
                     break
@@ -488,7 +498,7 @@ def build(problem, path):
     -------
     BuiltProblem
     """
-    from .control import ClarkeGPC, KalmanPredictor, OptimalGPC, SelfTuningGPC, StronglyStableGPC
+    from .control import ClarkeGPC, KalmanPredictor, OptimalGPC, SelfTuningGPC, StronglyStableGPC, steady_state_gains
     from .control.constrained import ConstrainedOGPC, SaturatedOGPC
     from .control.constrained_clarke import ConstrainedClarkeGPC
     from .control.mpc import MPC
@@ -549,6 +559,22 @@ def build(problem, path):
             A0 = np.concatenate([[1.0], c.nominal * A[1:]])
             ctrl = SelfTuningGPC(A0, c.nominal * B, c.N1, c.N2, c.Nu, c.lam, c.alpha, Gamma0=c.Gamma0,
                                  forgetting=c.forgetting, delay=delay)
+        elif c.type == "lqr":
+            import control as ct
+
+            from .control.mpc import _square
+
+            Q = _square(np.asarray(c.Q, dtype=float), sysd.nx, "Q")
+            if c.Qy is not None:
+                Q = Q + sysd.C.T @ _square(np.asarray(c.Qy, dtype=float), sysd.ny, "Qy") @ sysd.C
+            R = _square(np.asarray(c.R, dtype=float), sysd.nu, "R")
+            K, _, _ = ct.dlqr(sysd.A, sysd.B, Q, R)
+            K = np.asarray(K)
+            if sysd.nu == sysd.ny:
+                Tx, Tu = steady_state_gains(sysd)
+                ctrl = StaticFeedback(K, Kr=Tu + K @ Tx)
+            else:
+                ctrl = StaticFeedback(K)
         elif c.type == "mpc":
             ctrl = MPC(sysd, c.N, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
                        S=None if c.S is None else np.asarray(c.S, dtype=float),

@@ -15,7 +15,7 @@ from mpcgen.problem import build, load_problem
 from mpcgen.scenario import loop_controller, run_problem
 from mpcgen.sim import NonlinearPlant, simulate
 
-SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random"]
+SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr"]
 
 
 @pytest.fixture(scope="module", autouse=True)

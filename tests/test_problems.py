@@ -233,3 +233,13 @@ def test_gains_of_the_strongly_stable_gpc():
     g = json.loads(r.stdout)
     assert g["strong_stability_rate"] == pytest.approx(1.326003, abs=1e-6)
     assert g["youla_U"] == pytest.approx(-0.104302 * 0.3, abs=1e-6)
+
+
+def test_lqr_problem_tracks_and_matches_dlqr():
+    import control
+
+    built = build(*load_problem(ROOT / "problems" / "msd_lqr.toml"))
+    K, _, _ = control.dlqr(built.sysd.A, built.sysd.B, np.diag([100.0, 1.0]), 0.1)
+    assert np.allclose(built.controller.K, K)
+    res = run_problem(built)
+    assert res.y[-1, 0] == pytest.approx(1.0, abs=1e-6)       # the feed-forward gives no offset

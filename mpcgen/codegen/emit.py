@@ -71,7 +71,7 @@ def c_array_body(M, real, per_line=4):
 
 
 _DOCS = {
-    "Phi": "feed-forward gain on R(t+d), seed 000 eqs 20-23",
+    "Phi": "feed-forward gain on the set points (seed 000 eqs 20-23 for the GPC)",
     "F": "state feedback gain, seed 000 eq 24",
     "C": "output matrix of the design model",
     "A": "state matrix of the design model (Kalman predictor)",

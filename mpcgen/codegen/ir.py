@@ -116,8 +116,9 @@ def controller_ir(built):
     if isinstance(c, StaticFeedback):
         if c.measures != "state":
             raise CodegenError("code generation supports static state feedback only")
-        arrays = {"Phi": np.zeros((sysd.nu, sysd.ny)), "F": c.K, "C": sysd.C}
-        return ControllerIR("pd", "static state feedback u = -K x", sysd.nx, sysd.nu, sysd.ny, 0, 0,
+        Kr = np.zeros((sysd.nu, sysd.ny)) if c.Kr is None else c.Kr
+        arrays = {"Phi": Kr, "F": c.K, "C": sysd.C}
+        return ControllerIR("pd", "static state feedback u = Kr r(t) - K x", sysd.nx, sysd.nu, sysd.ny, 0, 0,
                             "state", False, False, arrays, plant, names, u_op)
     raise CodegenError(
         f"{built.path}: code generation does not support the {type(c).__name__} controller yet "

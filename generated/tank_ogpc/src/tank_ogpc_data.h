@@ -4,7 +4,7 @@
 
 #include "tank_ogpc.h"
 
-extern const tank_ogpc_real tank_ogpc_Phi[30];   /* feed-forward gain on R(t+d), seed 000 eqs 20-23 */
+extern const tank_ogpc_real tank_ogpc_Phi[30];   /* feed-forward gain on the set points (seed 000 eqs 20-23 for the GPC) */
 extern const tank_ogpc_real tank_ogpc_F[2];   /* state feedback gain, seed 000 eq 24 */
 extern const tank_ogpc_real tank_ogpc_C[2];   /* output matrix of the design model */
 extern const tank_ogpc_real tank_ogpc_A[4];   /* state matrix of the design model (Kalman predictor) */

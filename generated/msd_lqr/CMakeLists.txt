@@ -1,0 +1,12 @@
+# CMake build of the generated controller msd_lqr (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(msd_lqr C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(msd_lqr STATIC src/msd_lqr.c src/msd_lqr_data.c)
+target_include_directories(msd_lqr PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(msd_lqr PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(msd_lqr_demo example/main.c)
+target_link_libraries(msd_lqr_demo msd_lqr)
