@@ -93,6 +93,15 @@ class Constraints:
             raise QPDefinitionError(f"soft_weight must be a positive number, got {self.soft_weight!r}")
         return c
 
+    def clip_input(self, u):
+        """u clamped to the amplitude bounds (of a normalised Constraints)."""
+        u = np.asarray(u, dtype=float)
+        if self.u_min is not None:
+            u = np.maximum(u, self.u_min)
+        if self.u_max is not None:
+            u = np.minimum(u, self.u_max)
+        return u
+
     @property
     def any(self):
         """Whether any bound is given."""

@@ -473,10 +473,9 @@ class BuiltProblem:
 
 
 def _model_path(problem, path):
-    p = Path(problem.model.path)
     text = problem.model.path
     factory = ""
-    if ":" in text and not (path.parent / p).is_file():
+    if ":" in text and not (path.parent / text).is_file():
         text, factory = text.rsplit(":", 1)
         factory = ":" + factory
     full = (path.parent / text).resolve()

@@ -16,6 +16,7 @@ simplest (the PD laws of seed 003, Tables 1-2).
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -254,8 +255,6 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
         controller.reset()
     X, Y, U, Wl = np.zeros((T, nx)), np.zeros((T, ny)), np.zeros((T, nu)), np.zeros((T, nw))
     u_prev = plant.u_op.copy()
-    import inspect
-
     cut_aware = "feedback" in inspect.signature(controller.step).parameters
     for k in range(T):
         wk = plant.w_op + W[k]

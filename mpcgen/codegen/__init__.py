@@ -142,8 +142,9 @@ def _m4_report(prefix, files, ir, real):
             for line in su.read_text().splitlines():
                 if f"{prefix}_step" in line:
                     stack = int(line.split()[-2])
-    size = 8 if real == "double" else 4
-    ws = size * (2 * ir.nx + 4 * ir.ny + ir.nu) + 8
+    from .emit import workspace_bytes
+
+    ws = workspace_bytes(ir, real)
     return (head + how + "\n| what | bytes |\n| --- | --- |\n"
             f"| flash (code + constant data: text + data) | {text + data} |\n"
             f"| RAM (workspace {ws} + data + bss) | {ws + data + bss} |\n"

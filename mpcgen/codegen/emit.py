@@ -83,6 +83,12 @@ _DOCS = {
 }
 
 
+def workspace_bytes(ir, real):
+    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs: the real arrays, has_prev and status."""
+    size = 8 if real == "double" else 4
+    return size * (2 * ir.nx + 4 * ir.ny + ir.nu) + 2 * 4
+
+
 def render(ir, prefix, real, problem_comment, description, problem_file, options, demo_steps=60):
     """Render every file of the folder: a dict relative path -> text."""
     env = _env()
@@ -94,7 +100,7 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         arrays.append({"name": name, "rows": M.shape[0], "cols": M.shape[1], "size": max(1, M.size),
                        "doc": _DOCS.get(name, name), "body": c_array_body(M, real)})
         data_bytes += max(1, M.size) * size_of
-    ws_bytes = size_of * (2 * ir.nx + 4 * ir.ny + ir.nu) + 2 * 4
+    ws_bytes = workspace_bytes(ir, real)
     ctx = {
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
         "zero": c_number(0.0, real), "one": c_number(1.0, real),

@@ -204,27 +204,58 @@ def ogpc_qp(g, constraints=None, Nu=None):
     return qp
 
 
+def _rate_amplitude_pairs(qp):
+    """(rate row, amplitude row) of each first move bounded both ways; computed once per QP."""
+    pairs = getattr(qp, "_rate_pairs", None)
+    if pairs is None:
+        amp = {}
+        for i, k in enumerate(qp.row_kinds):
+            if k == "u":
+                amp.setdefault(int(np.flatnonzero(qp.Ac[i])[0]), i)
+        pairs = []
+        for i, k in enumerate(qp.row_kinds):
+            if k == "du0":
+                j = amp.get(int(np.flatnonzero(qp.Ac[i])[0]))
+                if j is not None:
+                    pairs.append((i, j))
+        qp._rate_pairs = pairs
+    return pairs
+
+
 def _relax_rate_conflicts(qp, lo, hi):
     """Amplitude bounds win over first-move rate bounds (module docstring); returns True if relaxed."""
     relaxed = False
-    kinds = qp.row_kinds
-    amp = {}
-    for i, k in enumerate(kinds):
-        if k == "u":
-            var = int(np.flatnonzero(qp.Ac[i])[0])
-            amp.setdefault(var, i)
-    for i, k in enumerate(kinds):
-        if k != "du0":
-            continue
-        var = int(np.flatnonzero(qp.Ac[i])[0])
-        j = amp.get(var)
-        if j is None:
-            continue
+    for i, j in _rate_amplitude_pairs(qp):
         if lo[i] > hi[j]:
             lo[i] = hi[j]; relaxed = True
         if hi[i] < lo[j]:
             hi[i] = lo[j]; relaxed = True
     return relaxed
+
+
+def solve_at(qp, solver, p):
+    """Solve a DenseQP at p with a persistent backend: the controllers' one solve path.
+
+    Rate/amplitude conflicts are relaxed first (amplitude bounds win); if the
+    backend fails, the unconstrained minimiser is returned (the callers clamp
+    the applied input to the amplitude bounds).
+
+    Returns
+    -------
+    z : ndarray
+    info : dict
+        ``status``, ``iterations``, ``solved``, ``rate_relaxed``, ``active``
+        (rows within 1e-8 of a bound).
+    """
+    _, f, _, lo, hi = qp.at(p)
+    lo, hi = lo.copy(), hi.copy()
+    relaxed = _relax_rate_conflicts(qp, lo, hi)
+    sol = solver.solve(f, lo, hi)
+    z = sol.z if sol.solved and np.all(np.isfinite(sol.z)) else qp.unconstrained(p)
+    Az = qp.Ac @ z
+    active = int(np.sum((np.abs(Az - lo) < 1e-8) | (np.abs(Az - hi) < 1e-8)))
+    return z, {"status": sol.status, "iterations": sol.iterations, "solved": sol.solved,
+               "rate_relaxed": relaxed, "active": active}
 
 
 class _IntegratingLaw:
@@ -322,29 +353,14 @@ class ConstrainedOGPC(_IntegratingLaw):
         return p
 
     def solve_qp(self, p):
-        """Solve the QP at p; returns (z, info)."""
-        _, f, _, lo, hi = self.qp.at(p)
-        lo, hi = lo.copy(), hi.copy()
-        relaxed = _relax_rate_conflicts(self.qp, lo, hi)
-        sol = self.solver.solve(f, lo, hi)
-        z = sol.z
-        if not sol.solved or not np.all(np.isfinite(z)):
-            z = self.qp.unconstrained(p)  # fallback, clamped to the amplitude bounds by step()
-        Az = self.qp.Ac @ z
-        active = int(np.sum((np.abs(Az - lo) < 1e-8) | (np.abs(Az - hi) < 1e-8)))
-        return z, {"status": sol.status, "iterations": sol.iterations, "active": active,
-                   "rate_relaxed": relaxed, "solved": sol.solved}
+        """Solve the QP at p; returns (z, info) (see :func:`solve_at`)."""
+        return solve_at(self.qp, self.solver, p)
 
     def _input(self, x, R, u_lin):
         g = self.g
         z, info = self.solve_qp(self.parameter(x, R, self.sigma))
         u = z[:g.sys.nu] + (g.Jtilde @ self.sigma if g.Jtilde is not None else 0.0)
-        c = self.qp.constraints
-        if c.u_min is not None:
-            u = np.maximum(u, c.u_min)
-        if c.u_max is not None:
-            u = np.minimum(u, c.u_max)
-        return u, info
+        return self.qp.constraints.clip_input(u), info
 
     def _after(self, u, u_lin):
         # what the constraints changed, fed back so that σ only integrates model error
@@ -371,8 +387,8 @@ class SaturatedOGPC(_IntegratingLaw):
         super().__init__(g)
         if anti_windup not in ("none", "conditional", "back_calculation"):
             raise QPDefinitionError(f"anti_windup must be none, conditional or back_calculation, got {anti_windup!r}")
-        c = Constraints(u_min=u_min, u_max=u_max).normalised(g.sys.nu, g.sys.ny)
-        self.u_min, self.u_max, self.mode = c.u_min, c.u_max, anti_windup
+        self.constraints = Constraints(u_min=u_min, u_max=u_max).normalised(g.sys.nu, g.sys.ny)
+        self.u_min, self.u_max, self.mode = self.constraints.u_min, self.constraints.u_max, anti_windup
         self.Kb = g.Etilde @ g.sys.B if Kb is None else np.atleast_2d(np.asarray(Kb, dtype=float))
         self.reset()
 
@@ -387,11 +403,7 @@ class SaturatedOGPC(_IntegratingLaw):
         return np.zeros_like(inc) if self._frozen else inc
 
     def _input(self, x, R, u_lin):
-        u = u_lin.copy()
-        if self.u_min is not None:
-            u = np.maximum(u, self.u_min)
-        if self.u_max is not None:
-            u = np.minimum(u, self.u_max)
+        u = self.constraints.clip_input(u_lin)
         return u, {"saturated": bool(np.any(u != u_lin))}
 
     def _after(self, u, u_lin):

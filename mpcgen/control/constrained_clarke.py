@@ -21,7 +21,7 @@ from ..dense_qp import Constraints, DenseQP, QPDefinitionError
 from ..errors import DimensionError
 from ..qp_backends import make_solver
 from .clarke import ClarkeGPC
-from .constrained import _relax_rate_conflicts
+from .constrained import solve_at
 
 __all__ = ["clarke_qp", "ConstrainedClarkeGPC"]
 
@@ -133,21 +133,10 @@ class ConstrainedClarkeGPC:
         p[lay["v"]] = self._v
         p[lay["R"]] = r[self.c.N1:self.c.N2 + 1]
         p[lay["u_prev"]] = self.u_prev
-        _, f, _, lo, hi = self.qp.at(p)
-        lo, hi = lo.copy(), hi.copy()
-        relaxed = _relax_rate_conflicts(self.qp, lo, hi)
-        sol = self.solver.solve(f, lo, hi)
-        z = sol.z if sol.solved and np.all(np.isfinite(sol.z)) else self.qp.unconstrained(p)
-        du = float(z[0])
-        u = self.u_prev + du
-        cons = self.qp.constraints
-        if cons.u_min is not None:
-            u = max(u, float(cons.u_min[0]))
-        if cons.u_max is not None:
-            u = min(u, float(cons.u_max[0]))
+        z, info = solve_at(self.qp, self.solver, p)
+        u = float(self.qp.constraints.clip_input([self.u_prev + z[0]])[0])
         du = u - self.u_prev
         self._v = np.concatenate([[du], self._v[:-1]]) if self._v.size else self._v
         self.u_prev = u
-        self.last_info = {"status": sol.status, "iterations": sol.iterations, "solved": sol.solved,
-                          "rate_relaxed": relaxed}
+        self.last_info = info
         return np.array([u])

@@ -26,7 +26,7 @@ from ..dense_qp import Constraints, DenseQP, QPDefinitionError
 from ..errors import DimensionError
 from ..lti import DiscreteLTI
 from ..qp_backends import make_solver
-from .constrained import _relax_rate_conflicts, constraint_rows, hold_matrix
+from .constrained import constraint_rows, hold_matrix, solve_at
 from .ogpc import steady_state_gains
 
 __all__ = ["MPC"]
@@ -187,20 +187,9 @@ class MPC:
             raise DimensionError(f"step expects the state x ({self.sys.nx} values), got {x.size}")
         r = np.atleast_2d(np.asarray(r_future, dtype=float))
         r0 = r[0] if r.shape[-1] == self.sys.ny else np.full(self.sys.ny, float(r.reshape(-1)[0]))
-        p = self.parameter(x, r0)
-        _, f, _, lo, hi = self.qp.at(p)
-        lo, hi = lo.copy(), hi.copy()
-        relaxed = _relax_rate_conflicts(self.qp, lo, hi)
-        sol = self.solver.solve(f, lo, hi)
-        z = sol.z if sol.solved and np.all(np.isfinite(sol.z)) else self.qp.unconstrained(p)
-        u = z[:self.sys.nu].copy()
-        c = self.constraints
-        if c.u_min is not None:
-            u = np.maximum(u, c.u_min)
-        if c.u_max is not None:
-            u = np.minimum(u, c.u_max)
-        self.last_info = {"status": sol.status, "iterations": sol.iterations, "rate_relaxed": relaxed,
-                          "solved": sol.solved}
+        z, info = solve_at(self.qp, self.solver, self.parameter(x, r0))
+        u = self.constraints.clip_input(z[:self.sys.nu])
+        self.last_info = info
         self.u_prev = u.copy()
         return u
 
