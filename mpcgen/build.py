@@ -3,7 +3,8 @@
 :func:`build_library` compiles ``src/*.c`` into a shared library with the
 strict flags of the generated code and checks the compiler's return code
 (showing its errors); :class:`CController` loads it with ctypes and offers
-the same ``step`` as the Python controller.
+the same ``step`` as the Python controller, and for the QP controllers
+``solve_qp``, ``qp_forget`` and the bound setters.
 """
 
 from __future__ import annotations
@@ -59,9 +60,9 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
         raise BuildError(f"C compiler {cc!r} not found")
     out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="mpcgen_build_"))
     lib = out_dir / f"lib{prefix}.so"
+    sources = sorted(str(s) for s in (folder / "src").glob("*.c"))
     cmd = [cc, *STRICT_FLAGS, opt, "-fPIC", "-shared", *extra_flags, "-I", str(folder / "include"),
-           "-I", str(folder / "src"), str(folder / "src" / f"{prefix}.c"), str(folder / "src" / f"{prefix}_data.c"),
-           "-o", str(lib)]
+           "-I", str(folder / "src"), *sources, "-o", str(lib), "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise BuildError(f"compiling {folder} failed ({' '.join(cmd)}):\n{res.stderr.strip()}")
@@ -106,6 +107,48 @@ class CController:
         getattr(self._lib, f"{p}_init").argtypes = [ctypes.c_void_p]
         getattr(self._lib, f"{p}_init")(self._ws)
         self.status = 0
+        self.nz = sizes.get("nz")
+        self.np = sizes.get("np")
+        self.qp_iterations = 0
+        if self.nz is not None:
+            self._solve_qp = getattr(self._lib, f"{p}_solve_qp")
+            self._solve_qp.argtypes = [ctypes.c_void_p, ptr, ptr]
+            self._solve_qp.restype = ctypes.c_int
+            self._forget = getattr(self._lib, f"{p}_qp_forget")
+            self._forget.argtypes = [ctypes.c_void_p]
+            self._iter = getattr(self._lib, f"{p}_qp_iterations")
+            self._iter.argtypes = [ctypes.c_void_p]
+            self._iter.restype = ctypes.c_int
+        self._setters = {}
+        for what in ("u", "du", "y"):
+            fn = getattr(self._lib, f"{p}_set_{what}_bounds", None)
+            if fn is not None:
+                fn.argtypes = [ctypes.c_void_p, ptr, ptr]
+                fn.restype = ctypes.c_int
+                self._setters[what] = fn
+
+    def solve_qp(self, p):
+        """The QP alone at parameter p: ``(z, status, iterations)`` (hot-started like ``step``)."""
+        if self.nz is None:
+            raise MpcgenError(f"{self.prefix} has no QP (it is a closed-form law)")
+        p_arr, p_ptr = self._buf(p, self.np, "p")
+        z = np.zeros(self.nz, dtype=self._np)
+        st = int(self._solve_qp(self._ws, p_ptr, z.ctypes.data_as(ctypes.POINTER(self._ct))))
+        self.qp_iterations = int(self._iter(self._ws))
+        return z.astype(float), st, self.qp_iterations
+
+    def qp_forget(self):
+        """Make the next QP a cold start."""
+        self._forget(self._ws)
+
+    def set_bounds(self, what, lo, hi):
+        """Call ``NAME_set_{what}_bounds`` (``what`` is ``u``, ``du`` or ``y``); returns the status."""
+        if what not in self._setters:
+            raise MpcgenError(f"{self.prefix} has no {what} bounds to set (available: {sorted(self._setters)})")
+        n = self.ny if what == "y" else self.nu
+        lo_arr, lo_ptr = self._buf(lo, n, f"{what}_min")
+        hi_arr, hi_ptr = self._buf(hi, n, f"{what}_max")
+        return int(self._setters[what](self._ws, lo_ptr, hi_ptr))
 
     def _buf(self, values, n, what):
         arr = np.ascontiguousarray(np.asarray(values, dtype=self._np).reshape(-1))
@@ -130,4 +173,6 @@ class CController:
         r_arr, r_ptr = self._buf(r.reshape(-1)[: self.nr], self.nr, "r_future")
         u = np.zeros(self.nu, dtype=self._np)
         self.status = int(self._step(self._ws, m_ptr, r_ptr, u.ctypes.data_as(ctypes.POINTER(self._ct))))
+        if self.nz is not None:
+            self.qp_iterations = int(self._iter(self._ws))
         return u.astype(float)

@@ -424,11 +424,17 @@ def verify(folder, problem_path, samples, seed, as_json):
     meta = json.loads(metas[0].read_text())
     problem_path = problem_path or meta.get("problem_file")
     c = CController(folder)
-    py = loop_controller(build(*load_problem(problem_path)).controller)
+    ctrl = build(*load_problem(problem_path)).controller
+    if hasattr(ctrl, "qp"):      # the C runs mpcgen's own solver, hot-started: compare with that
+        from .qp_backends import make_solver
+
+        ctrl.solver = make_solver(ctrl.qp, "mpcgen")
+    py = loop_controller(ctrl)
     if hasattr(py, "reset"):
         py.reset()
     rng = np.random.default_rng(seed)
     worst = 0.0
+    iter_mismatch = 0
     for _ in range(samples):
         meas = rng.standard_normal(c.nmeas)
         r = rng.standard_normal(c.nr)
@@ -437,14 +443,17 @@ def verify(folder, problem_path, samples, seed, as_json):
         u_py = np.asarray(py.step(meas, r.reshape(c.N + 1, c.ny)), dtype=float)
         u_c = c.step(meas, r)
         worst = max(worst, float(np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py)))))
+        if c.nz is not None and c.precision == "double" and c.qp_iterations != py.last_info.get("iterations"):
+            iter_mismatch += 1
     tol = 1e-12 if c.precision == "double" else 1e-4
-    ok = worst <= tol
+    ok = worst <= tol and iter_mismatch == 0
     if as_json:
         click.echo(json.dumps({"folder": str(folder), "samples": samples, "max_rel_error": worst,
-                               "tolerance": tol, "ok": ok}))
+                               "tolerance": tol, "qp_iteration_mismatches": iter_mismatch, "ok": ok}))
     else:
+        its = f", QP iteration counts differ in {iter_mismatch} samples" if c.nz is not None else ""
         click.echo(f"{folder}: {samples} random samples, max relative error {worst:.3g} "
-                   f"(tolerance {tol:g}): {'ok' if ok else 'MISMATCH'}")
+                   f"(tolerance {tol:g}){its}: {'ok' if ok else 'MISMATCH'}")
     if not ok:
         raise SystemExit(1)
 

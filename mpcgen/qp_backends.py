@@ -115,18 +115,35 @@ class _Osqp:
 
 
 class _Mpcgen:
+    """mpcgen.qp, parametric and hot-started: what the generated C does, step for step.
+
+    ``x0 = -(K p + k0)`` with ``K = H⁻¹F``, ``k0 = H⁻¹f0`` computed once
+    (:func:`mpcgen.codegen.qp_data.parametric_solution`), and every solve
+    starts from the active set and factors of the previous one
+    (``keep=True``); :meth:`forget` makes the next solve cold.
+    """
+
+    parametric = True
+
     def __init__(self, qp):
+        from .codegen.qp_data import parametric_solution
         from .qp import QPWorkspace, solve
 
         self._solve = solve
         self.ws = QPWorkspace(qp.H, qp.Ac)
-        self.active = None
+        self.K, self.k0 = parametric_solution(qp)
+        self.hot = True
+        self.last = None
 
-    def solve(self, f, lo, hi):
-        res = self._solve(self.ws, f, lo, hi, active=self.active)
+    def forget(self):
+        """Make the next solve a cold start."""
+        self.ws.forget()
+
+    def solve(self, f, lo, hi, p=None):
+        x0 = None if p is None else -(self.K @ np.asarray(p, dtype=float) + self.k0)
+        res = self._solve(self.ws, f, lo, hi, keep=self.hot, x0=x0)
+        self.last = res
         ok = int(res.status) == 0
-        if ok:
-            self.active = res.active
         return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
                           res.status.name.lower(), res.iterations, res.active)
 

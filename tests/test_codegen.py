@@ -1,6 +1,7 @@
 """Generated C: strict compilation, sanitizers, no heap, determinism, and equality with Python."""
 
 import json
+import re
 import shutil
 import subprocess
 import textwrap
@@ -10,12 +11,15 @@ import pytest
 
 from conftest import ROOT, require_tool
 from mpcgen.build import STRICT_FLAGS, CController, build_library
-from mpcgen.codegen import CodegenError, generate
+from mpcgen.codegen import MEASURED_BEGIN, MEASURED_END, CodegenError, generate
 from mpcgen.problem import build, load_problem
+from mpcgen.qp_backends import make_solver
 from mpcgen.scenario import loop_controller, run_problem
 from mpcgen.sim import NonlinearPlant, simulate
 
-SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr"]
+SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr", "tank_ogpc_constrained", "maglev_mpc",
+             "tank_clarke_constrained"]
+QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained"]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -36,7 +40,11 @@ def generated(tmp_path_factory):
 
 
 def _python_controller(name):
-    return build(*load_problem(ROOT / "problems" / f"{name}.toml")).controller
+    """The Python reference of a shipped problem's C: QP controllers use mpcgen's own solver, hot-started."""
+    ctrl = build(*load_problem(ROOT / "problems" / f"{name}.toml")).controller
+    if hasattr(ctrl, "qp"):
+        ctrl.solver = make_solver(ctrl.qp, "mpcgen")
+    return ctrl
 
 
 def _random_inputs(ctrl_c, rng, scale):
@@ -54,7 +62,11 @@ def test_repository_generated_folder_is_up_to_date(name, tmp_path):
     assert files == sorted(p.relative_to(committed) for p in committed.rglob("*")
                            if p.is_file() and p.suffix not in (".o", ".a", ".so") and not p.name.endswith("_demo"))
     for rel in files:
-        assert (fresh / rel).read_bytes() == (committed / rel).read_bytes(), f"{name}/{rel} is stale"
+        a, b = (fresh / rel).read_text(), (committed / rel).read_text()
+        if rel.name == "README.md":   # the stack section depends on the local compiler's version
+            assert MEASURED_BEGIN in a and MEASURED_BEGIN in b
+            a, b = (re.sub(f"{MEASURED_BEGIN}.*?{MEASURED_END}", "", t, flags=re.S) for t in (a, b))
+        assert a == b, f"{name}/{rel} is stale"
 
 
 def test_generation_is_deterministic(tmp_path):
@@ -80,6 +92,8 @@ def test_double_equals_python_on_random_inputs(generated, name):
         u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
         u_c = c.step(meas, r)
         assert c.status == 0
+        if name in QP:
+            assert c.qp_iterations == py.last_info["iterations"]
         worst = max(worst, np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py))))
     assert worst < 1e-12
 
@@ -142,7 +156,7 @@ def test_nan_input_returns_error_and_last_input(generated):
 def _objects(folder, tmp_path, flags=()):
     prefix = json.loads(next(folder.glob("*.json")).read_text())["prefix"]
     objs = []
-    for src in (f"{prefix}.c", f"{prefix}_data.c"):
+    for src in sorted(p.name for p in (folder / "src").glob("*.c")):
         obj = tmp_path / (src[:-2] + ".o")
         subprocess.run(["cc", *STRICT_FLAGS, "-O2", *flags, "-c", "-I", str(folder / "include"), "-I",
                         str(folder / "src"), str(folder / "src" / src), "-o", str(obj)], check=True)
@@ -227,7 +241,7 @@ def test_fuzz_under_asan_ubsan(generated, name, tmp_path):
     exe = tmp_path / "fuzz"
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
     cmd = ["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I", str(folder / "src"),
-           str(src), str(folder / "src" / f"{prefix}.c"), str(folder / "src" / f"{prefix}_data.c"), "-o", str(exe)]
+           str(src), *sorted(str(p) for p in (folder / "src").glob("*.c")), "-o", str(exe), "-lm"]
     subprocess.run(cmd, check=True)
     res = subprocess.run([str(exe)], capture_output=True, text=True)
     assert res.returncode == 0 and res.stderr == ""
@@ -256,8 +270,8 @@ def test_refuses_foreign_folder_and_bad_prefix(tmp_path):
     assert (foreign / "notes.txt").read_text() == "keep me"
     with pytest.raises(CodegenError, match="prefix 'int' is a C or Python keyword"):
         generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "x", prefix="int")
-    with pytest.raises(CodegenError, match="does not support the ConstrainedOGPC controller yet"):
-        generate(ROOT / "problems" / "tank_ogpc_constrained.toml", out=tmp_path / "y")
+    with pytest.raises(CodegenError, match="does not support the .* controller yet"):
+        generate(ROOT / "problems" / "first_order_stc.toml", out=tmp_path / "y")
     assert not (tmp_path / "y").exists()
 
 

@@ -11,7 +11,7 @@ MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpc
            "mpcgen.control.strong_stability", "mpcgen.control.rls", "mpcgen.control.constrained",
            "mpcgen.control.constrained_clarke", "mpcgen.control.mpc", "mpcgen.dense_qp", "mpcgen.qp_backends", "mpcgen.sim", "mpcgen.metrics",
            "mpcgen.problem", "mpcgen.scenario", "mpcgen.output", "mpcgen.plots", "mpcgen.cli",
-           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.emit", "mpcgen.build", "mpcgen.reproduce", "mpcgen.study", "mpcgen.qp", "mpcgen.qp.solver"]
+           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.emit", "mpcgen.codegen.qp_data", "mpcgen.build", "mpcgen.reproduce", "mpcgen.study", "mpcgen.qp", "mpcgen.qp.solver"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -60,6 +60,7 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
     problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
     files = render(ir, prefix, "double" if precision == "double" else "float",
                    f"{built.name} ({problem_file})", problem.description or built.name, problem_file, options)
+    files["README.md"] += _host_stack_report(prefix, files)
     if target == "cortex-m4-qemu":
         options += " --target cortex-m4-qemu"
         files.update(_qemu_files(built, ir, prefix, precision, files))
@@ -68,13 +69,62 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
         "generator": "mpcgen", "mpcgen_version": __version__, "prefix": prefix, "precision": precision,
         "target": target, "problem": json.loads(problem.model_dump_json()), "problem_file": problem_file,
         "inputs_sha256": inputs_hash(path.read_text(), model_text, precision, prefix, target, __version__),
-        "sizes": {"nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nmeas": ir.nmeas},
+        "sizes": {"nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nmeas": ir.nmeas,
+                  **({"nz": ir.qp["nz"], "np": ir.qp["np"], "nc": ir.qp["nc"]} if ir.qp is not None else {})},
         "measures": ir.measures, "controller": ir.kind,
     }
     return write_folder(out, files, meta)
 
 
 QEMU_STEPS = 200
+
+#: Markers around the README section measured with the host compiler at generation (its numbers
+#: depend on the compiler version; the repository test compares the rest of the folder byte for byte).
+MEASURED_BEGIN = "<!-- measured at generation: begin -->"
+MEASURED_END = "<!-- measured at generation: end -->"
+
+
+def _host_stack_report(prefix, files):
+    """README section: stack frames from ``cc -O2 -fstack-usage`` (static helpers are inlined or listed)."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    head = f"\n## Stack (host)\n\n{MEASURED_BEGIN}\n"
+    tail = f"{MEASURED_END}\n"
+    if shutil.which("cc") is None:
+        return head + "Not measured: no host C compiler (`cc`) at generation.\n" + tail
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for rel, text in files.items():
+            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / rel).write_text(text)
+        frames = {}
+        for rel in sorted(r for r in files if r.startswith("src/") and r.endswith(".c")):
+            src = tmp / rel
+            res = subprocess.run(["cc", "-std=c99", "-O2", "-fstack-usage", "-I", str(tmp / "include"), "-I",
+                                  str(tmp / "src"), "-c", str(src), "-o", str(src.with_suffix(".o"))],
+                                 capture_output=True, text=True, cwd=tmp)
+            if res.returncode != 0:
+                raise CodegenError(f"compiling {rel} for the stack report failed:\n{res.stderr.strip()}")
+            su = src.with_suffix(".su")
+            if not su.exists():
+                su = tmp / (src.stem + ".su")
+            for line in su.read_text().splitlines() if su.exists() else []:
+                where, nbytes = line.split("\t")[0], int(line.split("\t")[1])
+                frames[where.rsplit(":", 1)[-1]] = nbytes
+        version = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    step = frames.get(f"{prefix}_step", 0)
+    chain = step
+    if f"{prefix}_solve_qp" in frames:
+        chain += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
+        helpers = [v for k, v in frames.items() if not k.startswith(prefix)]
+        chain += max(helpers, default=0)
+    rows = "".join(f"| `{k}` | {v} |\n" for k, v in sorted(frames.items()))
+    return (head + f"`-fstack-usage` with `{version}` at `-O2` (bytes per frame; static helpers that are "
+            "not listed were inlined):\n\n| function | bytes |\n| --- | --- |\n" + rows +
+            f"\nWorst case for one `{prefix}_step` (its frame, plus `solve_qp`, the solver and its largest "
+            f"helper when there is a QP): {chain} bytes.\n" + tail)
 
 
 def _qemu_files(built, ir, prefix, precision, files):
@@ -96,7 +146,8 @@ def _qemu_files(built, ir, prefix, precision, files):
         ctrl.reset()
     expected = [np.asarray(ctrl.step(m, rr.reshape(ir.N + 1, ir.ny)), dtype=float).tolist()
                 for m, rr in zip(meas, r)]
-    out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real))
+    out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real),
+                      ir.qp["nc"] if ir.qp is not None else 0)
     out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
     files_now = dict(files)
     files_now.update(out)
@@ -122,7 +173,7 @@ def _m4_report(prefix, files, ir, real):
             (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
             (tmp / rel).write_text(text)
         objs = []
-        for src in (f"{prefix}.c", f"{prefix}_data.c"):
+        for src in sorted(rel.split("/")[-1] for rel in files if rel.startswith("src/") and rel.endswith(".c")):
             obj = tmp / (src[:-2] + ".o")
             cmd = ["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
                    "-O2", "-std=c99", "-fstack-usage", "-I", str(tmp / "include"), "-I", str(tmp / "src"),
@@ -142,6 +193,11 @@ def _m4_report(prefix, files, ir, real):
             for line in su.read_text().splitlines():
                 if f"{prefix}_step" in line:
                     stack = int(line.split()[-2])
+        qp_stack = 0
+        su = tmp / f"{prefix}_qp.su"
+        if su.exists():
+            for line in su.read_text().splitlines():
+                qp_stack = max(qp_stack, int(line.split()[-2]))
     from .emit import workspace_bytes
 
     ws = workspace_bytes(ir, real)

@@ -25,7 +25,7 @@ from .. import __version__
 from ..model import _C_KEYWORDS
 from .ir import CodegenError
 
-__all__ = ["c_number", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
+__all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
 
 _TEMPLATES = Path(__file__).parent / "templates"
 
@@ -58,12 +58,26 @@ def c_number(value, real):
     return text + "f"
 
 
-def c_array_body(M, real, per_line=4):
-    """The initialiser body of a row-major array."""
+def c_bound(value, real):
+    """Like :func:`c_number`, with +-inf written as ``INFINITY`` from ``<math.h>`` (bounds only)."""
+    v = float(value)
+    if v == np.inf:
+        return f"({real})INFINITY"
+    if v == -np.inf:
+        return f"-({real})INFINITY"
+    return c_number(v, real)
+
+
+def c_array_body(M, real, per_line=4, bounds=False):
+    """The initialiser body of a row-major array (``real`` may be ``"int"`` for integer arrays)."""
     flat = np.asarray(M, dtype=float).reshape(-1)
-    if flat.size == 0:
+    if real in ("int", "unsigned char"):
+        items = [str(int(v)) for v in flat] or ["0"]
+        per_line = 16
+    elif flat.size == 0:
         return "    " + c_number(0.0, real)
-    items = [c_number(v, real) for v in flat]
+    else:
+        items = [(c_bound if bounds else c_number)(v, real) for v in flat]
     lines = []
     for i in range(0, len(items), per_line):
         lines.append("    " + ", ".join(items[i:i + per_line]) + ("," if i + per_line < len(items) else ""))
@@ -80,13 +94,58 @@ _DOCS = {
     "Et": "E~ = C (I - A + B F)^-1, seed 000 eq 31",
     "Jt": "integral gain J~ = (1 - xi)(E~ B)^-1, seed 000 eq 44",
     "EBPhi": "E~ B Phi, for h(t) of seed 000 eq 35",
+    "EtB": "E~ B, the feedback of what the constraints changed into the integrator",
+    "qp_J0": "L^-1 with H = L L' (packed lower rows), the solver's initial J'",
+    "qp_H": "the QP Hessian H (packed lower rows), for the KKT refinement",
+    "qp_As": "general constraint rows divided by their norms",
+    "qp_kind": "row kind: 0 general, 1 box (one nonzero), 2 zero",
+    "qp_ref": "box row: its column; general row: its row in qp_As",
+    "qp_sign": "box row: the sign of its nonzero",
+    "qp_norm": "Euclidean norm of each constraint row",
+    "HiF": "H^-1 F: the unconstrained minimiser is -(H^-1 F p + H^-1 f0)",
+    "Hif0": "H^-1 f0",
+    "L_ptr": "lower bounds lo = L p + lo0: row pointers of L (compressed rows)",
+    "L_col": "column of each nonzero of L",
+    "L_val": "value of each nonzero of L",
+    "U_ptr": "upper bounds hi = U p + hi0: row pointers of U",
+    "U_col": "column of each nonzero of U",
+    "U_val": "value of each nonzero of U",
+    "l0": "constant part of the lower bounds (the problem file's bounds)",
+    "u0": "constant part of the upper bounds",
+    "row_group": "row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack",
+    "row_channel": "input channel (groups 0, 1) or output channel (groups 2-4) of each row",
+    "rate_row": "first-move rate rows whose amplitude row wins on a conflict",
+    "amp_row": "the amplitude row of each rate_row",
+    "u_min0": "input amplitude bounds of the problem file (the clamp of the applied input)",
+    "u_max0": "input amplitude bounds of the problem file",
 }
 
 
 def workspace_bytes(ir, real):
-    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs: the real arrays, has_prev and status."""
+    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs (reals, ints, the QP workspace, padding)."""
     size = 8 if real == "double" else 4
-    return size * (2 * ir.nx + 4 * ir.ny + ir.nu) + 2 * 4
+
+    def pad(nbytes):
+        return -(-nbytes // size) * size
+
+    reals = 0
+    ints = 2                                    # has_prev, status
+    q = ir.qp
+    if q is not None:
+        ints += 2                               # qp_iter, qp_status
+        reals += q["np"] + q["nz"] + 4 * ir.nu  # p, z, u_min, u_max, u_prev, u_last
+        if ir.kind == "clarke_qp":
+            reals += max(ir.extra["nF"], 1) + max(ir.extra["nG"], 1)
+        if ir.kind == "ogpc_qp":
+            reals += ir.ny + 2 * ir.nx + 4 * ir.ny
+        qp_bytes = 0
+        if q["nc"]:
+            n, m = q["n"], q["m"]
+            reals += 4 * m
+            qp_bytes = pad(size * (2 * n * n + 8 * n + 2 * m) + 4 * (3 * n + 1 + 3 * m + 2))
+        return qp_bytes + pad(size * reals + 4 * ints)
+    reals = 2 * ir.nx + 4 * ir.ny + ir.nu
+    return pad(size * reals + 4 * ints)
 
 
 def render(ir, prefix, real, problem_comment, description, problem_file, options, demo_steps=60):
@@ -95,13 +154,19 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     arrays = []
     data_bytes = 0
     size_of = 8 if real == "double" else 4
-    for name, M in ir.arrays.items():
+    for name, M, ctype, bounds in _all_arrays(ir):
         M = np.atleast_2d(np.asarray(M, dtype=float))
+        c_type = f"{prefix}_real" if ctype == "real" else ctype
         arrays.append({"name": name, "rows": M.shape[0], "cols": M.shape[1], "size": max(1, M.size),
-                       "doc": _DOCS.get(name, name), "body": c_array_body(M, real)})
-        data_bytes += max(1, M.size) * size_of
+                       "doc": _DOCS.get(name, name), "body": c_array_body(M, real if ctype == "real" else ctype,
+                                                                         bounds=bounds),
+                       "ctype": c_type})
+        data_bytes += max(1, M.size) * (size_of if ctype == "real" else 4 if ctype == "int" else 1)
     ws_bytes = workspace_bytes(ir, real)
+    qp_ctx = _qp_context(ir, real)
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + ([f"src/{prefix}_qp.c"] if qp_ctx.get("nc") else [])
     ctx = {
+        **qp_ctx, "kind": ir.kind, "sources": sources, "uses_math": ir.qp is not None,
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
         "zero": c_number(0.0, real), "one": c_number(1.0, real),
         "nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nrr": ir.nrr, "roff": ir.roff,
@@ -120,13 +185,60 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         f"include/{prefix}.h": env.get_template("header.h.j2").render(ctx),
         f"src/{prefix}_data.h": env.get_template("data.h.j2").render(ctx),
         f"src/{prefix}_data.c": env.get_template("data.c.j2").render(ctx),
-        f"src/{prefix}.c": env.get_template("controller.c.j2").render(ctx),
+        f"src/{prefix}.c": env.get_template("controller_qp.c.j2" if ir.qp is not None else "controller.c.j2").render(ctx),
         "example/main.c": env.get_template("main.c.j2").render(ctx),
         "Makefile": env.get_template("Makefile.j2").render(ctx),
         "CMakeLists.txt": env.get_template("CMakeLists.txt.j2").render(ctx),
         "README.md": env.get_template("README.md.j2").render(ctx),
     }
+    if qp_ctx.get("nc"):
+        files[f"include/{prefix}_qp.h"] = env.get_template("qp.h.j2").render(ctx)
+        files[f"src/{prefix}_qp.c"] = env.get_template("qp.c.j2").render(ctx)
     return files
+
+
+def _all_arrays(ir):
+    """(name, values, C type, may hold inf) of every constant array of the controller."""
+    out = [(name, M, "real", False) for name, M in ir.arrays.items()]
+    q = ir.qp
+    if q is None:
+        return out
+    out += [("HiF", q["K"], "real", False), ("Hif0", q["k0"], "real", False),
+            ("u_min0", q["u_min"], "real", True), ("u_max0", q["u_max"], "real", True)]
+    if q["nc"]:
+        out += [("qp_J0", q["J0"], "real", False), ("qp_H", q["H"], "real", False)]
+        if q["ng"]:
+            out.append(("qp_As", q["As"], "real", False))
+        out += [("qp_kind", q["kind"], "unsigned char", False), ("qp_ref", q["ref"], "int", False),
+                ("qp_sign", q["sign"], "real", False), ("qp_norm", q["norm"], "real", False),
+                ("L_ptr", q["L_ptr"], "int", False), ("L_col", q["L_col"], "int", False),
+                ("L_val", q["L_val"], "real", False), ("U_ptr", q["U_ptr"], "int", False),
+                ("U_col", q["U_col"], "int", False), ("U_val", q["U_val"], "real", False),
+                ("l0", q["l0"], "real", True), ("u0", q["u0"], "real", True),
+                ("row_group", q["group"], "unsigned char", False), ("row_channel", q["channel"], "int", False)]
+        if len(q["rate_row"]):
+            out += [("rate_row", q["rate_row"], "int", False), ("amp_row", q["amp_row"], "int", False)]
+    return out
+
+
+def _qp_context(ir, real):
+    """Template variables of the QP controllers."""
+    q = ir.qp
+    if q is None:
+        return {"qp": None, "nc": 0}
+    tol = {"double": ("1e-12", "1e-20", "1e-14"), "float": ("1e-6f", "1e-10f", "1e-6f")}[real]
+    offsets, off = {}, 0
+    for name, size in ir.params:
+        offsets[name] = (off, size)
+        off += size
+    return {"qp": q, "qp_n": q["n"], "qp_m": q["m"], "qp_ng": q["ng"], "qp_max_iter": q["max_iter"],
+            "qp_tol": tol[0], "qp_dep_tol2": tol[1], "qp_r_tol": tol[2],
+            "qp_tie": "1e-9" if real == "double" else "1e-5f", "nz": q["nz"], "np_": q["np"],
+            "nc": q["nc"], "npairs": len(q["rate_row"]), "has_u": q["has_u"], "has_du": q["has_du"],
+            "has_y": q["has_y"], "params": ir.params, "poff": offsets, "extra": ir.extra,
+            "sqrt": "sqrtf" if real == "float" else "sqrt",
+            "y_max_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 2)),
+            "y_min_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 3))}
 
 
 def _env():
@@ -134,11 +246,12 @@ def _env():
                               undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
 
 
-def render_qemu(prefix, real, steps, meas_body, r_body):
+def render_qemu(prefix, real, steps, meas_body, r_body, nc=0):
     """The files of ``qemu/`` (start-up, linker script, runner, vectors, Makefile)."""
     env = _env()
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + ([f"src/{prefix}_qp.c"] if nc else [])
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
-           "fmt": "%.17g" if real == "double" else "%.9g"}
+           "fmt": "%.17g" if real == "double" else "%.9g", "nc": nc, "sources": sources}
     return {
         "qemu/startup.c": env.get_template("qemu_startup.c.j2").render(ctx),
         "qemu/link.ld": env.get_template("qemu_link.ld.j2").render(ctx),

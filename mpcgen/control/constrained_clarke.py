@@ -116,6 +116,10 @@ class ConstrainedClarkeGPC:
         self.u_prev = 0.0
         self.last_info = {}
 
+    def solve_qp(self, p):
+        """Solve the QP at p; returns (z, info) (see :func:`~mpcgen.control.constrained.solve_at`)."""
+        return solve_at(self.qp, self.solver, p)
+
     def step(self, y, r_future):
         """u(t) from y(t) (array of one) and r(t)..r(t+N2) (rows of ``r_future``, as in simulate)."""
         y = float(np.asarray(y, dtype=float).reshape(-1)[0])
@@ -133,7 +137,7 @@ class ConstrainedClarkeGPC:
         p[lay["v"]] = self._v
         p[lay["R"]] = r[self.c.N1:self.c.N2 + 1]
         p[lay["u_prev"]] = self.u_prev
-        z, info = solve_at(self.qp, self.solver, p)
+        z, info = self.solve_qp(p)
         u = float(self.qp.constraints.clip_input([self.u_prev + z[0]])[0])
         du = u - self.u_prev
         self._v = np.concatenate([[du], self._v[:-1]]) if self._v.size else self._v

@@ -180,6 +180,10 @@ class MPC:
         return np.concatenate([np.asarray(x, dtype=float).reshape(-1), np.asarray(r, dtype=float).reshape(-1),
                                self.u_prev])
 
+    def solve_qp(self, p):
+        """Solve the QP at p; returns (z, info) (see :func:`~mpcgen.control.constrained.solve_at`)."""
+        return solve_at(self.qp, self.solver, p)
+
     def step(self, x, r_future):
         """u(t) for the measured state and the set point r(t) (first row of ``r_future``)."""
         x = np.asarray(x, dtype=float).reshape(-1)
@@ -187,7 +191,7 @@ class MPC:
             raise DimensionError(f"step expects the state x ({self.sys.nx} values), got {x.size}")
         r = np.atleast_2d(np.asarray(r_future, dtype=float))
         r0 = r[0] if r.shape[-1] == self.sys.ny else np.full(self.sys.ny, float(r.reshape(-1)[0]))
-        z, info = solve_at(self.qp, self.solver, self.parameter(x, r0))
+        z, info = self.solve_qp(self.parameter(x, r0))
         u = self.constraints.clip_input(z[:self.sys.nu])
         self.last_info = info
         self.u_prev = u.copy()

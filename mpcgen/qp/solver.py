@@ -88,6 +88,13 @@ DEFAULT_DEP_TOL = 1e-10
 # in the ratio test (r_j > _R_TOL * max(1, max_j |r_j|)).
 _R_TOL = 1e-14
 
+# Relative tie tolerance of the choices (most violated row, blocking row, full or partial step):
+# values within _TIE of each other are ties, broken by the lowest row index (the lower side
+# first) or by the full step, so that exact-arithmetic ties (a rate bound and an amplitude bound
+# meeting, symmetric problems) are broken the same way by this reference and the generated C,
+# whatever the rounding of their different summation orders.
+_TIE = 1e-9
+
 # Row kinds (ws.kind).
 _GENERAL = 0
 _BOX = 1
@@ -434,14 +441,20 @@ class QPWorkspace:
         self.eq = np.zeros(m, dtype=bool)
         self.act_pos = np.full(m, -1, dtype=np.int64)
         self.ign = np.full(m, -1, dtype=np.int64)
+        #: whether Jt, R and the active set hold the factors of a previous solve (hot start)
+        self.kept = False
+
+    def forget(self):
+        """Make the next ``keep=True`` solve a cold start (``NAME_qp_forget`` in C)."""
+        self.kept = False
 
     def __repr__(self):
         nbox = int(np.sum(self.kind == _BOX))
         return f"QPWorkspace(n={self.n}, m={self.m}, box_rows={nbox})"
 
-    def solve(self, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
+    def solve(self, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL, *, keep=False, x0=None):
         """Solve with this workspace; same as :func:`solve` ``(self, f, lo, hi, ...)``."""
-        return solve(self, f, lo, hi, active=active, max_iter=max_iter, tol=tol)
+        return solve(self, f, lo, hi, active=active, max_iter=max_iter, tol=tol, keep=keep, x0=x0)
 
 
 # ----------------------------------------------------------------------------
@@ -449,8 +462,13 @@ class QPWorkspace:
 # ----------------------------------------------------------------------------
 
 def _givens(a, b):
-    """Rotation ``(c, s, h)`` with ``[c s; -s c] [a; b] = [h; 0]``, ``h = hypot(a, b) >= 0``."""
-    h = math.hypot(a, b)
+    """Rotation ``(c, s, h)`` with ``[c s; -s c] [a; b] = [h; 0]``, ``h = sqrt(a^2 + b^2) >= 0``.
+
+    ``sqrt(a*a + b*b)`` rather than ``hypot``, as in the C port (which may use
+    ``<math.h>``'s sqrt only); ``a`` and ``b`` are entries of ``d = Jt n_p``
+    or of ``R``, which depend on the constant data only, so they cannot overflow.
+    """
+    h = math.sqrt(a * a + b * b)
     if h == 0.0:
         return 1.0, 0.0, 0.0
     return a / h, b / h, h
@@ -523,7 +541,8 @@ def _blocking(ws):
     """Partial-step ratio test: ``(k, t1)`` with ``t1 = u_k / r_k`` minimal, ``k = -1`` and ``t1 = inf`` if none.
 
     Only active inequalities with ``r_j > _R_TOL * max(1, max|r|)`` take part;
-    ties go to the lowest row index.
+    ratios within ``_TIE`` (relative) of the smallest so far are ties and go
+    to the lowest row index.
     """
     q = ws.q
     rmax = 1.0
@@ -537,7 +556,7 @@ def _blocking(ws):
         if ws.act_eq[j] or not ws.r[j] > thresh:
             continue
         ratio = ws.u[j] / ws.r[j]
-        if ratio < t1 or (ratio == t1 and k >= 0 and ws.act_row[j] < ws.act_row[k]):
+        if k < 0 or ratio < t1 - _TIE * abs(t1) or (ratio <= t1 + _TIE * abs(t1) and ws.act_row[j] < ws.act_row[k]):
             t1 = ratio
             k = j
     return k, t1
@@ -647,7 +666,8 @@ def _kkt_correction(ws, f):
     """One step of iterative refinement of the KKT system of the active set.
 
     Residuals ``g = -(H x + f - N u)`` (stationarity; ``N`` = active normals
-    ``sigma_j As_j``) and ``e_j = b_j - N_j^T x``; with ``s = Jt g`` the
+    ``sigma_j As_j``; ``f = None`` means ``f = -H x0``: the caller gave
+    ``x0``, and ``g = -H (x - x0) + N u``) and ``e_j = b_j - N_j^T x``; with ``s = Jt g`` the
     correction solves ``[H -N; N^T 0] [dx; du] = [g; e]``:
     ``v_1 = R^-T e``, ``v_2 = s_2``, ``du = R^-1 (v_1 - s_1)``,
     ``dx = sum_k v_k Jt[k]``.  Uses ``z`` (for ``g`` and then ``dx``), ``d``
@@ -655,9 +675,14 @@ def _kkt_correction(ws, f):
     """
     n, q = ws.n, ws.q
     g, sv, v1 = ws.z, ws.d, ws.r
-    # g = -(H x + f) + sum_j u_j sigma_j As_j
-    for i in range(n):
-        g[i] = -(np.dot(ws.H[i], ws.x) + f[i])
+    # g = -(H x + f) + sum_j u_j sigma_j As_j; with a caller's x0 (f = -H x0): g = -H (x - x0) + ...
+    if f is None:
+        np.subtract(ws.x, ws.x0, out=ws.tmp)
+        for i in range(n):
+            g[i] = -np.dot(ws.H[i], ws.tmp)
+    else:
+        for i in range(n):
+            g[i] = -(np.dot(ws.H[i], ws.x) + f[i])
     for j in range(q):
         row, sg = ws.act_row[j], ws.act_sigma[j]
         coef = ws.u[j] * sg
@@ -697,8 +722,9 @@ def _most_violated(ws, tol, it):
     With ``v = As[i]^T x`` and ``s = max(1, max_k |x_k|)`` (computed once per
     scan), the lower side is violated when ``lo_s - v > tol * max(s, |lo_s|)``
     and the upper side when ``v - hi_s > tol * max(s, |hi_s|)``.  The largest
-    violation ``lo_s - v`` (resp. ``v - hi_s``) wins; the strict comparison
-    keeps the lowest row index, and the lower side, on ties.  Active rows,
+    violation ``lo_s - v`` (resp. ``v - hi_s``) wins; a later row replaces the
+    best so far only when its violation is larger by the relative tie
+    tolerance ``_TIE``, so near-ties keep the lowest row index and the lower side.  Active rows,
     zero rows and rows marked implied since the last change of the active set
     (``ign[i] == it``) are skipped.
     """
@@ -712,26 +738,98 @@ def _most_violated(ws, tol, it):
         lo, hi = ws.lo_s[i], ws.hi_s[i]
         if lo > -math.inf:
             viol = lo - v
-            if viol > tol * max(xs, abs(lo)) and viol > best:
+            if viol > tol * max(xs, abs(lo)) and viol > best * (1.0 + _TIE):
                 best, p, sg = viol, i, 1
         if hi < math.inf:
             viol = v - hi
-            if viol > tol * max(xs, abs(hi)) and viol > best:
+            if viol > tol * max(xs, abs(hi)) and viol > best * (1.0 + _TIE):
                 best, p, sg = viol, i, -1
     return p, sg
 
 
-def _reset(ws, f):
-    """Empty active set, ``Jt = J0``, ``x = x0 = -H^-1 f = -J0^T (J0 f)``."""
-    n = ws.n
+def _reset(ws, f, x0=None):
+    """Empty active set, ``Jt = J0``, ``x = x0 = -H^-1 f = -J0^T (J0 f)`` (or the caller's ``x0``)."""
     _empty_active_set(ws)
+    _set_x0(ws, f, x0)
+    ws.x[:] = ws.x0
+
+
+def _set_x0(ws, f, x0=None):
+    """The unconstrained minimiser into ``ws.x0``: ``-J0^T (J0 f)``, or a copy of the caller's ``x0``.
+
+    A parametric caller (``f = F p + f0``) precomputes ``K = H^-1 F`` and
+    ``k0 = H^-1 f0`` offline and passes ``x0 = -(K p + k0)``, which is what the
+    generated C does.
+    """
+    if x0 is not None:
+        ws.x0[:] = x0
+        return
+    n = ws.n
     # w = L^-1 f (J0 lower triangular), x0 = -L^-T w
     for i in range(n):
         ws.w[i] = np.dot(ws.J0[i, :i + 1], f[:i + 1])
     ws.x0[:] = 0.0
     for i in range(n):
         ws.x0[:i + 1] -= ws.w[i] * ws.J0[i, :i + 1]   # axpy with row i of J0
-    ws.x[:] = ws.x0
+
+
+def _hot_start(ws, max_iter):
+    """Start from the active set and factorisation the workspace kept from its last solve; returns the iterations.
+
+    The factors ``Jt`` and ``R`` depend on the active rows only, not on
+    ``f`` or the bounds, so they stay valid from one call to the next.  With
+    the new ``x0`` and bounds:
+
+    1. rows whose kept side now has an infinite bound are dropped (in
+       active-set order), and ``act_eq`` follows this call's ``lo == hi``;
+    2. the equality-constrained QP on the kept rows is solved
+       (:func:`_eqp_multipliers`); while an inequality multiplier is
+       negative, the most negative one (lowest position on ties) is dropped
+       and the multipliers are recomputed;
+    3. ``x = x0 + sum_j w_j Jt[j]`` (:func:`_eqp_primal`).
+
+    The result is an S-pair (``x`` optimal on the active rows held as
+    equalities, multipliers of the right sign), so the main iteration
+    continues from it and the optimum is that of a cold start.  Every drop is
+    one iteration; when the cap is reached during the hot start the active
+    set is emptied (``x = x0``) and the main loop reports ``MAX_ITER`` at its
+    first addition.
+    """
+    it = 0
+    ws.ign[:] = -1
+    j = 0
+    while j < ws.q:
+        row, sg = int(ws.act_row[j]), int(ws.act_sigma[j])
+        ws.act_eq[j] = ws.eq[row]
+        if not ws.eq[row] and not math.isfinite(_side_bound(ws, row, sg)):
+            if it >= max_iter:
+                _empty_active_set(ws)
+                return it
+            _drop_constraint(ws, j)
+            it += 1
+            continue
+        j += 1
+    while ws.q > 0:
+        _eqp_multipliers(ws)
+        k = -1
+        umin = 0.0
+        for j in range(ws.q):
+            if not ws.act_eq[j] and ws.u[j] < umin:
+                umin = ws.u[j]
+                k = j
+        if k < 0:
+            break
+        if it >= max_iter:
+            _empty_active_set(ws)
+            return it
+        _drop_constraint(ws, k)
+        it += 1
+    if ws.q > 0:
+        _eqp_primal(ws)
+    else:
+        ws.u[:] = 0.0
+        ws.x[:] = ws.x0
+    return it
 
 
 def _xscale(ws):
@@ -794,7 +892,7 @@ def _warm_start(ws, active, max_iter, tol):
         _compute_r(ws)
         k, t1 = _blocking(ws)
         t2 = slack / ztn
-        if k >= 0 and t1 < t2:
+        if k >= 0 and t1 + _TIE * abs(t1) < t2:
             continue
         _compute_z(ws)
         ws.x += t2 * ws.z                 # axpy
@@ -871,7 +969,7 @@ def _result(ws, f, lo, hi, status, it, pending, pending_sigma, pending_u, messag
                     objective=obj, max_violation=max_viol, message=message)
 
 
-def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
+def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL, *, keep=False, x0=None):
     """Solve ``min 1/2 x^T H x + f^T x  s.t.  lo <= A x <= hi`` by the Goldfarb-Idnani dual method.
 
     Parameters
@@ -901,6 +999,17 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
         the lower side of row ``i`` is violated when
         ``lo_s - As_i^T x > tol * max(1, |x|_inf, |lo_s|)``, the upper side
         when ``As_i^T x - hi_s > tol * max(1, |x|_inf, |hi_s|)``.
+    keep : bool, optional
+        Hot start (keyword only): start from the active set and the factors
+        ``Jt``, ``R`` that the workspace kept from its previous solve (any
+        status but ``INVALID``), see :func:`_hot_start`.  Without a previous
+        solve it is a cold start.  This is the closed-loop mode of the
+        generated C (``NAME_qp_forget`` makes the next solve cold).
+    x0 : array_like, shape (n,), optional
+        The unconstrained minimiser ``-H^-1 f`` when the caller has it
+        (keyword only; a parametric QP computes it as ``-(K p + k0)`` with
+        ``K = H^-1 F`` precomputed); it must be consistent with ``f``, which
+        is then used for the objective value only.
 
     Returns
     -------
@@ -914,8 +1023,8 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
         ``f``, ``lo`` or ``hi`` of the wrong shape (a programming error).
     QPError
         ``ws`` not a workspace, ``max_iter`` not an integer >= 0, ``tol`` not a
-        finite number >= 0.  Bad *values* (NaN, ``lo > hi``) never raise: they
-        give ``INVALID``.
+        finite number >= 0, ``keep`` together with ``active``.  Bad *values*
+        (NaN, ``lo > hi``) never raise: they give ``INVALID``.
 
     Notes
     -----
@@ -959,9 +1068,10 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
       ``u += u_p r``), no iteration is counted;
     * otherwise dependent with no blocking row: ``INFEASIBLE``;
     * ratio test: active inequality rows with
-      ``r_j > 1e-14 * max(1, max_j |r_j|)``; ``t1 = min u_j / r_j``, ties to
-      the lowest row index; equality rows are never dropped;
-    * full step when ``t2 <= t1``, ``t2 = max(b_p - n_p^T x, 0) / sum_{k>=q} d_k^2``;
+      ``r_j > 1e-14 * max(1, max_j |r_j|)``; ``t1 = min u_j / r_j``, ratios
+      within ``1e-9`` relative are ties, to the lowest row index; equality
+      rows are never dropped;
+    * full step when ``t2 <= t1 (1 + 1e-9)``, ``t2 = max(b_p - n_p^T x, 0) / sum_{k>=q} d_k^2``;
     * after each dual update ``u -= t r`` inequality multipliers below 0 are
       set to 0;
     * a zero row of ``A`` is infeasible when ``lo > tol * max(1, |lo|)`` or
@@ -995,6 +1105,9 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
         raise QPError(f"tol must be a finite number >= 0, got {tol!r}") from None
     if not (math.isfinite(tol) and tol >= 0.0):
         raise QPError(f"tol must be a finite number >= 0, got {tol!r}")
+    if keep and active is not None:
+        raise QPError("keep=True (hot start from the kept factorisation) and active= (warm-start list) "
+                      "exclude each other")
 
     message = _check_data(f, lo, hi)
     if message is not None:
@@ -1006,24 +1119,36 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
         ws.hi_s[i] = hi[i] / ws.row_norm[i]
         ws.eq[i] = lo[i] == hi[i]
 
-    _reset(ws, f)
+    if x0 is not None:
+        x0 = _vector_arg(x0, n, "x0")
+        if not np.all(np.isfinite(x0)):
+            return _invalid(f"x0 must be finite, got x0[{int(np.argmax(~np.isfinite(x0)))}] = "
+                            f"{x0[int(np.argmax(~np.isfinite(x0)))]}")
 
     for i in range(m):
         if ws.kind[i] == _ZERO:
             if lo[i] > tol * max(1.0, abs(lo[i])) or hi[i] < -tol * max(1.0, abs(hi[i])):
+                _reset(ws, f, x0)
+                ws.kept = True
                 return _result(ws, f, lo, hi, QPStatus.INFEASIBLE, 0, -1, 0, 0.0,
                                f"row {i} of A is zero but its bounds [{lo[i]}, {hi[i]}] exclude 0")
 
     it = 0
-    if active is not None:
-        it = _warm_start(ws, active, max_iter, tol)
+    if keep and ws.kept:
+        _set_x0(ws, f, x0)
+        it = _hot_start(ws, max_iter)
+    else:
+        _reset(ws, f, x0)
+        if active is not None:
+            it = _warm_start(ws, active, max_iter, tol)
+    ws.kept = True
 
     dirty = ws.q > 0     # a warm-started set gets the final refinement too
     while True:
         p, sigma = _most_violated(ws, tol, it)
         if p < 0:
             if dirty:
-                _refine(ws, f)
+                _refine(ws, None if x0 is not None else f)
                 dirty = False
                 continue
             return _result(ws, f, lo, hi, QPStatus.SOLVED, it, -1, 0, 0.0, "solved")
@@ -1069,7 +1194,7 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL):
                 _compute_z(ws)
                 slack = sigma * (_side_bound(ws, p, sigma) - _row_value(ws, p, ws.x))
                 t2 = max(slack, 0.0) / ztn
-                full = k < 0 or t2 <= t1
+                full = k < 0 or t2 <= t1 + _TIE * abs(t1)
                 t = t2 if full else t1
                 ws.x += t * ws.z                      # axpy
             for j in range(q):

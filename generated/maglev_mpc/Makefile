@@ -1,0 +1,26 @@
+# Makefile of the generated controller maglev_mpc (mpcgen 0.1.0).
+#   make          builds libmaglev_mpc.a and the demo example/maglev_mpc_demo
+#   make run      runs the demo (closed loop on the linear model)
+CC ?= cc
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CPPFLAGS += -Iinclude -Isrc
+AR ?= ar
+
+SRC = src/maglev_mpc.c src/maglev_mpc_data.c src/maglev_mpc_qp.c
+OBJ = $(SRC:.c=.o)
+
+all: libmaglev_mpc.a example/maglev_mpc_demo
+
+libmaglev_mpc.a: $(OBJ)
+	$(AR) rcs $@ $(OBJ)
+
+example/maglev_mpc_demo: example/main.c libmaglev_mpc.a
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ example/main.c libmaglev_mpc.a -lm
+
+run: example/maglev_mpc_demo
+	./example/maglev_mpc_demo
+
+clean:
+	rm -f $(OBJ) libmaglev_mpc.a example/maglev_mpc_demo
+
+.PHONY: all run clean

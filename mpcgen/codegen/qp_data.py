@@ -1,0 +1,133 @@
+"""The constant data of a parametric QP for the generated C solver.
+
+A predictive controller's :class:`~mpcgen.dense_qp.DenseQP`
+(``min ½zᵀHz + (F p + f0)ᵀz  s.t.  L p + l0 <= Ac z <= U p + u0``) becomes,
+computed once here:
+
+* the solver's data, taken from the Python reference's
+  :class:`~mpcgen.qp.QPWorkspace` so that the C runs on the same numbers:
+  ``J0 = L⁻¹`` and ``H`` packed lower-triangular, the general rows of ``Ac``
+  normalised, and per row its kind (general / box / zero), column or index,
+  sign and norm;
+* ``K = H⁻¹F`` and ``k0 = H⁻¹f0``, so that the unconstrained minimiser is
+  ``x0 = -(K p + k0)`` on line (no triangular solves, ``f`` is never formed);
+* ``L`` and ``U`` as compressed rows (they are mostly zero), the constant
+  bounds ``l0``, ``u0`` and, for the bound setters, each row's group
+  (amplitude, rate, soft output max/min, slack) and channel;
+* the (rate row, amplitude row) pairs of the first move, relaxed on line as
+  :func:`mpcgen.control.constrained._relax_rate_conflicts` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["GROUPS", "parametric_solution", "qp_solver_data", "row_groups"]
+
+#: Row groups of the bound setters (the C constants NAME_ROW_*).
+GROUPS = {"u": 0, "u_cum": 0, "du0": 1, "du": 1, "y_max": 2, "y_min": 3, "slack": 4}
+
+
+def parametric_solution(qp):
+    """``(K, k0)`` with ``-(K p + k0) = -H⁻¹(F p + f0)``, the unconstrained minimiser.
+
+    Parameters
+    ----------
+    qp : DenseQP
+
+    Returns
+    -------
+    K : ndarray (nz, np)
+    k0 : ndarray (nz,)
+    """
+    factor = (qp.chol, True)
+    return sla.cho_solve(factor, qp.F), sla.cho_solve(factor, qp.f0)
+
+
+def _packed_lower(M):
+    n = M.shape[0]
+    return np.concatenate([M[i, :i + 1] for i in range(n)]) if n else np.zeros(0)
+
+
+def row_groups(qp, nu, ny):
+    """Group code (:data:`GROUPS`) and channel of every constraint row.
+
+    The channel is the input channel for amplitude and rate rows, the output
+    channel for soft output rows and slacks.
+    """
+    groups, channels = [], []
+    nV = qp.layout.get("nV", qp.nz)
+    counters = {}
+    for i, kind in enumerate(qp.row_kinds):
+        g = GROUPS[kind]
+        groups.append(g)
+        if g in (0, 1):
+            nz = np.flatnonzero(qp.Ac[i, :nV])
+            channels.append(int(nz[-1]) % nu if nz.size else 0)
+        elif g == 4:
+            channels.append(counters.get(4, 0))
+            counters[4] = counters.get(4, 0) + 1
+        else:
+            nz = np.flatnonzero(qp.Ac[i, nV:])
+            channels.append(int(nz[0]) if nz.size else 0)
+    return np.array(groups, dtype=int), np.array(channels, dtype=int)
+
+
+def _csr(M):
+    ptr, col, val = [0], [], []
+    for row in M:
+        nz = np.flatnonzero(row)
+        col.extend(int(j) for j in nz)
+        val.extend(float(row[j]) for j in nz)
+        ptr.append(len(col))
+    return np.array(ptr, dtype=int), np.array(col, dtype=int), np.array(val, dtype=float)
+
+
+def qp_solver_data(qp, solver_ws, nu, ny):
+    """Everything the C templates need for a QP controller.
+
+    Parameters
+    ----------
+    qp : DenseQP
+    solver_ws : mpcgen.qp.QPWorkspace
+        The Python reference's workspace of ``qp`` (its factors are emitted).
+    nu, ny : int
+        Inputs and outputs (channels of the setters).
+
+    Returns
+    -------
+    dict
+        ``n, m, ng, max_iter``; real arrays ``J0, H, As, norm, sign, K, k0,
+        L_val, U_val, l0, u0``; integer arrays ``kind, ref, L_ptr, L_col,
+        U_ptr, U_col, group, channel, rate_row, amp_row``; ``groups`` (the
+        group codes present).
+    """
+    from ..control.constrained import _rate_amplitude_pairs
+    from ..qp.solver import _BOX, _GENERAL
+
+    ws = solver_ws
+    K, k0 = parametric_solution(qp)
+    general = [i for i in range(ws.m) if ws.kind[i] == _GENERAL]
+    ref = np.zeros(ws.m, dtype=int)
+    for i in range(ws.m):
+        if ws.kind[i] == _BOX:
+            ref[i] = ws.box_col[i]
+        elif ws.kind[i] == _GENERAL:
+            ref[i] = general.index(i)
+    L_ptr, L_col, L_val = _csr(qp.L)
+    U_ptr, U_col, U_val = _csr(qp.U)
+    group, channel = row_groups(qp, nu, ny) if qp.nc else (np.zeros(0, int), np.zeros(0, int))
+    pairs = _rate_amplitude_pairs(qp) if qp.nc else []
+    sign = np.where(ws.kind == _BOX, ws.box_sign, 1.0)
+    return {
+        "n": ws.n, "m": ws.m, "ng": len(general), "max_iter": ws.max_iter_default,
+        "J0": _packed_lower(ws.J0), "H": _packed_lower(ws.H),
+        "As": ws.As[general] if general else np.zeros((0, ws.n)),
+        "norm": ws.row_norm.copy(), "sign": sign, "kind": ws.kind.astype(int), "ref": ref,
+        "K": K, "k0": k0, "L_ptr": L_ptr, "L_col": L_col, "L_val": L_val,
+        "U_ptr": U_ptr, "U_col": U_col, "U_val": U_val, "l0": qp.l0.copy(), "u0": qp.u0.copy(),
+        "group": group, "channel": channel,
+        "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
+        "groups": sorted(set(int(g) for g in group)),
+    }
