@@ -352,14 +352,28 @@ def generate(problem_path, out, precision, prefix, target):
     from .codegen import generate as _generate
 
     folder = _generate(problem_path, out=out, precision=precision, prefix=prefix, target=target)
+    for w in json.loads(next(folder.glob("*.json")).read_text()).get("warnings", []):
+        _warn(w)
     click.echo(f"wrote {folder}")
+
+
+def _is_study_file(path):
+    """Whether a TOML file is a study (it names a ``base`` problem and a ``sweep``) rather than a problem."""
+    import tomllib
+
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError):
+        return False       # load_problem reports the error with the file's name
+    return "base" in data and "sweep" in data
 
 
 @cli.command()
 @click.argument("path", metavar="FILE")
 @click.option("--json", "as_json", is_flag=True, help="Print what the file defines as JSON.")
 def check(path, as_json):
-    """Validate a model (.py) or problem (.toml) file and print what it defines."""
+    """Validate a model (.py), problem (.toml) or study (.toml with base and sweep) file; print what it defines."""
     from pathlib import Path
 
     text = str(path)
@@ -372,6 +386,18 @@ def check(path, as_json):
                 "signals": model.signal_names,
                 "parameters": {p.name: {"value": p.value, "unit": p.unit} for p in model.parameters},
                 "equilibrium": op.as_dict()}
+    elif Path(text).suffix == ".toml" and _is_study_file(text):
+        from .problem import build
+        from .study import expand_runs, load_study, run_problem_of
+
+        st, spath, base_data, base_path = load_study(path)
+        runs = expand_runs(st)
+        for run in runs:   # every setting must give a valid problem whose controller can be designed
+            build(run_problem_of(base_data, run["overrides"], run["seed"], str(spath)), base_path)
+        info = {"kind": "study", "name": st.name, "base": str(base_path), "mode": st.sweep.mode,
+                "fields": {k: len(v) for k, v in st.sweep.fields.items()}, "seeds": st.monte_carlo.seeds,
+                "runs": len(runs), "settings": sorted({r["setting"] for r in runs}),
+                "metrics": list(st.report.metrics), "extra_figures": list(st.report.extra)}
     elif Path(text).suffix == ".toml":
         from .problem import build, load_problem
 
@@ -514,6 +540,96 @@ def reproduce(out, as_json):
         agree = sum(c.agrees for c in checks)
         click.echo(f"\n{agree} of {len(checks)} agree; the others are explained in their notes.")
     if any(not c.agrees and not c.note for c in checks):
+        raise SystemExit(1)
+
+
+def _bench_problem_paths(problems):
+    """The problem files of ``mpcgen bench``: as given, or the defaults (found from the repository too)."""
+    from pathlib import Path
+
+    from .bench import DEFAULT_PROBLEMS
+
+    if problems:
+        return list(problems)
+    root = Path(__file__).resolve().parent.parent
+    return [p if Path(p).is_file() or not (root / p).is_file() else str(root / p) for p in DEFAULT_PROBLEMS]
+
+
+@cli.command()
+@click.argument("problems", nargs=-1, metavar="[PROBLEM.toml ...]")
+@click.option("--against", "against", default="osqp,osqp-codegen,daqp,quadprog,proxsuite", show_default=True,
+              metavar="LIST", help="Solvers to compare with, separated by commas.")
+@click.option("--repeat", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Timed repeats of each sequence (per QP the fastest repeat counts).")
+@click.option("--steps", type=click.IntRange(min=1), default=None,
+              help="Override the number of samples of each problem's scenario.")
+@click.option("--scaling/--no-scaling", default=True, show_default=True,
+              help="Also run the scaling table (random plants, m in {1, 2}, N in {10, 30, 60, 100}).")
+@click.option("--instances", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Random plants per (m, N) of the scaling table.")
+@click.option("--out", "out", type=click.Path(file_okay=False), default=None,
+              help="Write bench.json and bench.md into this folder.")
+@click.option("--workdir", type=click.Path(file_okay=False), default=None,
+              help="Keep the generated code and drivers here (default: a temporary folder, removed).")
+@click.option("--json", "as_json", is_flag=True, help="Print the results as one JSON object.")
+def bench(problems, against, repeat, steps, scaling, instances, out, workdir, as_json):
+    """Time mpcgen's generated QP solver against OSQP (Python and generated C), DAQP, quadprog, proxsuite.
+
+    On each problem's closed-loop QP sequence (default: the tank and maglev
+    problems): median and min-max time per solve, warm and cold, iterations,
+    deviation from a reference, instructions per solve (valgrind), ticks,
+    flash and RAM on a Cortex-M4F (QEMU), and the targets of issue 7.  Tools
+    that are missing give rows that say "not installed".
+
+    Exit code 1 if a generated solver failed a solve or deviates from the
+    reference (1e-9 double, 1e-4 float); a missed speed target is reported,
+    not an error.
+    """
+    import sys as _sys
+
+    from .bench import ALL_AGAINST, BenchOptions, run_bench
+    from .bench.report import _json_default, print_report, write_report
+    from .bench.targets import exactness_failures
+
+    names = [a.strip() for a in against.split(",") if a.strip()]
+    for name in names:
+        if name not in ALL_AGAINST:
+            raise MpcgenError(f"--against {name!r}: unknown solver; expected some of {', '.join(ALL_AGAINST)}")
+    paths = _bench_problem_paths(problems)
+    from .problem import load_problem
+
+    for p in paths:
+        load_problem(p)      # a missing or malformed file fails here, before anything is timed
+    command = " ".join(["mpcgen bench", *problems, *([f"--against {against}"] if names != list(ALL_AGAINST) else []),
+                        f"--repeat {repeat}", *([f"--steps {steps}"] if steps else []),
+                        *([] if scaling else ["--no-scaling"]),
+                        *([f"--instances {instances}"] if scaling and instances != 3 else [])])
+    options = BenchOptions(against=tuple(names), repeat=repeat, steps=steps, workdir=workdir)
+    if as_json or _quiet():
+        result = run_bench(paths, options, scaling=scaling, instances=instances, command=command)
+    else:
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        with Progress(SpinnerColumn(), TextColumn("bench: {task.description}"), TimeElapsedColumn(),
+                      transient=True) as bar:
+            task = bar.add_task("starting", total=None)
+            options.progress = lambda text: bar.update(task, description=text)
+            result = run_bench(paths, options, scaling=scaling, instances=instances, command=command)
+    if out:
+        written = write_report(result, out)
+    if as_json:
+        click.echo(json.dumps(result.as_dict(), default=_json_default))
+    else:
+        from rich.console import Console
+
+        console = Console(width=None if _sys.stdout.isatty() else 200)
+        print_report(result, console)
+        if out:
+            click.echo(f"wrote {written[0]} and {written[1]}")
+    failures = exactness_failures(result)
+    for line in failures:
+        click.echo(f"mpcgen: check failed: {line}", err=True)
+    if failures:
         raise SystemExit(1)
 
 

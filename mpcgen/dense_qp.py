@@ -24,7 +24,7 @@ import numpy as np
 
 from .errors import DimensionError, MpcgenError
 
-__all__ = ["Constraints", "DenseQP", "QPDefinitionError", "check_positive_definite"]
+__all__ = ["Constraints", "DenseQP", "QPDefinitionError", "check_positive_definite", "soft_slack_terms", "SLACK_EPS"]
 
 
 class QPDefinitionError(MpcgenError, ValueError):
@@ -116,6 +116,39 @@ class Constraints:
     def has_output(self):
         """Whether (soft) output bounds are given."""
         return self.y_min is not None or self.y_max is not None
+
+
+#: Relative quadratic weight of an output slack: eps = SLACK_EPS * max(1, max diag of the move block).
+SLACK_EPS = 1e-8
+
+
+def soft_slack_terms(h_max, soft_weight):
+    """Cost and scaling of the output slacks of the exact-penalty soft bounds.
+
+    The slack s >= 0 of a soft bound costs ``soft_weight * s + eps/2 * s^2``
+    with ``eps = SLACK_EPS * h`` (``h = max(1, h_max)``, the largest diagonal
+    entry of the moves' Hessian): the linear term makes the penalty exact, the
+    tiny quadratic term keeps H positive definite.  Written in s directly, H
+    would have a condition number of about ``1 / SLACK_EPS = 1e8``, beyond what
+    float (or a dual active-set method in double near its tolerances) resolves.
+    So the decision variable is the scaled slack ``s~ = s / c`` with
+    ``c = sqrt(h / eps)``: the same QP, with quadratic weight ``h`` on ``s~``,
+    linear weight ``soft_weight * c`` and ``-c s~`` (or ``+c s~``) in the
+    output rows.
+
+    Returns
+    -------
+    h_ss : float
+        Diagonal Hessian entry of each scaled slack (``eps c^2 = h``).
+    f_s : float
+        Its linear cost (``soft_weight * c``).
+    c : float
+        The scale: the slack in output units is ``c * s~``.
+    """
+    h = max(1.0, float(h_max))
+    eps = SLACK_EPS * h
+    c = float(np.sqrt(h / eps))
+    return h, float(soft_weight) * c, c
 
 
 def check_positive_definite(H, what="H"):

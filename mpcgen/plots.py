@@ -1,17 +1,24 @@
-"""Figures of closed-loop runs (matplotlib, written as PNG without a display)."""
+"""Figures of closed-loop runs and of the analyses behind them (matplotlib, PNG without a display).
+
+The functions here only draw: they take arrays (and labels) and write a PNG,
+or return the figure when no path is given.  What to compute and which runs to
+show is decided by their callers (:mod:`mpcgen.study`, :mod:`mpcgen.study_figures`).
+"""
 
 from __future__ import annotations
 
 import io
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from .output import atomic_write_bytes  # noqa: E402
 
-__all__ = ["plot_run", "save_figure", "plot_gain_characteristics", "plot_pole_loci"]
+__all__ = ["plot_run", "save_figure", "plot_gain_characteristics", "plot_pole_loci", "plot_responses",
+           "plot_activity", "plot_strong_stability", "plot_parameter_estimates", "plot_spectra"]
 
 
 def save_figure(fig, path, dpi=110):
@@ -89,20 +96,38 @@ def plot_gain_characteristics(curves, Ts, path=None, title="Gain characteristics
     return None
 
 
-def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Closed-loop poles against lambda"):
-    """Pole loci of the optimal GPC over lambda (seed 000, section 2.2), with the unit circle."""
-    import numpy as np
+def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Closed-loop poles against lambda",
+                   marks=None):
+    """Pole loci of the optimal GPC over lambda (seed 000, section 2.2), with the unit circle.
 
-    fig, ax = plt.subplots(figsize=(5, 5))
+    Parameters
+    ----------
+    lams : array_like
+        The swept weights (colour scale, log10).
+    loci : ndarray, shape (len(lams), nx)
+        Closed-loop poles for each lambda (:func:`mpcgen.control.ogpc.pole_loci`).
+    zeros : array_like, optional
+        The limit as lambda -> 0 (the plant zeros and d poles at the origin).
+    open_loop : array_like, optional
+        The limit as lambda -> inf (eig A).
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    title : str, optional
+    marks : dict, optional
+        label -> poles to mark (e.g. the design lambda, a stability limit).
+    """
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
     th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(th), np.sin(th), "k", lw=0.6)
     sc = None
     for j in range(loci.shape[1]):
         sc = ax.scatter(loci[:, j].real, loci[:, j].imag, c=np.log10(lams), s=8, cmap="viridis")
     if zeros is not None and len(zeros):
-        ax.plot(np.real(zeros), np.imag(zeros), "o", mfc="none", mec="r", label="plant zeros (lambda -> 0)")
+        ax.plot(np.real(zeros), np.imag(zeros), "o", mfc="none", mec="r", label="zeros, origin (lambda -> 0)")
     if open_loop is not None:
         ax.plot(np.real(open_loop), np.imag(open_loop), "x", color="r", label="eig(A) (lambda -> inf)")
+    for (label, poles), marker in zip((marks or {}).items(), "sD^v<>"):
+        ax.plot(np.real(poles), np.imag(poles), marker, mfc="none", mec="k", ms=8, label=label)
     if sc is not None:
         fig.colorbar(sc, ax=ax, label="log10 lambda")
     ax.set_aspect("equal")
@@ -110,6 +135,269 @@ def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Clo
     ax.set_ylabel("Im")
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title(title, fontsize=10)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def _bound_lines(ax, bounds, color="k"):
+    for b in bounds or ():
+        if b is not None:
+            ax.axhline(b, color=color, ls=":", lw=0.9)
+
+
+def plot_responses(traces, title="", path=None, ylabel="output", ulabel="input"):
+    """Outputs (top) and inputs (bottom) of several runs overlaid, with their bounds drawn.
+
+    Parameters
+    ----------
+    traces : list of dict
+        Each with ``label``, ``t``, ``y``, ``u`` and optionally ``r`` (set
+        point, dashed), ``u_bounds`` and ``y_bounds`` ((lower, upper), None for
+        a missing side; dotted).  Bounds shared by every trace are drawn in
+        black, others in the colour of their trace.
+    title : str, optional
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    ylabel, ulabel : str, optional
+    """
+    fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    setpoints = []
+    same = {key: len({tuple(tr.get(key) or ()) for tr in traces}) <= 1 for key in ("u_bounds", "y_bounds")}
+    for i, tr in enumerate(traces):
+        (line,) = a1.plot(tr["t"], tr["y"], label=tr["label"])
+        a2.step(tr["t"], tr["u"], where="post", color=line.get_color())
+        for key, ax in (("u_bounds", a2), ("y_bounds", a1)):
+            if tr.get(key) and (not same[key] or i == 0):
+                _bound_lines(ax, tr[key], "k" if same[key] else line.get_color())
+        r = tr.get("r")
+        if r is not None and not any(len(r) == len(s[1]) and np.array_equal(r, s[1]) for s in setpoints):
+            setpoints.append((tr["t"], np.asarray(r), line.get_color()))
+    for i, (t, r, color) in enumerate(setpoints):
+        a1.plot(t, r, "--", lw=0.8, color="k" if i == 0 else color, label="set point" if i == 0 else None)
+    if any(tr.get("u_bounds") and any(b is not None for b in tr["u_bounds"]) for tr in traces):
+        a2.plot([], [], "k:", lw=0.9, label="input bounds")
+    if any(tr.get("y_bounds") and any(b is not None for b in tr["y_bounds"]) for tr in traces):
+        a1.plot([], [], "k:", lw=0.9, label="output bounds")
+    a1.set_ylabel(ylabel)
+    a2.set_ylabel(ulabel)
+    a2.set_xlabel("time [s]")
+    a1.legend(fontsize=7)
+    if a2.get_legend_handles_labels()[0]:
+        a2.legend(fontsize=7, loc="best")
+    a1.grid(True, alpha=0.3)
+    a2.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_activity(labels, t, at_bound=None, du=None, path=None, title="Input and constraint activity"):
+    """Where each run's input sits at a bound, and how much it moves, over time.
+
+    Parameters
+    ----------
+    labels : list of str
+        One per run (a row of each panel).
+    t : array_like
+        Time of the samples.
+    at_bound : ndarray, shape (len(labels), len(t)), optional
+        +1 where the input is at its upper bound, -1 at its lower bound, 0
+        elsewhere; the top panel is left out when None.
+    du : ndarray, shape (len(labels), len(t)), optional
+        |u(k) - u(k-1)|, drawn on a logarithmic colour scale (NaN, e.g. after
+        the end of a shorter run, in grey).
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    title : str, optional
+    """
+    from matplotlib.colors import ListedColormap, LogNorm
+
+    panels = [p for p in (at_bound, du) if p is not None]
+    n = len(labels)
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, squeeze=False, constrained_layout=True,
+                             figsize=(8, len(panels) * (0.28 * n + 1.0) + 0.8))
+    axes = axes[:, 0]
+    t = np.asarray(t, dtype=float)
+    dt = t[1] - t[0] if t.size > 1 else 1.0
+    extent = (t[0], t[-1] + dt, n - 0.5, -0.5)
+    k = 0
+    if at_bound is not None:
+        cmap = ListedColormap(["tab:blue", "white", "tab:red"])
+        axes[k].imshow(np.asarray(at_bound, dtype=float), aspect="auto", interpolation="nearest", cmap=cmap,
+                       vmin=-1.5, vmax=1.5, extent=extent)
+        axes[k].set_title("input at its bound (red: upper, blue: lower)", fontsize=9)
+        k += 1
+    if du is not None:
+        d = np.asarray(du, dtype=float)
+        pos = d[d > 0]
+        hi = float(pos.max()) if pos.size else 1.0
+        lo = max(float(pos.min()) if pos.size else hi * 1e-6, hi * 1e-6)
+        cmap = plt.get_cmap("magma_r").with_extremes(bad="0.85")   # runs shorter than the longest: grey
+        im = axes[k].imshow(np.ma.masked_invalid(np.where(np.isnan(d), np.nan, np.maximum(d, lo))), aspect="auto",
+                            interpolation="nearest", cmap=cmap, norm=LogNorm(vmin=lo, vmax=hi), extent=extent)
+        axes[k].set_title("input moves |u(k) - u(k-1)|", fontsize=9)
+        fig.colorbar(im, ax=axes[k], pad=0.01, label="|Δu|")
+    for ax in axes:
+        ax.set_yticks(range(n))
+        ax.set_yticklabels(labels, fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_strong_stability(traces, alphas, rates, levels, cut_time, path=None,
+                          title="Strong stability rate after the feedback cut (seed 001)"):
+    """Responses around the feedback cut with s(alpha) w (a) and the settled level against alpha (b).
+
+    Parameters
+    ----------
+    traces : list of dict
+        Each with ``label``, ``t``, ``y``, ``r`` and ``s`` (its s(alpha)); the
+        dashed line s r is drawn after the cut.
+    alphas, rates : array_like
+        The curve s(alpha) of the design (eq 16).
+    levels : list of (str, list of float, list of float)
+        Per group of runs: label, alphas and the measured levels y / w after
+        the cut.
+    cut_time : float
+        Time of the cut (a vertical line in (a)).
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    title : str, optional
+    """
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.6, 1]})
+    for tr in traces:
+        t = np.asarray(tr["t"], dtype=float)
+        (line,) = a1.plot(t, tr["y"], lw=1.0, label=tr["label"])
+        after = t >= cut_time
+        a1.plot(t[after], tr["s"] * np.asarray(tr["r"], dtype=float)[after], "--", lw=0.9, color=line.get_color())
+    if traces:
+        a1.plot(traces[0]["t"], traces[0]["r"], "k:", lw=0.8, label="set point w")
+    a1.axvline(cut_time, color="k", lw=0.6)
+    a1.set_xlabel("time")
+    a1.set_ylabel("output y (dashed: s(alpha) w)")
+    a1.set_title("(a) responses; the feedback is cut at the vertical line", fontsize=9)
+    a1.legend(fontsize=7)
+    a1.grid(True, alpha=0.3)
+    a2.plot(alphas, rates, "k", lw=1.0, label="s(alpha), eq 16")
+    for (label, al, lv), marker in zip(levels, "ox+s^"):
+        a2.plot(al, lv, marker, ms=7, mfc="none", label=label)
+    a2.axhline(1.0, color="k", lw=0.5, ls=":")
+    a2.set_xlabel("alpha")
+    a2.set_ylabel("settled y / w after the cut")
+    a2.set_title("(b) level after the cut", fontsize=9)
+    a2.legend(fontsize=7)
+    a2.grid(True, alpha=0.3)
+    fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_parameter_estimates(t, series, truth, names, cut_time=None, path=None,
+                             title="Parameter estimates of the self-tuning GPC (seed 001, Fig. 7)"):
+    """Each estimated parameter against time (one panel each), with its true value dashed.
+
+    Parameters
+    ----------
+    t : array_like
+    series : dict
+        label -> ndarray (len(t), n_params) of estimates.
+    truth : array_like
+        The true parameters (n_params,).
+    names : list of str
+        Parameter names (panel labels).
+    cut_time : float, optional
+        Time of the feedback cut (a vertical line).
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    title : str, optional
+    """
+    n = len(names)
+    fig, axes = plt.subplots(n, 1, sharex=True, squeeze=False, figsize=(7, 2.2 * n + 0.8))
+    axes = axes[:, 0]
+    for label, est in series.items():
+        est = np.asarray(est, dtype=float)
+        for j, ax in enumerate(axes):
+            ax.plot(t, est[:, j], lw=1.0, label=label)
+    for j, ax in enumerate(axes):
+        ax.axhline(truth[j], color="k", ls="--", lw=0.9, label="true value")
+        if cut_time is not None:
+            ax.axvline(cut_time, color="k", lw=0.6)
+        ax.set_ylabel(names[j])
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time")
+    fig.suptitle(title)
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
+def plot_spectra(window, spectra, excitation=None, resonances=None, fmax=None, path=None,
+                 title="Random excitation: responses and power spectra"):
+    """Time traces over a window (a) and Welch power spectral densities (b) of several runs.
+
+    Parameters
+    ----------
+    window : list of dict
+        Each with ``label``, ``t`` and ``y`` (drawn in (a)); a trace with
+        ``excitation=True`` is drawn in black.
+    spectra : dict
+        label -> (f, Pxx) of the outputs.
+    excitation : (str, f, Pxx), optional
+        The PSD of the excitation (black).
+    resonances : dict, optional
+        label -> frequency (Hz) of the closed-loop resonance (dotted, in the
+        colour of the run).
+    fmax : float, optional
+        Upper end of the frequency axis.
+    path : str or Path, optional
+        PNG to write; the figure is returned when omitted.
+    title : str, optional
+    """
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), constrained_layout=True)
+    colors = {}
+    for tr in window:
+        if tr.get("excitation"):
+            a1.plot(tr["t"], tr["y"], "k", lw=0.8, label=tr["label"])
+        else:
+            (line,) = a1.plot(tr["t"], tr["y"], lw=1.0, label=tr["label"])
+            colors[tr["label"]] = line.get_color()
+    a1.set_xlabel("time [s]")
+    a1.set_title("(a) the last part of each run", fontsize=9)
+    a1.legend(fontsize=7)
+    a1.grid(True, alpha=0.3)
+    def shown(f, P):              # without the (detrended) 0 Hz bin, up to fmax
+        f, P = np.asarray(f), np.asarray(P)
+        keep = (f > 0) & (f <= (fmax if fmax is not None else f[-1]))
+        return f[keep], P[keep]
+
+    if excitation is not None:
+        label, f, P = excitation
+        a2.semilogy(*shown(f, P), "k", lw=0.8, label=label)
+    for label, (f, P) in spectra.items():
+        a2.semilogy(*shown(f, P), lw=1.0, color=colors.get(label), label=label)
+        if resonances and resonances.get(label) is not None:
+            a2.axvline(resonances[label], color=colors.get(label, "k"), ls=":", lw=1.0)
+    if fmax is not None:
+        a2.set_xlim(0, fmax)
+    a2.set_xlabel("frequency [Hz]")
+    a2.set_ylabel("PSD [unit^2/Hz]")
+    a2.set_title("(b) power spectral density (Welch); dotted: closed-loop resonance", fontsize=9)
+    a2.legend(fontsize=7)
+    a2.grid(True, which="both", alpha=0.3)
+    fig.suptitle(title)
     if path is None:
         return fig
     save_figure(fig, path)

@@ -16,6 +16,7 @@ sweep::
 
     [report]
     metrics = ["iae", "overshoot_pct", "settling_time"]
+    extra = ["pole_loci", "gain_characteristics"]  # optional analysis figures
 
 A swept value may be a whole table (``"controller" = [{type = "ogpc", ...},
 {type = "clarke", ...}]``).  Each run rebuilds the problem from the base file
@@ -24,7 +25,13 @@ study file, the run and the key), simulates it and computes its metrics.
 
 Runs go to local processes (``workers``) or to an existing Dask distributed
 cluster (``scheduler``); results are ordered by run index, so both give the
-same table.  The output folder gets ``runs.csv``, PNG plots and ``report.md``.
+same table.  The output folder gets ``runs.csv``, PNG plots and ``report.md``:
+the responses of every setting overlaid (grouped by the first swept field),
+with the input and output bounds drawn, the input and constraint activity
+(when the input sits at a bound, how much it moves), bars of the metrics,
+and the figures named in ``report.extra`` (see
+:data:`mpcgen.study_figures.EXTRA_FIGURES`), each with a sentence computed
+from its numbers; those numbers also go to ``figures.json``.
 """
 
 from __future__ import annotations
@@ -38,7 +45,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Literal, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
 
 from .errors import MpcgenError
 from .output import atomic_write_text
@@ -72,10 +79,27 @@ class MonteCarloSection(_Strict):
 
 
 class ReportSection(_Strict):
-    """``[report]``: the metrics of the tables and plots."""
+    """``[report]``: the metrics of the tables and plots, and extra analysis figures."""
 
     metrics: List[str] = Field(default_factory=lambda: ["iae", "overshoot_pct", "settling_time"])
     title: Optional[str] = None
+    extra: List[str] = Field(default_factory=list)
+
+    @field_validator("extra")
+    @classmethod
+    def _known_figures(cls, names):
+        import difflib
+
+        from .study_figures import EXTRA_FIGURES
+
+        for name in names:
+            if name not in EXTRA_FIGURES:
+                hint = difflib.get_close_matches(str(name), list(EXTRA_FIGURES), n=1)
+                raise ValueError(f"unknown figure {name!r}; expected one of {', '.join(EXTRA_FIGURES)}"
+                                 + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if len(set(names)) != len(names):
+            raise ValueError(f"each figure may be named once, got {names}")
+        return names
 
 
 class StudyFile(_Strict):
@@ -88,6 +112,12 @@ class StudyFile(_Strict):
     sweep: SweepSection
     monte_carlo: MonteCarloSection = Field(default_factory=MonteCarloSection)
     report: ReportSection = Field(default_factory=ReportSection)
+    _source: Optional[Path] = PrivateAttr(default=None)
+
+    @property
+    def source(self):
+        """The study file this was read from (set by :func:`load_study`; None when built in code)."""
+        return self._source
 
 
 def load_study(path):
@@ -96,6 +126,7 @@ def load_study(path):
 
     study, _ = read_toml_file(path, StudyFile, StudyError, "study")
     path = Path(path)
+    study._source = path.resolve()
     base = (path.parent / study.base).resolve()
     if not base.is_file():
         raise StudyError(f"{path}: base: problem file {study.base!r} not found (relative to {path.parent})")
@@ -158,28 +189,53 @@ def expand_runs(study):
     return runs
 
 
-def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
-    """Build and simulate one run; returns its metrics and trajectories (plain data, picklable)."""
-    from .problem import Problem, _format_error, build
-    from .scenario import run_problem, scenario_metrics
+def run_problem_of(base_data, overrides, seed, where="study"):
+    """The validated :class:`~mpcgen.problem.Problem` of one run: the base with the overrides and the seed."""
+    from .problem import Problem, _format_error
 
     data = copy.deepcopy(base_data)
     for k, v in overrides.items():
         _set(data, k, v, where)
     data.setdefault("simulation", {})["seed"] = seed
     try:
-        problem = Problem.model_validate(data)
+        return Problem.model_validate(data)
     except ValidationError as exc:
         raise StudyError(_format_error(f"{where} ({', '.join(f'{k}={v}' for k, v in overrides.items())})",
                                        exc.errors()[0], data)) from None
+
+
+def _first(bound):
+    return None if bound is None else float(np.atleast_1d(bound)[0])
+
+
+def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
+    """Build and simulate one run; returns its metrics and trajectories (plain data, picklable).
+
+    Besides the metrics and the first output, input and set point, the result
+    holds the bounds of the first channels, the input and constraint activity
+    (:func:`mpcgen.study_figures.input_activity`), the disturbances ``w`` (one
+    list per channel) and, for a self-tuning controller, its estimates
+    θ̂(t) after each sample.
+    """
+    from .problem import build
+    from .scenario import run_problem, scenario_metrics
+    from .study_figures import EstimateRecorder, input_activity
+
+    problem = run_problem_of(base_data, overrides, seed, where)
     built = build(problem, Path(base_path))
+    recorder = EstimateRecorder.wrap(built)
     res = run_problem(built, steps)
     m = scenario_metrics(res)
     c = problem.constraints
-    return {"metrics": m, "t": res.t.tolist(), "y": res.y[:, 0].tolist(), "u": res.u[:, 0].tolist(),
-            "r": res.r[:, 0].tolist(),
-            "u_bounds": [None if c is None or c.u_min is None else float(np.atleast_1d(c.u_min)[0]),
-                         None if c is None or c.u_max is None else float(np.atleast_1d(c.u_max)[0])]}
+    bounds = {key: [None, None] if c is None else [_first(getattr(c, f"{key}_min")), _first(getattr(c, f"{key}_max"))]
+              for key in ("u", "du", "y")}
+    out = {"metrics": m, "t": res.t.tolist(), "y": res.y[:, 0].tolist(), "u": res.u[:, 0].tolist(),
+           "r": res.r[:, 0].tolist(), "u_bounds": bounds["u"], "bounds": bounds,
+           "activity": input_activity(res.u[:, 0], bounds, res.y[:, 0]),
+           "w": res.w.T.tolist(), "w_names": list(res.names.get("w", []))}
+    if recorder is not None:
+        out["estimates"] = recorder.estimates
+    return out
 
 
 def _run_tuple(args):
@@ -270,42 +326,41 @@ def _settings(study, runs):
     return out
 
 
-def _plots(study, runs, out):
-    """One PNG of responses per value of the first swept field, other settings overlaid."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .plots import save_figure
-
+def _response_groups(study, runs):
+    """Seed-0 runs grouped by the label of the first swept field; one group of all when each would hold one."""
     first = list(study.sweep.fields)[0]
     groups = {}
     for r in runs:
         if r["seed"] == 0:
             groups.setdefault(r["labels"][first], []).append(r)
+    if len(groups) > 1 and all(len(rs) == 1 for rs in groups.values()):
+        rs = [r for g in groups.values() for r in g]
+        chunks = [rs[i:i + _OVERLAY_MAX] for i in range(0, len(rs), _OVERLAY_MAX)]
+        return [("all settings" if len(chunks) == 1 else f"settings {i * _OVERLAY_MAX + 1}-"
+                 f"{i * _OVERLAY_MAX + len(c)}", c, None) for i, c in enumerate(chunks)]
+    return [(label, rs, first) for label, rs in groups.items()]
+
+
+_OVERLAY_MAX = 8
+
+
+def _plots(study, runs, out):
+    """Overlaid responses with their bounds, then one bar chart per metric; returns (label, file) pairs."""
+    from .plots import plot_responses, save_figure
+
     names = []
-    for gi, (glabel, rs) in enumerate(groups.items()):
-        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    for gi, (glabel, rs, first) in enumerate(_response_groups(study, runs)):
+        traces = []
         for r in rs:
-            rest = " | ".join(v for k, v in r["labels"].items() if k != first) or r["setting"]
-            a1.plot(r["t"], r["y"], label=rest)
-            a2.step(r["t"], r["u"], where="post", label=rest)
-        a1.plot(rs[0]["t"], rs[0]["r"], "k--", lw=0.8, label="set point")
-        for b in rs[0]["u_bounds"]:
-            if b is not None:
-                a2.axhline(b, color="k", ls=":", lw=0.8)
-        a1.set_ylabel("output")
-        a2.set_ylabel("input")
-        a2.set_xlabel("time [s]")
-        a1.legend(fontsize=7)
-        a1.grid(True, alpha=0.3)
-        a2.grid(True, alpha=0.3)
-        fig.suptitle(f"{study.name}: {glabel}")
+            rest = " | ".join(v for k, v in r["labels"].items() if k != first) if first else r["setting"]
+            b = r.get("bounds", {"u": r["u_bounds"]})
+            traces.append({"label": rest or r["setting"], "t": r["t"], "y": r["y"], "u": r["u"], "r": r["r"],
+                           "u_bounds": b.get("u"), "y_bounds": b.get("y")})
         name = f"responses_{gi}.png"
-        save_figure(fig, out / name)
+        plot_responses(traces, f"{study.name}: {glabel}", out / name)
         names.append((glabel, name))
-    # metric bars per setting
+    import matplotlib.pyplot as plt
+
     settings = _settings(study, runs)
     for m in study.report.metrics:
         fig, ax = plt.subplots(figsize=(7, 0.35 * len(settings) + 1.2))
@@ -323,12 +378,40 @@ def _plots(study, runs, out):
     return names
 
 
+def _section_lines(sec):
+    lines = [f"## {sec.title}", ""] + list(sec.text) + [""]
+    for alt, name in sec.images:
+        lines += [f"![{alt}]({name})", ""]
+    return lines
+
+
 def write_study_outputs(study, runs, out):
-    """Write runs.csv, the plots and report.md into ``out``; returns the folder."""
+    """Write runs.csv, the plots and report.md (and figures.json with ``report.extra``) into ``out``.
+
+    The figures of ``report.extra`` rebuild the settings' problems from the
+    study file (``study.source``, set by :func:`load_study`).
+
+    Returns
+    -------
+    pathlib.Path
+        The folder.
+
+    Raises
+    ------
+    StudyError
+        A figure of ``report.extra`` that none of the settings can give (it
+        names the study file, the key and the figure).
+    """
+    import json
+
+    from .study_figures import activity_section, extra_sections
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    extras = extra_sections(study, runs, out)        # first: a study that cannot give them writes nothing
     atomic_write_text(out / "runs.csv", _csv(study, runs))
     pics = _plots(study, runs, out)
+    activity = activity_section(study, runs, out)
     settings = _settings(study, runs)
     metrics = study.report.metrics
     lines = [f"# Study {study.name}", "", study.description, "",
@@ -347,11 +430,24 @@ def write_study_outputs(study, runs, out):
     lines += ["", "## Metrics", "", "| setting | " + " | ".join(metrics) + " |",
               "| --- | " + " | ".join("---" for _ in metrics) + " |"]
     for s, d in settings.items():
-        lines.append(f"| {s} | " + " | ".join(f"{d['mean'][m]:.4g}" for m in metrics) + " |")
-    lines += ["", "## Plots", ""]
+        cell = s.replace("|", "\\|")
+        lines.append(f"| {cell} | " + " | ".join(f"{d['mean'][m]:.4g}" for m in metrics) + " |")
+    lines += ["", "## Responses", "",
+              "Set points dashed, input and output bounds dotted; one seed per setting.", ""]
     for label, name in pics:
-        lines.append(f"![{label}]({name})")
-        lines.append("")
-    lines.append("All runs: [runs.csv](runs.csv).")
+        if name.startswith("responses_"):
+            lines += [f"![{label}]({name})", ""]
+    lines += _section_lines(activity)
+    lines += ["## Metrics per setting", ""]
+    for label, name in pics:
+        if name.startswith("metric_"):
+            lines += [f"![{label}]({name})", ""]
+    for sec in extras:
+        lines += _section_lines(sec)
+    lines.append("All runs: [runs.csv](runs.csv)." + (" The numbers of the figures: [figures.json](figures.json)."
+                                                      if extras else ""))
+    if extras:
+        atomic_write_text(out / "figures.json",
+                          json.dumps({sec.name: sec.data for sec in extras}, indent=1, allow_nan=True) + "\n")
     atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
     return out

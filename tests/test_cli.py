@@ -90,6 +90,27 @@ def test_every_shipped_model_and_problem_passes_check(path):
     assert json.loads(r.stdout)["kind"] in ("model", "problem")
 
 
+@pytest.mark.parametrize("path", sorted(str(p.relative_to(ROOT)) for p in (ROOT / "problems" / "studies").glob("*.toml")))
+def test_every_shipped_study_passes_check(path):
+    """check validates the study file and builds the problem of every setting."""
+    r = run("check", path, "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["kind"] == "study" and out["runs"] >= len(out["settings"]) >= 2
+
+
+def test_check_study_with_a_bad_setting_names_it(tmp_path):
+    """A setting whose problem is invalid (Clarke with lambda = -1) fails check with exit 2, naming it."""
+    text = (ROOT / "problems" / "studies" / "tank_constrained.toml").read_text()
+    assert "N2 = 30, Nu = 30, lam = 25.0" in text
+    text = text.replace("N2 = 30, Nu = 30, lam = 25.0", "N2 = 30, Nu = 30, lam = -1.0")
+    study = tmp_path / "bad.toml"
+    study.write_text(text.replace('base = "../', f'base = "{ROOT}/problems/'))
+    r = run("check", str(study))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "lam" in r.stderr and "bad.toml" in r.stderr
+
+
 def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     import shutil
 

@@ -9,7 +9,9 @@ import pytest
 from conftest import ROOT, require_tool
 from mpcgen.codegen import generate
 
-CASES = [("tank_ogpc", "float"), ("tank_ogpc", "double"), ("maglev_pd_step", "float")]
+CASES = [("tank_ogpc", "float"), ("tank_ogpc", "double"), ("maglev_pd_step", "float"),
+         ("tank_ogpc_constrained", "float"), ("tank_ogpc_constrained", "double"), ("maglev_mpc", "float"),
+         ("tank_clarke_constrained", "double")]
 
 
 @pytest.fixture(scope="module", autouse=True)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from .. import __version__
 from .emit import check_prefix, inputs_hash, render, write_folder
 from .ir import CodegenError, ControllerIR, controller_ir
@@ -60,6 +62,9 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
     problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
     files = render(ir, prefix, "double" if precision == "double" else "float",
                    f"{built.name} ({problem_file})", problem.description or built.name, problem_file, options)
+    warnings = precision_warnings(ir, precision)
+    if warnings:
+        files["README.md"] += "\n## Warnings\n\n" + "".join(f"- {w}\n" for w in warnings)
     files["README.md"] += _host_stack_report(prefix, files)
     if target == "cortex-m4-qemu":
         options += " --target cortex-m4-qemu"
@@ -71,9 +76,36 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
         "inputs_sha256": inputs_hash(path.read_text(), model_text, precision, prefix, target, __version__),
         "sizes": {"nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nmeas": ir.nmeas,
                   **({"nz": ir.qp["nz"], "np": ir.qp["np"], "nc": ir.qp["nc"]} if ir.qp is not None else {})},
-        "measures": ir.measures, "controller": ir.kind,
+        "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
     }
     return write_folder(out, files, meta)
+
+
+def precision_warnings(ir, precision):
+    """Warnings about the chosen precision of a QP controller.
+
+    The dual active-set method works with ``L^-1`` (``H = L L'``), whose
+    rounding grows with ``cond(H)``; in float (eps 1.2e-7) a condition number
+    beyond about 1e4 leaves fewer than 3 correct digits in the worst
+    direction (a tiny input weight lambda does it; the soft output bounds'
+    slacks are scaled so that they do not, see
+    :func:`mpcgen.dense_qp.soft_slack_terms`).  Soft output bounds are
+    flagged in float anyway: their multipliers are of the order of the soft
+    weight times the slack scale (1e8).
+    """
+    if ir.qp is None or precision != "float" or not ir.qp["nc"]:
+        return []
+    out = []
+    cond = ir.qp["cond_H"]
+    eps = float(np.finfo(np.float32).eps)
+    if ir.qp["has_y"]:
+        out.append("soft output bounds in float: their exact-penalty multipliers (soft_weight times the slack "
+                   "scale, about 1e8) leave float (eps 1.2e-7) no digits for the degenerate rate/amplitude "
+                   "ties, and the dual method can cycle to the iteration cap; use --precision double")
+    if cond * eps > 1e-3:
+        out.append(f"the QP Hessian has condition number {cond:.3g}: in float (eps {eps:.2g}) the solver may "
+                   "lose all accuracy or cycle to the iteration cap; use --precision double for this problem")
+    return out
 
 
 QEMU_STEPS = 200
@@ -141,6 +173,10 @@ def _qemu_files(built, ir, prefix, precision, files):
     if real == "float":  # the Python answers are for the inputs the board actually sees
         meas = meas.astype(np.float32).astype(float)
         r = r.astype(np.float32).astype(float)
+    if hasattr(built.controller, "qp"):      # the C's own solver is the reference of its answers
+        from ..qp_backends import make_solver
+
+        built.controller.solver = make_solver(built.controller.qp, "mpcgen")
     ctrl = loop_controller(built.controller)
     if hasattr(ctrl, "reset"):
         ctrl.reset()

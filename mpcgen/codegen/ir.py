@@ -191,6 +191,6 @@ def _qp_dict(qp, nu, ny):
         "u_min": cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),
         "u_max": cons.u_max if cons.u_max is not None else np.full(nu, np.inf),
         "has_u": cons.u_min is not None or cons.u_max is not None, "has_du": cons.has_rate,
-        "has_y": cons.has_output,
+        "has_y": cons.has_output, "cond_H": float(np.linalg.cond(qp.H)),
     })
     return data

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dense_qp import Constraints, DenseQP, QPDefinitionError
+from ..dense_qp import Constraints, DenseQP, QPDefinitionError, soft_slack_terms
 from ..qp_backends import make_solver
 from .ogpc import OptimalGPC
 
@@ -53,7 +53,7 @@ def hold_matrix(L, Nu, nu):
     return M
 
 
-def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None):
+def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, slack_scale=1.0):
     """Constraint rows shared by every condensed predictive QP.
 
     Parameters
@@ -70,6 +70,9 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None):
     GV, Ybase : ndarray, optional
         Predicted outputs = GV V + Ybase p (soft output bounds); then the
         decision variables after V are one slack per output channel.
+    slack_scale : float, optional
+        The slack in output units per unit of its decision variable
+        (:func:`mpcgen.dense_qp.soft_slack_terms`).
 
     Returns
     -------
@@ -105,10 +108,10 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None):
         for row in range(GV.shape[0]):
             j = row % ny
             if np.isfinite(ymax[j]):
-                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = -1.0
+                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = -slack_scale
                 rows.append((a, zero, -Ybase[row], -np.inf, ymax[j], "y_max"))
             if np.isfinite(ymin[j]):
-                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = 1.0
+                a = np.zeros(nz); a[:nV] = GV[row]; a[nV + j] = slack_scale
                 rows.append((a, -Ybase[row], zero, ymin[j], np.inf, "y_min"))
         for j in range(ny):
             a = np.zeros(nz); a[nV + j] = 1.0
@@ -135,8 +138,8 @@ def ogpc_qp(g, constraints=None, Nu=None):
     Returns
     -------
     DenseQP
-        Decision z = [V; s] (s: one output slack per output channel when
-        output bounds are given).
+        Decision z = [V; s~] (s~: one scaled output slack per output channel
+        when output bounds are given, see :func:`mpcgen.dense_qp.soft_slack_terms`).
     """
     sysd = g.sys
     nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
@@ -177,10 +180,11 @@ def ogpc_qp(g, constraints=None, Nu=None):
     F[:nV, i_R] = -M.T @ G1.T
     F[:nV, i_R.start + (L - 1) * ny: i_R.stop] += -M.T @ Lam @ ones @ g.Tu
     f0 = np.zeros(nz)
+    slack_scale = 1.0
     if ns:
-        eps = 1e-8 * max(1.0, np.max(np.diag(Hv)))
-        H[nV:, nV:] = eps * np.eye(ns)
-        f0[nV:] = c.soft_weight
+        h_ss, f_s, slack_scale = soft_slack_terms(np.max(np.diag(Hv)), c.soft_weight)
+        H[nV:, nV:] = h_ss * np.eye(ns)
+        f0[nV:] = f_s
     shift = np.zeros((nu, npar))        # applied input = V_k + shift p
     if i_sig is not None:
         shift[:, i_sig] = g.Jtilde
@@ -191,7 +195,7 @@ def ogpc_qp(g, constraints=None, Nu=None):
         if i_sig is not None:
             Ybase[:, i_sig] = G1 @ ones @ g.Jtilde
     Ac, Lm, l0, Um, u0, kinds = constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift,
-                                                G1 @ M if ns else None, Ybase)
+                                                G1 @ M if ns else None, Ybase, slack_scale)
     z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
         [f"slack[{n}]" for n in sysd.output_names][:ns]
     try:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from ..dense_qp import Constraints, DenseQP, QPDefinitionError
+from ..dense_qp import Constraints, DenseQP, QPDefinitionError, soft_slack_terms
 from ..errors import DimensionError
 from ..lti import DiscreteLTI
 from ..qp_backends import make_solver
@@ -148,16 +148,19 @@ class MPC:
         F[:nV, i_r] = -GQ @ Phi @ self.Tx - M.T @ (Gam.T @ Qbar @ Gam + Rbar) @ ones @ self.Tu
         F[:nV, i_up] = -M.T @ D.T @ Sbar @ E
         f0 = np.zeros(nz)
+        slack_scale = 1.0
         if ns:
-            H[nV:, nV:] = 1e-8 * max(1.0, np.max(np.diag(H[:nV, :nV]))) * np.eye(ns)
-            f0[nV:] = c.soft_weight
+            h_ss, f_s, slack_scale = soft_slack_terms(np.max(np.diag(H[:nV, :nV])), c.soft_weight)
+            H[nV:, nV:] = h_ss * np.eye(ns)
+            f0[nV:] = f_s
         Cbar = np.kron(np.eye(N), C)
         Ybase = None
         if ns:
             Ybase = np.zeros((N * ny, npar))
             Ybase[:, i_x] = Cbar @ Phi
         Ac, Lm, l0, Um, u0, kinds = constraint_rows(c, Nu, nu, ny, nz, npar, i_up if c.has_rate else None,
-                                                    np.zeros((nu, npar)), Cbar @ Gam @ M if ns else None, Ybase)
+                                                    np.zeros((nu, npar)), Cbar @ Gam @ M if ns else None, Ybase,
+                                                    slack_scale)
         z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in self.sys.input_names] + \
             [f"slack[{n}]" for n in self.sys.output_names][:ns]
         try:

@@ -15,7 +15,9 @@
 #define MAGLEV_MPC_QP_N 20           /* decision variables */
 #define MAGLEV_MPC_QP_M 20           /* constraint rows */
 #define MAGLEV_MPC_QP_NG 0          /* general rows (more than one nonzero) */
-#define MAGLEV_MPC_QP_MAX_ITER 450  /* iteration cap: 10 (n + m) + 50 */
+#ifndef MAGLEV_MPC_QP_MAX_ITER
+#define MAGLEV_MPC_QP_MAX_ITER 450  /* iteration cap: 10 (n + m) + 50 (-DMAGLEV_MPC_QP_MAX_ITER=k lowers it) */
+#endif
 
 /* exit status, the values of mpcgen.qp.QPStatus */
 #define MAGLEV_MPC_QP_SOLVED 0

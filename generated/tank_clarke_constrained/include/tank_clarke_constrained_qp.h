@@ -15,7 +15,9 @@
 #define TANK_CLARKE_CONSTRAINED_QP_N 10           /* decision variables */
 #define TANK_CLARKE_CONSTRAINED_QP_M 20           /* constraint rows */
 #define TANK_CLARKE_CONSTRAINED_QP_NG 9          /* general rows (more than one nonzero) */
-#define TANK_CLARKE_CONSTRAINED_QP_MAX_ITER 350  /* iteration cap: 10 (n + m) + 50 */
+#ifndef TANK_CLARKE_CONSTRAINED_QP_MAX_ITER
+#define TANK_CLARKE_CONSTRAINED_QP_MAX_ITER 350  /* iteration cap: 10 (n + m) + 50 (-DTANK_CLARKE_CONSTRAINED_QP_MAX_ITER=k lowers it) */
+#endif
 
 /* exit status, the values of mpcgen.qp.QPStatus */
 #define TANK_CLARKE_CONSTRAINED_QP_SOLVED 0

@@ -15,7 +15,9 @@
 #define TANK_OGPC_CONSTRAINED_QP_N 30           /* decision variables */
 #define TANK_OGPC_CONSTRAINED_QP_M 30           /* constraint rows */
 #define TANK_OGPC_CONSTRAINED_QP_NG 0          /* general rows (more than one nonzero) */
-#define TANK_OGPC_CONSTRAINED_QP_MAX_ITER 650  /* iteration cap: 10 (n + m) + 50 */
+#ifndef TANK_OGPC_CONSTRAINED_QP_MAX_ITER
+#define TANK_OGPC_CONSTRAINED_QP_MAX_ITER 650  /* iteration cap: 10 (n + m) + 50 (-DTANK_OGPC_CONSTRAINED_QP_MAX_ITER=k lowers it) */
+#endif
 
 /* exit status, the values of mpcgen.qp.QPStatus */
 #define TANK_OGPC_CONSTRAINED_QP_SOLVED 0

@@ -1,0 +1,370 @@
+"""The generated QP controllers: the C solver against mpcgen.qp (values and iteration counts),
+variants of the constraints, bound setters, fallbacks, closed loops on the nonlinear plants,
+and fuzzing with bounds flipped by the setters under ASan/UBSan."""
+
+import json
+import re
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, require_tool
+from mpcgen.build import CController, build_library
+from mpcgen.codegen import generate
+from mpcgen.problem import build, load_problem
+from mpcgen.qp_backends import make_solver
+from mpcgen.scenario import loop_controller, run_problem
+
+QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained"]
+
+# Variants that the shipped problems do not cover: rate bounds, soft output bounds, Nu < N,
+# state feedback with the integrator, MPC with rate and output bounds.
+VARIANTS = {
+    "ogpc_rate": ("tank_ogpc_constrained", {
+        "[controller]": 'Nu = 10\n',
+        "[constraints]": 'du_min = -0.05\ndu_max = 0.05\n'}),
+    "ogpc_rate_soft": ("tank_ogpc_constrained", {
+        "[controller]": 'Nu = 10\n',
+        "[constraints]": 'du_min = -0.05\ndu_max = 0.05\ny_max = 1.02\n'}),
+    "mpc_rate_soft": ("maglev_mpc", {
+        "[constraints]": 'du_min = -2.0\ndu_max = 2.0\ny_max = 5e-4\ny_min = -5e-4\n'}),
+}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _cc():
+    require_tool("cc")
+
+
+def _variant_file(tmp, name):
+    base, edits = VARIANTS[name]
+    text = (ROOT / "problems" / f"{base}.toml").read_text()
+    text = re.sub(r'^name = ".*"$', f'name = "{name}"', text, flags=re.M)
+    for section, lines in edits.items():
+        text = text.replace(section + "\n", section + "\n" + lines, 1)
+    path = tmp / "problems" / f"{name}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text.replace('path = "../models/', f'path = "{ROOT}/models/'))
+    return path
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("qp")
+    out = {}
+    for name in QP:
+        out[name] = ROOT / "problems" / f"{name}.toml", {
+            prec: generate(ROOT / "problems" / f"{name}.toml", out=tmp / f"{name}_{prec}", precision=prec)
+            for prec in ("double", "float")}
+    for name in VARIANTS:
+        path = _variant_file(tmp, name)
+        out[name] = path, {prec: generate(path, out=tmp / f"{name}_{prec}", precision=prec)
+                           for prec in ("double", "float")}
+    return out
+
+
+def _reference(path):
+    ctrl = build(*load_problem(path)).controller
+    ctrl.solver = make_solver(ctrl.qp, "mpcgen")
+    return ctrl
+
+
+def _random_parameters(qp, rng, k):
+    """Random p around the operating regimes: mostly moderate, some large (many active bounds)."""
+    scale = 3.0 if k % 3 else 0.3
+    return rng.standard_normal(qp.np) * scale
+
+
+ALL = QP + list(VARIANTS)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_solve_qp_equals_reference_with_same_iterations(folders, name):
+    """1,000 cold and 1,000 hot-started random parameters: z to 1e-12, identical iteration counts."""
+    path, f = folders[name]
+    c = CController(f["double"])
+    ref = _reference(path)
+    rng = np.random.default_rng(11)
+    worst, active_seen, p = 0.0, 0, None
+    for k in range(2000):
+        cold = k < 1000
+        p = _random_parameters(ref.qp, rng, k) if cold or k % 40 == 0 else p + 0.05 * rng.standard_normal(p.size)
+        if cold:
+            c.qp_forget()
+            ref.solver.forget()
+        z, status, its = c.solve_qp(p)
+        z_py, info = ref.solve_qp(p)
+        assert status == 0 and info["solved"]
+        assert its == info["iterations"], (k, its, info)
+        active_seen += info["active"] > 0
+        worst = max(worst, np.max(np.abs(z - z_py)) / max(1.0, np.max(np.abs(z_py))))
+    assert worst < 1e-12
+    assert active_seen > 500          # the constraints matter in most samples
+
+
+SOFT = ["ogpc_rate_soft", "mpc_rate_soft"]
+
+
+@pytest.mark.parametrize("name", [n for n in ALL if n not in SOFT])
+def test_float_solve_qp_within_1e4_of_double(folders, name):
+    path, f = folders[name]
+    d, s = CController(f["double"]), CController(f["float"])
+    ref = _reference(path)
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for k in range(1000):
+        p = _random_parameters(ref.qp, rng, k).astype(np.float32).astype(float)
+        zd, sd, _ = d.solve_qp(p)
+        zf, sf, _ = s.solve_qp(p)
+        assert sd == 0 and sf == 0
+        worst = max(worst, np.max(np.abs(zf - zd)) / max(1.0, np.max(np.abs(zd))))
+    assert worst < 1e-4
+
+
+def test_float_with_an_ill_conditioned_hessian_is_flagged(tmp_path):
+    """lambda = 1e-7 on the tank makes cond(H) too large for float: the generation says so (README, JSON,
+    CLI).  The soft output bounds' slack is scaled so that they do not (mpcgen.dense_qp.soft_slack_terms)."""
+    text = (ROOT / "problems" / "tank_ogpc_constrained.toml").read_text().replace("lam = 0.1", "lam = 1e-7")
+    path = tmp_path / "tank_ill.toml"
+    path.write_text(text.replace('path = "../models/', f'path = "{ROOT}/models/'))
+    cond = np.linalg.cond(build(*load_problem(path)).controller.qp.H)
+    assert cond * np.finfo(np.float32).eps > 1e-3
+    res = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(path), "-o", str(tmp_path / "f"),
+                          "--precision", "float"], capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 0 and "warning: the QP Hessian has condition number" in res.stderr
+    meta = json.loads(next((tmp_path / "f").glob("*.json")).read_text())
+    assert len(meta["warnings"]) == 1 and f"condition number {cond:.3g}" in meta["warnings"][0]
+    assert "## Warnings" in (tmp_path / "f" / "README.md").read_text()
+    double = generate(path, out=tmp_path / "d")
+    assert json.loads(next(double.glob("*.json")).read_text())["warnings"] == []
+
+
+@pytest.mark.parametrize("name", SOFT)
+def test_float_with_soft_output_bounds_is_flagged(folders, name):
+    """Soft output bounds in float get a warning (multipliers ~1e8); cond(H) itself is fine after the
+    slack scaling, so that warning is not given."""
+    path, f = folders[name]
+    assert np.linalg.cond(build(*load_problem(path)).controller.qp.H) < 1e4
+    meta = json.loads(next(f["float"].glob("*.json")).read_text())
+    assert len(meta["warnings"]) == 1 and meta["warnings"][0].startswith("soft output bounds in float")
+    assert json.loads(next(f["double"].glob("*.json")).read_text())["warnings"] == []
+
+
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_variant_steps_equal_python(folders, name):
+    """The whole step (observer, integrator, QP with rate/soft bounds, clamp) equals Python to 1e-12."""
+    path, f = folders[name]
+    c = CController(f["double"])
+    py = loop_controller(_reference(path))
+    py.reset()
+    rng = np.random.default_rng(2)
+    worst, differ = 0.0, 0
+    for _ in range(1000):
+        meas = rng.standard_normal(c.nmeas) * (1e-3 if "mpc" in name else 1.0)
+        r = rng.standard_normal(c.nr) * (1e-3 if "mpc" in name else 1.0)
+        u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
+        u_c = c.step(meas, r)
+        assert c.status == 0
+        differ += c.qp_iterations != py.last_info["iterations"]
+        worst = max(worst, np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py))))
+    if name in SOFT:
+        # soft output bounds: the slack row and its output row meet at the exact-penalty boundary,
+        # where a violation of the size of the tolerance decides between "done" and one more
+        # (tiny) step; the two summation orders may decide differently in a few samples
+        assert differ <= 10 and worst < 1e-9, (differ, worst)
+    else:
+        assert differ == 0 and worst < 1e-12, (differ, worst)
+
+
+def test_setters_equal_a_python_controller_built_with_those_bounds(folders, tmp_path):
+    path, f = folders["ogpc_rate_soft"]
+    c = CController(f["double"])
+    assert c.set_bounds("u", [0.1], [0.6]) == 0
+    assert c.set_bounds("du", [-0.02], [0.03]) == 0
+    assert c.set_bounds("y", [-np.inf], [0.9]) == 0
+    text = path.read_text()
+    text = text.replace("u_min = 0.0", "u_min = 0.1").replace("u_max = 0.8", "u_max = 0.6")
+    text = text.replace("du_min = -0.05", "du_min = -0.02").replace("du_max = 0.05", "du_max = 0.03")
+    text = text.replace("y_max = 1.02", "y_max = 0.9")
+    changed = path.parent / "changed.toml"
+    changed.write_text(text)
+    py = loop_controller(_reference(changed))
+    py.reset()
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        meas, r = rng.standard_normal(c.nmeas), rng.standard_normal(c.nr)
+        u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
+        u_c = c.step(meas, r)
+        assert 0.1 - 1e-15 <= u_c[0] <= 0.6 + 1e-15
+        assert np.max(np.abs(u_c - u_py)) < 1e-12 and c.qp_iterations == py.last_info["iterations"]
+
+
+def test_setters_reject_bad_bounds_and_change_nothing(folders):
+    _, f = folders["ogpc_rate_soft"]
+    c, ref = CController(f["double"]), CController(f["double"])
+    for bad in ([[0.7], [0.2]], [[np.nan], [1.0]], [[np.inf], [np.inf]], [[-np.inf], [-np.inf]]):
+        assert c.set_bounds("u", *bad) == 4
+    for bad in ([[0.01], [0.05]], [[-0.05], [-0.01]], [[np.nan], [0.1]]):
+        assert c.set_bounds("du", *bad) == 4
+    assert c.set_bounds("y", [0.0], [1.0]) == 4          # the problem has no y_min rows
+    assert c.set_bounds("y", [-np.inf], [np.nan]) == 4
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        meas, r = rng.standard_normal(c.nmeas), rng.standard_normal(c.nr)
+        assert np.array_equal(c.step(meas, r), ref.step(meas, r))
+
+
+def test_iteration_cap_gives_status_and_clamped_unconstrained_input(folders, tmp_path):
+    """Built with -DNAME_QP_MAX_ITER=1: status MAX_ITER and the Python fallback (x0, clamped)."""
+    path, f = folders["tank_ogpc_constrained"]
+    lib = build_library(f["double"], out_dir=tmp_path, extra_flags=["-DTANK_OGPC_CONSTRAINED_QP_MAX_ITER=1"])
+    c = CController(f["double"], lib=lib)
+    py = loop_controller(_reference(path))
+    py.reset()
+    py.solver.ws.max_iter_default = 1
+    capped = 0
+    for k in range(60):
+        r = np.full(c.nr, 1.0 if k > 5 else 0.0)
+        meas = np.full(c.nmeas, 0.3 * np.sin(0.2 * k))
+        u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
+        u_c = c.step(meas, r)
+        capped += c.status == 2
+        assert c.status in (0, 2)
+        assert (c.status == 2) == (py.last_info["status"] == "max_iter")
+        assert np.max(np.abs(u_c - u_py)) < 1e-12 and 0.0 <= u_c[0] <= 0.8
+    assert capped > 5
+
+
+def _c_loop(path, folder, steps):
+    built = build(*load_problem(path))
+    built.controller = CController(folder)
+    return run_problem(built, steps=steps)
+
+
+def _py_loop(path, steps):
+    built = build(*load_problem(path))
+    built.controller.solver = make_solver(built.controller.qp, "mpcgen")
+    return run_problem(built, steps=steps)
+
+
+@pytest.mark.parametrize("name, steps, nonlinear", [("maglev_mpc", 2000, True), ("tank_ogpc_constrained", 2000, True),
+                                                    ("tank_clarke_constrained", 2000, False)])
+def test_closed_loop_c_equals_python(folders, name, steps, nonlinear, tmp_path):
+    """Software in the loop: the nonlinear CasADi plant (maglev at 1 ms, the Torricelli tanks) with the
+    C controller equals the loop with the Python controller to 1e-9, bounds active on the way."""
+    path, f = folders[name]
+    if name == "tank_ogpc_constrained":     # the scenario on the nonlinear tanks
+        text = path.read_text().replace('path = "../models/two_tank.py"',
+                                        f'path = "{ROOT}/models/two_tank.py:make_torricelli_model"')
+        text = text.replace("[simulation]\n", '[simulation]\nplant = "nonlinear"\n')
+        path = tmp_path / "tank_nl.toml"
+        path.write_text(text)
+        folder = generate(path, out=tmp_path / "tank_nl")
+    else:
+        folder = f["double"]
+    a = _py_loop(path, steps)
+    b = _c_loop(path, folder, steps)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9 * max(1.0, np.abs(a.u).max())
+    assert np.max(np.abs(a.y - b.y)) < 1e-9 * max(1.0, np.abs(a.y).max())
+    built = build(*load_problem(path))
+    cons = built.controller.qp.constraints
+    u_dev = a.u[:, 0] - (built.op.u[0] if nonlinear else 0.0)      # the bounds are on the deviation
+    at_bound = np.isclose(u_dev, cons.u_max[0]) | np.isclose(u_dev, cons.u_min[0])
+    assert at_bound.sum() >= 3, "the scenario should drive the input into its bounds"
+    if nonlinear:
+        assert build(*load_problem(path)).problem.simulation.plant == "nonlinear"
+
+
+FUZZ = r"""
+#include <stdio.h>
+#include "pfx.h"
+static unsigned long long s = 88172645463325252ULL;
+static double rnd(void) { s ^= s << 13; s ^= s >> 7; s ^= s << 17; return (double)(s >> 11) / 9007199254740992.0; }
+static pfx_real pick(double scale) {
+    volatile double zero = 0.0;
+    double k = rnd();
+    if (k < 0.01) return (pfx_real)(zero / zero);
+    if (k < 0.02) return (pfx_real)(1.0 / zero);
+    if (k < 0.03) return (pfx_real)(-1.0 / zero);
+    if (k < 0.05) return (pfx_real)((rnd() - 0.5) * 1e30);
+    if (k < 0.06) return (pfx_real)((rnd() - 0.5) * 1e300);
+    return (pfx_real)((rnd() - 0.5) * scale);
+}
+int main(void) {
+    pfx_workspace ws; pfx_real m[PFX_NMEAS], r[PFX_NR], u[PFX_NU], p[PFX_NP], z[PFX_NZ], lo[8], hi[8];
+    long n, counts[8] = {0}; int i, st;
+    pfx_init(&ws);
+    for (n = 0; n < 100000; ++n) {
+        double scale = n % 7 == 0 ? 100.0 : 2.0;
+        for (i = 0; i < PFX_NMEAS; ++i) m[i] = pick(scale);
+        for (i = 0; i < PFX_NR; ++i) r[i] = pick(scale);
+        if (n % 97 == 0) {                 /* bounds, flipped or NaN half of the time */
+            for (i = 0; i < PFX_NU; ++i) {
+                lo[i] = pick(2.0); hi[i] = rnd() < 0.5 ? lo[i] - (pfx_real)rnd() : lo[i] + (pfx_real)rnd();
+            }
+            st = (int)SET_U(&ws, lo, hi);
+            ++counts[st & 7];
+        }
+        if (n % 1000 == 0) pfx_reset(&ws, 0);
+        if (n % 13 == 0) pfx_qp_forget(&ws);
+        st = (int)pfx_step(&ws, m, r, u);
+        ++counts[st & 7];
+        for (i = 0; i < PFX_NU; ++i) if (u[i] != u[i]) { printf("nan output\n"); return 1; }
+        if (n % 11 == 0) {
+            for (i = 0; i < PFX_NP; ++i) p[i] = pick(scale);
+            st = (int)pfx_solve_qp(&ws, p, z);
+            ++counts[st & 7];
+        }
+    }
+    for (i = 0; i < 6; ++i) printf("%ld ", counts[i]);
+    printf("\n");
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "mpc_rate_soft", "tank_clarke_constrained"])
+def test_fuzz_with_setters_under_asan_ubsan(folders, name, tmp_path):
+    """1e5 steps with NaN, Inf, 1e30 and 1e300 inputs, random QP parameters, and bounds flipped or
+    NaN through the setter, under -fsanitize=address,undefined: no report, no NaN output."""
+    _, f = folders[name]
+    folder = f["double"]
+    prefix = next(folder.glob("*.json")).stem
+    src = tmp_path / "fuzz.c"
+    src.write_text(FUZZ.replace("SET_U", f"{prefix}_set_u_bounds").replace("PFX_", prefix.upper() + "_")
+                   .replace("pfx", prefix))
+    exe = tmp_path / "fuzz"
+    san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I",
+                    str(folder / "src"), str(src), *sorted(str(p) for p in (folder / "src").glob("*.c")),
+                    "-o", str(exe), "-lm"], check=True)
+    res = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
+    counts = [int(v) for v in res.stdout.split()]
+    assert counts[0] > 10_000 and counts[1] > 1_000 and counts[4] > 100   # ok, bad input, rejected bounds
+
+
+def test_two_qp_controllers_link_into_one_binary(folders, tmp_path):
+    main = tmp_path / "two.c"
+    main.write_text(textwrap.dedent("""
+        #include "tank_ogpc_constrained.h"
+        #include "maglev_mpc.h"
+        int main(void) {
+            static tank_ogpc_constrained_workspace a; static maglev_mpc_workspace b;
+            double ma[1] = {0}, ra[TANK_OGPC_CONSTRAINED_NR] = {0}, ua[1];
+            double mb[MAGLEV_MPC_NMEAS] = {0}, rb[MAGLEV_MPC_NR] = {0}, ub[1];
+            tank_ogpc_constrained_init(&a); maglev_mpc_init(&b);
+            return (int)tank_ogpc_constrained_step(&a, ma, ra, ua) + (int)maglev_mpc_step(&b, mb, rb, ub);
+        }
+    """))
+    cmd = ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror"]
+    for name in ("tank_ogpc_constrained", "maglev_mpc"):
+        folder = folders[name][1]["double"]
+        cmd += ["-I", str(folder / "include"), "-I", str(folder / "src"),
+                *sorted(str(p) for p in (folder / "src").glob("*.c"))]
+    exe = tmp_path / "two"
+    subprocess.run([*cmd, str(main), "-o", str(exe), "-lm"], check=True)
+    assert subprocess.run([str(exe)]).returncode == 0
