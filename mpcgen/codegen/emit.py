@@ -102,14 +102,8 @@ _DOCS = {
     "qp_ref": "box row: its column; general row: its row in qp_As",
     "qp_sign": "box row: the sign of its nonzero",
     "qp_norm": "Euclidean norm of each constraint row",
-    "HiF": "H^-1 F: the unconstrained minimiser is -(H^-1 F p + H^-1 f0)",
+    "HiFt": "(H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0)",
     "Hif0": "H^-1 f0",
-    "L_ptr": "lower bounds lo = L p + lo0: row pointers of L (compressed rows)",
-    "L_col": "column of each nonzero of L",
-    "L_val": "value of each nonzero of L",
-    "U_ptr": "upper bounds hi = U p + hi0: row pointers of U",
-    "U_col": "column of each nonzero of U",
-    "U_val": "value of each nonzero of U",
     "l0": "constant part of the lower bounds (the problem file's bounds)",
     "u0": "constant part of the upper bounds",
     "row_group": "row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack",
@@ -203,7 +197,7 @@ def _all_arrays(ir):
     q = ir.qp
     if q is None:
         return out
-    out += [("HiF", q["K"], "real", False), ("Hif0", q["k0"], "real", False),
+    out += [("HiFt", q["K"].T, "real", False), ("Hif0", q["k0"], "real", False),
             ("u_min0", q["u_min"], "real", True), ("u_max0", q["u_max"], "real", True)]
     if q["nc"]:
         out += [("qp_J0", q["J0"], "real", False), ("qp_H", q["H"], "real", False)]
@@ -211,14 +205,27 @@ def _all_arrays(ir):
             out.append(("qp_As", q["As"], "real", False))
         out += [("qp_kind", q["kind"], "unsigned char", False), ("qp_ref", q["ref"], "int", False),
                 ("qp_sign", q["sign"], "real", False), ("qp_norm", q["norm"], "real", False),
-                ("L_ptr", q["L_ptr"], "int", False), ("L_col", q["L_col"], "int", False),
-                ("L_val", q["L_val"], "real", False), ("U_ptr", q["U_ptr"], "int", False),
-                ("U_col", q["U_col"], "int", False), ("U_val", q["U_val"], "real", False),
                 ("l0", q["l0"], "real", True), ("u0", q["u0"], "real", True),
                 ("row_group", q["group"], "unsigned char", False), ("row_channel", q["channel"], "int", False)]
         if len(q["rate_row"]):
             out += [("rate_row", q["rate_row"], "int", False), ("amp_row", q["amp_row"], "int", False)]
     return out
+
+
+def _bound_rows(q, real):
+    """Per constraint row, the C expressions of ``L p`` and ``U p`` (the sparsity is known offline).
+
+    Each is a sum of ``value * p[col]`` terms in column order (what the
+    compressed-row loop would compute), or ``None`` for an empty row.
+    """
+    rows = []
+    for i in range(q["nc"]):
+        exprs = []
+        for ptr, col, val in ((q["L_ptr"], q["L_col"], q["L_val"]), (q["U_ptr"], q["U_col"], q["U_val"])):
+            terms = [f"{c_number(val[k], real)} * p[{int(col[k])}]" for k in range(ptr[i], ptr[i + 1])]
+            exprs.append(" + ".join(terms) if terms else None)
+        rows.append({"i": i, "lo": exprs[0], "hi": exprs[1]})
+    return rows
 
 
 def _qp_context(ir, real):
@@ -237,6 +244,8 @@ def _qp_context(ir, real):
             "nc": q["nc"], "npairs": len(q["rate_row"]), "has_u": q["has_u"], "has_du": q["has_du"],
             "has_y": q["has_y"], "params": ir.params, "poff": offsets, "extra": ir.extra,
             "sqrt": "sqrtf" if real == "float" else "sqrt",
+            "qp_has_zero": bool(np.any(np.asarray(q["kind"]) == 2)),
+            "bound_rows": _bound_rows(q, real),
             "y_max_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 2)),
             "y_min_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 3))}
 

@@ -1079,7 +1079,7 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL, 
       otherwise ignored.
 
     **Refinement**: when the scan finds no violation after an addition or
-    removal (or after a warm start), ``w`` solves ``R^T w = b_act - N_act^T
+    removal (or after a warm or hot start), ``w`` solves ``R^T w = b_act - N_act^T
     x0`` (entry ``j`` is ``sigma_j (bound_j - As_j^T x0)``), ``x = x0 +
     sum_j w_j Jt[j]`` and ``R u = w``; then one step of iterative refinement
     of the KKT system of the active set corrects ``x`` and ``u`` from the
@@ -1134,7 +1134,8 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL, 
                                f"row {i} of A is zero but its bounds [{lo[i]}, {hi[i]}] exclude 0")
 
     it = 0
-    if keep and ws.kept:
+    hot = keep and ws.kept
+    if hot:
         _set_x0(ws, f, x0)
         it = _hot_start(ws, max_iter)
     else:
@@ -1143,7 +1144,9 @@ def solve(ws, f, lo=None, hi=None, active=None, max_iter=None, tol=DEFAULT_TOL, 
             it = _warm_start(ws, active, max_iter, tol)
     ws.kept = True
 
-    dirty = ws.q > 0     # a warm-started set gets the final refinement too
+    # a warm- or hot-started set gets the final refinement too (the kept factors carry the rounding
+    # of earlier samples' updates; without it C and this reference drift apart by ~1e-11)
+    dirty = ws.q > 0
     while True:
         p, sigma = _most_violated(ws, tol, it)
         if p < 0:

@@ -86,26 +86,68 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
         ws->qp_status = 3;
         return MAGLEV_MPC_ERR_INPUT;
     }
-    /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed */
-    for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
-        maglev_mpc_real acc = maglev_mpc_Hif0[i];
-        for (j = 0; j < MAGLEV_MPC_NP; ++j) {
-            acc += maglev_mpc_HiF[i * MAGLEV_MPC_NP + j] * p[j];
+    /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
+     * (axpy: each x0[i] sums in the order j = 0, 1, ... as a dot product would, and vectorises;
+     * -(a + b) = (-a) - b exactly, so accumulating the negation changes no bit) */
+    /* four entries of x0 at a time, each summed over j in order (the same rounding as a dot
+     * product), in registers */
+    for (i = 0; i + 4 <= MAGLEV_MPC_NZ; i += 4) {
+        maglev_mpc_real a0 = -maglev_mpc_Hif0[i], a1 = -maglev_mpc_Hif0[i + 1];
+        maglev_mpc_real a2 = -maglev_mpc_Hif0[i + 2], a3 = -maglev_mpc_Hif0[i + 3];
+        const maglev_mpc_real *k = &maglev_mpc_HiFt[i];
+        for (j = 0; j < MAGLEV_MPC_NP; ++j, k += MAGLEV_MPC_NZ) {
+            const maglev_mpc_real pj = p[j];
+            a0 -= k[0] * pj;
+            a1 -= k[1] * pj;
+            a2 -= k[2] * pj;
+            a3 -= k[3] * pj;
         }
-        x0[i] = -acc;
+        x0[i] = a0;
+        x0[i + 1] = a1;
+        x0[i + 2] = a2;
+        x0[i + 3] = a3;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (compressed rows) */
-    for (i = 0; i < MAGLEV_MPC_NC; ++i) {
-        maglev_mpc_real lo = 0.0, hi = 0.0;
-        for (j = maglev_mpc_L_ptr[i]; j < maglev_mpc_L_ptr[i + 1]; ++j) {
-            lo += maglev_mpc_L_val[j] * p[maglev_mpc_L_col[j]];
-        }
-        for (j = maglev_mpc_U_ptr[i]; j < maglev_mpc_U_ptr[i + 1]; ++j) {
-            hi += maglev_mpc_U_val[j] * p[maglev_mpc_U_col[j]];
-        }
-        ws->lo[i] = lo + ws->lo0[i];
-        ws->hi[i] = hi + ws->hi0[i];
-    }
+    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
+    ws->lo[0] = ws->lo0[0];
+    ws->hi[0] = ws->hi0[0];
+    ws->lo[1] = ws->lo0[1];
+    ws->hi[1] = ws->hi0[1];
+    ws->lo[2] = ws->lo0[2];
+    ws->hi[2] = ws->hi0[2];
+    ws->lo[3] = ws->lo0[3];
+    ws->hi[3] = ws->hi0[3];
+    ws->lo[4] = ws->lo0[4];
+    ws->hi[4] = ws->hi0[4];
+    ws->lo[5] = ws->lo0[5];
+    ws->hi[5] = ws->hi0[5];
+    ws->lo[6] = ws->lo0[6];
+    ws->hi[6] = ws->hi0[6];
+    ws->lo[7] = ws->lo0[7];
+    ws->hi[7] = ws->hi0[7];
+    ws->lo[8] = ws->lo0[8];
+    ws->hi[8] = ws->hi0[8];
+    ws->lo[9] = ws->lo0[9];
+    ws->hi[9] = ws->hi0[9];
+    ws->lo[10] = ws->lo0[10];
+    ws->hi[10] = ws->hi0[10];
+    ws->lo[11] = ws->lo0[11];
+    ws->hi[11] = ws->hi0[11];
+    ws->lo[12] = ws->lo0[12];
+    ws->hi[12] = ws->hi0[12];
+    ws->lo[13] = ws->lo0[13];
+    ws->hi[13] = ws->hi0[13];
+    ws->lo[14] = ws->lo0[14];
+    ws->hi[14] = ws->hi0[14];
+    ws->lo[15] = ws->lo0[15];
+    ws->hi[15] = ws->hi0[15];
+    ws->lo[16] = ws->lo0[16];
+    ws->hi[16] = ws->hi0[16];
+    ws->lo[17] = ws->lo0[17];
+    ws->hi[17] = ws->hi0[17];
+    ws->lo[18] = ws->lo0[18];
+    ws->hi[18] = ws->hi0[18];
+    ws->lo[19] = ws->lo0[19];
+    ws->hi[19] = ws->hi0[19];
     st = maglev_mpc_qp_solve(&ws->qp, ws->lo, ws->hi, MAGLEV_MPC_QP_MAX_ITER, 1);
     ws->qp_iter = ws->qp.iter;
     ws->qp_status = st;

@@ -4,7 +4,7 @@
 
 #include "maglev_mpc.h"
 
-extern const maglev_mpc_real maglev_mpc_HiF[100];   /* H^-1 F: the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const maglev_mpc_real maglev_mpc_HiFt[100];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const maglev_mpc_real maglev_mpc_Hif0[20];   /* H^-1 f0 */
 extern const maglev_mpc_real maglev_mpc_u_min0[1];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const maglev_mpc_real maglev_mpc_u_max0[1];   /* input amplitude bounds of the problem file */
@@ -14,12 +14,6 @@ extern const unsigned char maglev_mpc_qp_kind[20];   /* row kind: 0 general, 1 b
 extern const int maglev_mpc_qp_ref[20];   /* box row: its column; general row: its row in qp_As */
 extern const maglev_mpc_real maglev_mpc_qp_sign[20];   /* box row: the sign of its nonzero */
 extern const maglev_mpc_real maglev_mpc_qp_norm[20];   /* Euclidean norm of each constraint row */
-extern const int maglev_mpc_L_ptr[21];   /* lower bounds lo = L p + lo0: row pointers of L (compressed rows) */
-extern const int maglev_mpc_L_col[1];   /* column of each nonzero of L */
-extern const maglev_mpc_real maglev_mpc_L_val[1];   /* value of each nonzero of L */
-extern const int maglev_mpc_U_ptr[21];   /* upper bounds hi = U p + hi0: row pointers of U */
-extern const int maglev_mpc_U_col[1];   /* column of each nonzero of U */
-extern const maglev_mpc_real maglev_mpc_U_val[1];   /* value of each nonzero of U */
 extern const maglev_mpc_real maglev_mpc_l0[20];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const maglev_mpc_real maglev_mpc_u0[20];   /* constant part of the upper bounds */
 extern const unsigned char maglev_mpc_row_group[20];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */

@@ -4,7 +4,7 @@
 
 #include "tank_clarke_constrained.h"
 
-extern const tank_clarke_constrained_real tank_clarke_constrained_HiF[350];   /* H^-1 F: the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const tank_clarke_constrained_real tank_clarke_constrained_HiFt[350];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const tank_clarke_constrained_real tank_clarke_constrained_Hif0[10];   /* H^-1 f0 */
 extern const tank_clarke_constrained_real tank_clarke_constrained_u_min0[1];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const tank_clarke_constrained_real tank_clarke_constrained_u_max0[1];   /* input amplitude bounds of the problem file */
@@ -15,12 +15,6 @@ extern const unsigned char tank_clarke_constrained_qp_kind[20];   /* row kind: 0
 extern const int tank_clarke_constrained_qp_ref[20];   /* box row: its column; general row: its row in qp_As */
 extern const tank_clarke_constrained_real tank_clarke_constrained_qp_sign[20];   /* box row: the sign of its nonzero */
 extern const tank_clarke_constrained_real tank_clarke_constrained_qp_norm[20];   /* Euclidean norm of each constraint row */
-extern const int tank_clarke_constrained_L_ptr[21];   /* lower bounds lo = L p + lo0: row pointers of L (compressed rows) */
-extern const int tank_clarke_constrained_L_col[10];   /* column of each nonzero of L */
-extern const tank_clarke_constrained_real tank_clarke_constrained_L_val[10];   /* value of each nonzero of L */
-extern const int tank_clarke_constrained_U_ptr[21];   /* upper bounds hi = U p + hi0: row pointers of U */
-extern const int tank_clarke_constrained_U_col[10];   /* column of each nonzero of U */
-extern const tank_clarke_constrained_real tank_clarke_constrained_U_val[10];   /* value of each nonzero of U */
 extern const tank_clarke_constrained_real tank_clarke_constrained_l0[20];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const tank_clarke_constrained_real tank_clarke_constrained_u0[20];   /* constant part of the upper bounds */
 extern const unsigned char tank_clarke_constrained_row_group[20];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */

@@ -384,7 +384,8 @@ static void refine(tank_clarke_constrained_qp_workspace *ws)
 static int most_violated(const tank_clarke_constrained_qp_workspace *ws, int it, int *sigma)
 {
     int i, p = -1;
-    const real xs = xscale(ws);
+    /* TOL max(xs, |b|) < v  <=>  TOL xs < v and TOL |b| < v (rounding is monotonic) */
+    const real txs = TOL * xscale(ws);
     real best = ZERO;
     *sigma = 0;
     for (i = 0; i < QM; ++i) {
@@ -397,7 +398,7 @@ static int most_violated(const tank_clarke_constrained_qp_workspace *ws, int it,
         hi = ws->hi_s[i];
         if (lo > -(real)INFINITY) {
             viol = lo - v;
-            if (viol > TOL * (xs > absr(lo) ? xs : absr(lo)) && viol > best * (ONE + TIE)) {
+            if (viol > txs && viol > TOL * absr(lo) && viol > best * (ONE + TIE)) {
                 best = viol;
                 p = i;
                 *sigma = 1;
@@ -405,7 +406,7 @@ static int most_violated(const tank_clarke_constrained_qp_workspace *ws, int it,
         }
         if (hi < (real)INFINITY) {
             viol = v - hi;
-            if (viol > TOL * (xs > absr(hi) ? xs : absr(hi)) && viol > best * (ONE + TIE)) {
+            if (viol > txs && viol > TOL * absr(hi) && viol > best * (ONE + TIE)) {
                 best = viol;
                 p = i;
                 *sigma = -1;
@@ -491,7 +492,7 @@ static int hot_start(tank_clarke_constrained_qp_workspace *ws, int max_iter)
 
 int tank_clarke_constrained_qp_solve(tank_clarke_constrained_qp_workspace *ws, const real *lo, const real *hi, int max_iter, int keep)
 {
-    int i, j, it = 0, dirty, pass;
+    int i, j, it = 0, dirty, pass, hot;  /* hot: started from the kept factors */
 
     for (i = 0; i < QN; ++i) {
         if (!is_finite(ws->x0[i])) {
@@ -499,35 +500,24 @@ int tank_clarke_constrained_qp_solve(tank_clarke_constrained_qp_workspace *ws, c
             return TANK_CLARKE_CONSTRAINED_QP_INVALID;
         }
     }
-    for (i = 0; i < QM; ++i) {
-        if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] == (real)INFINITY || hi[i] == -(real)INFINITY
-            || lo[i] > hi[i]) {
+    for (i = 0; i < QM; ++i) {   /* check and scale the bounds in one pass (lo_s, hi_s are per call) */
+        const real l = lo[i], h = hi[i];
+        if (!(l <= h) || l == (real)INFINITY || h == -(real)INFINITY) {   /* NaN fails l <= h too */
             ws->iter = 0;
             return TANK_CLARKE_CONSTRAINED_QP_INVALID;
         }
+        ws->lo_s[i] = l / tank_clarke_constrained_qp_norm[i];
+        ws->hi_s[i] = h / tank_clarke_constrained_qp_norm[i];
+        ws->eq[i] = l == h;
     }
-    for (i = 0; i < QM; ++i) {
-        ws->lo_s[i] = lo[i] / tank_clarke_constrained_qp_norm[i];
-        ws->hi_s[i] = hi[i] / tank_clarke_constrained_qp_norm[i];
-        ws->eq[i] = lo[i] == hi[i];
-    }
-    for (i = 0; i < QM; ++i) {
-        if (tank_clarke_constrained_qp_kind[i] == KIND_ZERO
-            && (lo[i] > TOL * (absr(lo[i]) > ONE ? absr(lo[i]) : ONE)
-                || hi[i] < -TOL * (absr(hi[i]) > ONE ? absr(hi[i]) : ONE))) {
-            empty_active_set(ws);
-            ws->kept = 1;
-            ws->iter = 0;
-            return TANK_CLARKE_CONSTRAINED_QP_INFEASIBLE;
-        }
-    }
-    if (keep && ws->kept) {
+    hot = keep && ws->kept;
+    if (hot) {
         it = hot_start(ws, max_iter);
     } else {
         empty_active_set(ws);
     }
     ws->kept = 1;
-    dirty = ws->q > 0;
+    dirty = ws->q > 0;   /* a hot-started set gets the final refinement too */
 
     for (pass = 0; pass < PASS_CAP; ++pass) {
         int sigma, inner;

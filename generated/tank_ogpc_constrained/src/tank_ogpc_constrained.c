@@ -101,26 +101,95 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
         ws->qp_status = 3;
         return TANK_OGPC_CONSTRAINED_ERR_INPUT;
     }
-    /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed */
-    for (i = 0; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {
-        tank_ogpc_constrained_real acc = tank_ogpc_constrained_Hif0[i];
+    /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
+     * (axpy: each x0[i] sums in the order j = 0, 1, ... as a dot product would, and vectorises;
+     * -(a + b) = (-a) - b exactly, so accumulating the negation changes no bit) */
+    /* four entries of x0 at a time, each summed over j in order (the same rounding as a dot
+     * product), in registers */
+    for (i = 0; i + 4 <= TANK_OGPC_CONSTRAINED_NZ; i += 4) {
+        tank_ogpc_constrained_real a0 = -tank_ogpc_constrained_Hif0[i], a1 = -tank_ogpc_constrained_Hif0[i + 1];
+        tank_ogpc_constrained_real a2 = -tank_ogpc_constrained_Hif0[i + 2], a3 = -tank_ogpc_constrained_Hif0[i + 3];
+        const tank_ogpc_constrained_real *k = &tank_ogpc_constrained_HiFt[i];
+        for (j = 0; j < TANK_OGPC_CONSTRAINED_NP; ++j, k += TANK_OGPC_CONSTRAINED_NZ) {
+            const tank_ogpc_constrained_real pj = p[j];
+            a0 -= k[0] * pj;
+            a1 -= k[1] * pj;
+            a2 -= k[2] * pj;
+            a3 -= k[3] * pj;
+        }
+        x0[i] = a0;
+        x0[i + 1] = a1;
+        x0[i + 2] = a2;
+        x0[i + 3] = a3;
+    }
+    for (i = 28; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {
+        tank_ogpc_constrained_real a0 = -tank_ogpc_constrained_Hif0[i];
         for (j = 0; j < TANK_OGPC_CONSTRAINED_NP; ++j) {
-            acc += tank_ogpc_constrained_HiF[i * TANK_OGPC_CONSTRAINED_NP + j] * p[j];
+            a0 -= tank_ogpc_constrained_HiFt[j * TANK_OGPC_CONSTRAINED_NZ + i] * p[j];
         }
-        x0[i] = -acc;
+        x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (compressed rows) */
-    for (i = 0; i < TANK_OGPC_CONSTRAINED_NC; ++i) {
-        tank_ogpc_constrained_real lo = 0.0, hi = 0.0;
-        for (j = tank_ogpc_constrained_L_ptr[i]; j < tank_ogpc_constrained_L_ptr[i + 1]; ++j) {
-            lo += tank_ogpc_constrained_L_val[j] * p[tank_ogpc_constrained_L_col[j]];
-        }
-        for (j = tank_ogpc_constrained_U_ptr[i]; j < tank_ogpc_constrained_U_ptr[i + 1]; ++j) {
-            hi += tank_ogpc_constrained_U_val[j] * p[tank_ogpc_constrained_U_col[j]];
-        }
-        ws->lo[i] = lo + ws->lo0[i];
-        ws->hi[i] = hi + ws->hi0[i];
-    }
+    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
+    ws->lo[0] = (-1.5412617740177861 * p[32]) + ws->lo0[0];
+    ws->hi[0] = (-1.5412617740177861 * p[32]) + ws->hi0[0];
+    ws->lo[1] = (-1.5412617740177861 * p[32]) + ws->lo0[1];
+    ws->hi[1] = (-1.5412617740177861 * p[32]) + ws->hi0[1];
+    ws->lo[2] = (-1.5412617740177861 * p[32]) + ws->lo0[2];
+    ws->hi[2] = (-1.5412617740177861 * p[32]) + ws->hi0[2];
+    ws->lo[3] = (-1.5412617740177861 * p[32]) + ws->lo0[3];
+    ws->hi[3] = (-1.5412617740177861 * p[32]) + ws->hi0[3];
+    ws->lo[4] = (-1.5412617740177861 * p[32]) + ws->lo0[4];
+    ws->hi[4] = (-1.5412617740177861 * p[32]) + ws->hi0[4];
+    ws->lo[5] = (-1.5412617740177861 * p[32]) + ws->lo0[5];
+    ws->hi[5] = (-1.5412617740177861 * p[32]) + ws->hi0[5];
+    ws->lo[6] = (-1.5412617740177861 * p[32]) + ws->lo0[6];
+    ws->hi[6] = (-1.5412617740177861 * p[32]) + ws->hi0[6];
+    ws->lo[7] = (-1.5412617740177861 * p[32]) + ws->lo0[7];
+    ws->hi[7] = (-1.5412617740177861 * p[32]) + ws->hi0[7];
+    ws->lo[8] = (-1.5412617740177861 * p[32]) + ws->lo0[8];
+    ws->hi[8] = (-1.5412617740177861 * p[32]) + ws->hi0[8];
+    ws->lo[9] = (-1.5412617740177861 * p[32]) + ws->lo0[9];
+    ws->hi[9] = (-1.5412617740177861 * p[32]) + ws->hi0[9];
+    ws->lo[10] = (-1.5412617740177861 * p[32]) + ws->lo0[10];
+    ws->hi[10] = (-1.5412617740177861 * p[32]) + ws->hi0[10];
+    ws->lo[11] = (-1.5412617740177861 * p[32]) + ws->lo0[11];
+    ws->hi[11] = (-1.5412617740177861 * p[32]) + ws->hi0[11];
+    ws->lo[12] = (-1.5412617740177861 * p[32]) + ws->lo0[12];
+    ws->hi[12] = (-1.5412617740177861 * p[32]) + ws->hi0[12];
+    ws->lo[13] = (-1.5412617740177861 * p[32]) + ws->lo0[13];
+    ws->hi[13] = (-1.5412617740177861 * p[32]) + ws->hi0[13];
+    ws->lo[14] = (-1.5412617740177861 * p[32]) + ws->lo0[14];
+    ws->hi[14] = (-1.5412617740177861 * p[32]) + ws->hi0[14];
+    ws->lo[15] = (-1.5412617740177861 * p[32]) + ws->lo0[15];
+    ws->hi[15] = (-1.5412617740177861 * p[32]) + ws->hi0[15];
+    ws->lo[16] = (-1.5412617740177861 * p[32]) + ws->lo0[16];
+    ws->hi[16] = (-1.5412617740177861 * p[32]) + ws->hi0[16];
+    ws->lo[17] = (-1.5412617740177861 * p[32]) + ws->lo0[17];
+    ws->hi[17] = (-1.5412617740177861 * p[32]) + ws->hi0[17];
+    ws->lo[18] = (-1.5412617740177861 * p[32]) + ws->lo0[18];
+    ws->hi[18] = (-1.5412617740177861 * p[32]) + ws->hi0[18];
+    ws->lo[19] = (-1.5412617740177861 * p[32]) + ws->lo0[19];
+    ws->hi[19] = (-1.5412617740177861 * p[32]) + ws->hi0[19];
+    ws->lo[20] = (-1.5412617740177861 * p[32]) + ws->lo0[20];
+    ws->hi[20] = (-1.5412617740177861 * p[32]) + ws->hi0[20];
+    ws->lo[21] = (-1.5412617740177861 * p[32]) + ws->lo0[21];
+    ws->hi[21] = (-1.5412617740177861 * p[32]) + ws->hi0[21];
+    ws->lo[22] = (-1.5412617740177861 * p[32]) + ws->lo0[22];
+    ws->hi[22] = (-1.5412617740177861 * p[32]) + ws->hi0[22];
+    ws->lo[23] = (-1.5412617740177861 * p[32]) + ws->lo0[23];
+    ws->hi[23] = (-1.5412617740177861 * p[32]) + ws->hi0[23];
+    ws->lo[24] = (-1.5412617740177861 * p[32]) + ws->lo0[24];
+    ws->hi[24] = (-1.5412617740177861 * p[32]) + ws->hi0[24];
+    ws->lo[25] = (-1.5412617740177861 * p[32]) + ws->lo0[25];
+    ws->hi[25] = (-1.5412617740177861 * p[32]) + ws->hi0[25];
+    ws->lo[26] = (-1.5412617740177861 * p[32]) + ws->lo0[26];
+    ws->hi[26] = (-1.5412617740177861 * p[32]) + ws->hi0[26];
+    ws->lo[27] = (-1.5412617740177861 * p[32]) + ws->lo0[27];
+    ws->hi[27] = (-1.5412617740177861 * p[32]) + ws->hi0[27];
+    ws->lo[28] = (-1.5412617740177861 * p[32]) + ws->lo0[28];
+    ws->hi[28] = (-1.5412617740177861 * p[32]) + ws->hi0[28];
+    ws->lo[29] = (-1.5412617740177861 * p[32]) + ws->lo0[29];
+    ws->hi[29] = (-1.5412617740177861 * p[32]) + ws->hi0[29];
     st = tank_ogpc_constrained_qp_solve(&ws->qp, ws->lo, ws->hi, TANK_OGPC_CONSTRAINED_QP_MAX_ITER, 1);
     ws->qp_iter = ws->qp.iter;
     ws->qp_status = st;

@@ -11,7 +11,7 @@ extern const tank_ogpc_constrained_real tank_ogpc_constrained_Et[2];   /* E~ = C
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_Jt[1];   /* integral gain J~ = (1 - xi)(E~ B)^-1, seed 000 eq 44 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_EBPhi[30];   /* E~ B Phi, for h(t) of seed 000 eq 35 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_EtB[1];   /* E~ B, the feedback of what the constraints changed into the integrator */
-extern const tank_ogpc_constrained_real tank_ogpc_constrained_HiF[990];   /* H^-1 F: the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[990];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_Hif0[30];   /* H^-1 f0 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u_min0[1];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u_max0[1];   /* input amplitude bounds of the problem file */
@@ -21,12 +21,6 @@ extern const unsigned char tank_ogpc_constrained_qp_kind[30];   /* row kind: 0 g
 extern const int tank_ogpc_constrained_qp_ref[30];   /* box row: its column; general row: its row in qp_As */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_sign[30];   /* box row: the sign of its nonzero */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_norm[30];   /* Euclidean norm of each constraint row */
-extern const int tank_ogpc_constrained_L_ptr[31];   /* lower bounds lo = L p + lo0: row pointers of L (compressed rows) */
-extern const int tank_ogpc_constrained_L_col[30];   /* column of each nonzero of L */
-extern const tank_ogpc_constrained_real tank_ogpc_constrained_L_val[30];   /* value of each nonzero of L */
-extern const int tank_ogpc_constrained_U_ptr[31];   /* upper bounds hi = U p + hi0: row pointers of U */
-extern const int tank_ogpc_constrained_U_col[30];   /* column of each nonzero of U */
-extern const tank_ogpc_constrained_real tank_ogpc_constrained_U_val[30];   /* value of each nonzero of U */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_l0[30];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u0[30];   /* constant part of the upper bounds */
 extern const unsigned char tank_ogpc_constrained_row_group[30];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
