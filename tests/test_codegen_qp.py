@@ -368,3 +368,21 @@ def test_two_qp_controllers_link_into_one_binary(folders, tmp_path):
     exe = tmp_path / "two"
     subprocess.run([*cmd, str(main), "-o", str(exe), "-lm"], check=True)
     assert subprocess.run([str(exe)]).returncode == 0
+
+
+@pytest.mark.parametrize("name", QP + ["tank_ogpc", "maglev_pd_step"])
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_readme_workspace_size_is_sizeof(name, precision, tmp_path):
+    """The workspace size the README states (computed with the header's padding) is the compiler's sizeof."""
+    import ctypes
+
+    from mpcgen.codegen.emit import workspace_bytes
+    from mpcgen.codegen.ir import controller_ir
+
+    folder = generate(ROOT / "problems" / f"{name}.toml", out=tmp_path / name, precision=precision)
+    c = CController(folder)
+    size = getattr(c._lib, f"{c.prefix}_workspace_size")
+    size.restype = ctypes.c_size_t
+    expected = workspace_bytes(controller_ir(build(*load_problem(ROOT / "problems" / f"{name}.toml"))), precision)
+    assert size() == expected
+    assert f"`{c.prefix}_workspace` {expected} bytes" in (folder / "README.md").read_text()

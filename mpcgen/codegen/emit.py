@@ -24,6 +24,7 @@ import numpy as np
 from .. import __version__
 from ..model import _C_KEYWORDS
 from .ir import CodegenError
+from .ir_polynomial import POLY_KINDS
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
 
@@ -115,31 +116,44 @@ _DOCS = {
 }
 
 
+def _struct_size(fields, real_size):
+    """sizeof of a C struct of ``(kind, count)`` fields in order ('real', 'int' or ('struct', bytes, align))."""
+    off, align = 0, 4
+    for kind, count in fields:
+        size, al = (real_size, real_size) if kind == "real" else (4, 4) if kind == "int" else kind[1:]
+        if count == 0:
+            continue
+        off = -(-off // al) * al + size * count
+        align = max(align, al)
+    return -(-off // align) * align
+
+
 def workspace_bytes(ir, real):
-    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs (reals, ints, the QP workspace, padding)."""
+    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs: the header's fields in order, with padding."""
     size = 8 if real == "double" else 4
-
-    def pad(nbytes):
-        return -(-nbytes // size) * size
-
-    reals = 0
-    ints = 2                                    # has_prev, status
     q = ir.qp
-    if q is not None:
-        ints += 2                               # qp_iter, qp_status
-        reals += q["np"] + q["nz"] + 4 * ir.nu  # p, z, u_min, u_max, u_prev, u_last
-        if ir.kind == "clarke_qp":
-            reals += max(ir.extra["nF"], 1) + max(ir.extra["nG"], 1)
-        if ir.kind == "ogpc_qp":
-            reals += ir.ny + 2 * ir.nx + 4 * ir.ny
-        qp_bytes = 0
-        if q["nc"]:
-            n, m = q["n"], q["m"]
-            reals += 4 * m
-            qp_bytes = pad(size * (2 * n * n + 8 * n + 2 * m) + 4 * (3 * n + 1 + 3 * m + 2))
-        return qp_bytes + pad(size * reals + 4 * ints)
-    reals = 2 * ir.nx + 4 * ir.ny + ir.nu
-    return pad(size * reals + 4 * ints)
+    if ir.kind in POLY_KINDS:                   # histories of y, v (u or du) and w, (u_prev,) u_last
+        e = ir.extra
+        reals = e["nS"] + max(e["nR"] - 1, 1) + e["nT"] + (ir.nu if ir.kind == "clarke" else 0)
+        if ir.kind == "stc":                    # longer u history, yid, theta, Gamma, the law
+            reals = (e["NYH"] + e["NVH"] + e["NWH"] + e["NYID"] + e["NTH"] * (1 + e["NTH"])
+                     + e["nR"] + e["nS"] + e["nT"])
+        return _struct_size([("real", reals + ir.nu), ("int", 4 if ir.kind == "stc" else 2)], size)
+    if q is None:
+        return _struct_size([("real", 2 * ir.nx + 4 * ir.ny + ir.nu), ("int", 2)], size)
+    fields = []
+    if q["nc"]:
+        n, m = q["n"], q["m"]
+        qp_bytes = _struct_size([("real", 2 * n * n + 8 * n), ("int", 3 * n + 1), ("real", 2 * m),
+                                 ("int", 3 * m + 3)], size)
+        fields += [(("struct", qp_bytes, size), 1), ("real", 4 * m)]
+    reals = q["np"] + q["nz"] + 3 * ir.nu
+    if ir.kind == "clarke_qp":
+        reals += max(ir.extra["nF"], 1) + max(ir.extra["nG"], 1)
+    if ir.kind == "ogpc_qp":
+        reals += ir.ny + 2 * ir.nx + 4 * ir.ny
+    fields += [("real", reals + ir.nu), ("int", 4)]
+    return _struct_size(fields, size)
 
 
 def render(ir, prefix, real, problem_comment, description, problem_file, options, demo_steps=60):
@@ -148,19 +162,22 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     arrays = []
     data_bytes = 0
     size_of = 8 if real == "double" else 4
+    docs = {**_DOCS, **ir.extra.get("docs", {})}
     for name, M, ctype, bounds in _all_arrays(ir):
         M = np.atleast_2d(np.asarray(M, dtype=float))
         c_type = f"{prefix}_real" if ctype == "real" else ctype
         arrays.append({"name": name, "rows": M.shape[0], "cols": M.shape[1], "size": max(1, M.size),
-                       "doc": _DOCS.get(name, name), "body": c_array_body(M, real if ctype == "real" else ctype,
+                       "doc": docs.get(name, name), "body": c_array_body(M, real if ctype == "real" else ctype,
                                                                          bounds=bounds),
                        "ctype": c_type})
         data_bytes += max(1, M.size) * (size_of if ctype == "real" else 4 if ctype == "int" else 1)
     ws_bytes = workspace_bytes(ir, real)
     qp_ctx = _qp_context(ir, real)
+    poly_ctx = _poly_context(ir, real)
     sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + ([f"src/{prefix}_qp.c"] if qp_ctx.get("nc") else [])
     ctx = {
-        **qp_ctx, "kind": ir.kind, "sources": sources, "uses_math": ir.qp is not None,
+        **qp_ctx, **poly_ctx, "kind": ir.kind, "sources": sources,
+        "uses_math": ir.qp is not None or poly_ctx["poly_sqrt"],
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
         "zero": c_number(0.0, real), "one": c_number(1.0, real),
         "nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nrr": ir.nrr, "roff": ir.roff,
@@ -179,7 +196,8 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         f"include/{prefix}.h": env.get_template("header.h.j2").render(ctx),
         f"src/{prefix}_data.h": env.get_template("data.h.j2").render(ctx),
         f"src/{prefix}_data.c": env.get_template("data.c.j2").render(ctx),
-        f"src/{prefix}.c": env.get_template("controller_qp.c.j2" if ir.qp is not None else "controller.c.j2").render(ctx),
+        f"src/{prefix}.c": env.get_template("controller_poly.c.j2" if ir.kind in POLY_KINDS else
+                                            "controller_qp.c.j2" if ir.qp is not None else "controller.c.j2").render(ctx),
         "example/main.c": env.get_template("main.c.j2").render(ctx),
         "Makefile": env.get_template("Makefile.j2").render(ctx),
         "CMakeLists.txt": env.get_template("CMakeLists.txt.j2").render(ctx),
@@ -248,6 +266,19 @@ def _qp_context(ir, real):
             "bound_rows": _bound_rows(q, real),
             "y_max_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 2)),
             "y_min_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 3))}
+
+
+def _poly_context(ir, real):
+    """Template variables of the polynomial controllers (Clarke's GPC, the strongly stable and self-tuning GPC)."""
+    if ir.kind not in POLY_KINDS:
+        return {"poly": None, "poly_sqrt": False}
+    e = ir.extra
+    num = {"half": 0.5, "tol": 1e-12, "cond_max": 1e12, "jacobi_tiny": 1e-18 if real == "double" else 1e-9}
+    if ir.kind == "stc":
+        num.update({"lam": e["lam"], "alpha": e["alpha"], "rho": e["forgetting"]})
+    sqrt = ir.kind == "stc" and e["Nu"] > 1
+    return {"poly": {**{k: v for k, v in e.items() if k != "docs"}, **{k: c_number(v, real) for k, v in num.items()}},
+            "poly_sqrt": sqrt, **({"sqrt": "sqrtf" if real == "float" else "sqrt"} if sqrt else {})}
 
 
 def _env():

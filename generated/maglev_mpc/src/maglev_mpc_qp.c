@@ -401,14 +401,24 @@ static int most_violated(const maglev_mpc_qp_workspace *ws, int it, int *sigma)
     return p;
 }
 
-static void empty_active_set(maglev_mpc_qp_workspace *ws)
+/* Jt = J0 (full, zeros above the diagonal).  Done lazily, at the first addition after a cold
+ * start: a solve that adds nothing never reads Jt.  (R needs no reset: only its leading q x q
+ * block is ever read, and every entry of it is written by add_constraint first.) */
+static void reset_jt(maglev_mpc_qp_workspace *ws)
 {
     int i, j;
     for (i = 0; i < QN; ++i) {
         for (j = 0; j < QN; ++j) {
             ws->Jt[i * QN + j] = j <= i ? maglev_mpc_qp_J0[PK(i, j)] : ZERO;
-            ws->R[i * QN + j] = ZERO;
         }
+    }
+    ws->jt_ready = 1;
+}
+
+static void empty_active_set(maglev_mpc_qp_workspace *ws)
+{
+    int i;
+    for (i = 0; i < QN; ++i) {
         ws->u[i] = ZERO;
         ws->act_row[i] = -1;
         ws->act_sigma[i] = 0;
@@ -420,6 +430,7 @@ static void empty_active_set(maglev_mpc_qp_workspace *ws)
         ws->ign[i] = -1;
     }
     ws->q = 0;
+    ws->jt_ready = 0;
 }
 
 /* the active set and factors of the previous solve, made an S-pair for the new data */
@@ -518,7 +529,11 @@ int maglev_mpc_qp_solve(maglev_mpc_qp_workspace *ws, const real *lo, const real 
             return MAGLEV_MPC_QP_SOLVED;
         }
         for (inner = 0; inner <= MAGLEV_MPC_QP_MAX_ITER; ++inner) {
-            const real dn2 = compute_d(ws, p, sigma);
+            real dn2;
+            if (!ws->jt_ready) {
+                reset_jt(ws);
+            }
+            dn2 = compute_d(ws, p, sigma);
             const int q = ws->q;
             real ztn = ZERO, t1, t;
             int k, dependent, full;

@@ -46,6 +46,7 @@ typedef struct {
     int act_pos[TANK_OGPC_CONSTRAINED_QP_M];           /* position in the active set or -1 */
     int ign[TANK_OGPC_CONSTRAINED_QP_M];               /* iteration at which the row was found implied, or -1 */
     int kept;                            /* 1 once Jt, R and the active set hold a solve's factors */
+    int jt_ready;                        /* 0 after a cold start until Jt = J0 is needed (lazy copy) */
     int iter;                            /* iterations of the last solve (additions + removals) */
 } tank_ogpc_constrained_qp_workspace;
 
