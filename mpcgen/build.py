@@ -4,7 +4,8 @@
 strict flags of the generated code and checks the compiler's return code
 (showing its errors); :class:`CController` loads it with ctypes and offers
 the same ``step`` as the Python controller, and for the QP controllers
-``solve_qp``, ``qp_forget`` and the bound setters.
+``solve_qp``, ``qp_forget`` and the bound setters; for the self-tuning GPC
+``theta`` (the estimate) and the feedback cut of ``step(..., feedback=False)``.
 """
 
 from __future__ import annotations
@@ -119,6 +120,13 @@ class CController:
             self._iter = getattr(self._lib, f"{p}_qp_iterations")
             self._iter.argtypes = [ctypes.c_void_p]
             self._iter.restype = ctypes.c_int
+        self.ntheta = sizes.get("ntheta")
+        self._set_feedback = None
+        if self.ntheta is not None:
+            self._theta = getattr(self._lib, f"{p}_theta")
+            self._theta.argtypes = [ctypes.c_void_p, ptr]
+            self._set_feedback = getattr(self._lib, f"{p}_set_feedback")
+            self._set_feedback.argtypes = [ctypes.c_void_p, ctypes.c_int]
         self._setters = {}
         for what in ("u", "du", "y"):
             fn = getattr(self._lib, f"{p}_set_{what}_bounds", None)
@@ -164,8 +172,27 @@ class CController:
             arr, ptr = self._buf(x0, self.nx, "x0")
             self._reset(self._ws, ptr)
 
-    def step(self, meas, r_future):
-        """u(t) from the measurement and r(t) ... r(t+N) (a scalar for a constant set point)."""
+    @property
+    def theta(self):
+        """The self-tuning GPC's estimate θ̂(t) (``NAME_theta``), as floats."""
+        if self.ntheta is None:
+            raise MpcgenError(f"{self.prefix} estimates no parameters (it is not a self-tuning controller)")
+        out = np.zeros(self.ntheta, dtype=self._np)
+        self._theta(self._ws, out.ctypes.data_as(ctypes.POINTER(self._ct)))
+        return out.astype(float)
+
+    def step(self, meas, r_future, feedback=True):
+        """u(t) from the measurement and r(t) ... r(t+N) (a scalar for a constant set point).
+
+        ``feedback=False`` cuts the feedback path for this sample, as
+        :func:`mpcgen.sim.simulate` does after ``feedback_cut``: the self-tuning
+        GPC's law then sees 0 while its identifier keeps the measurement
+        (``NAME_set_feedback``); every other controller is given a zero measurement.
+        """
+        if self._set_feedback is not None:
+            self._set_feedback(self._ws, 1 if feedback else 0)
+        elif not feedback:
+            meas = np.zeros(self.nmeas)
         r = np.asarray(r_future, dtype=float)
         if r.size == 1 or (r.ndim == 1 and r.size == self.ny):
             r = np.tile(r.reshape(-1), self.N + 1)

@@ -435,7 +435,10 @@ def check(path, as_json):
 def verify(folder, problem_path, samples, seed, as_json):
     """Compile a generated folder and compare it with the Python reference on random inputs.
 
-    Exit code 1 on a mismatch (1e-12 relative in double, 1e-4 in float).
+    A self-tuning controller's identifier needs outputs that its inputs drive, so there each
+    controller measures its own copy of the design plant, driven by its input plus the same
+    random equation noise (std 0.1).  Exit code 1 on a mismatch (1e-12 relative in double,
+    1e-4 in float).
     """
     from pathlib import Path
 
@@ -450,7 +453,10 @@ def verify(folder, problem_path, samples, seed, as_json):
     meta = json.loads(metas[0].read_text())
     problem_path = problem_path or meta.get("problem_file")
     c = CController(folder)
-    ctrl = build(*load_problem(problem_path)).controller
+    built = build(*load_problem(problem_path))
+    ctrl = built.controller
+    sysd = built.sysd
+    plants = [np.zeros(sysd.nx), np.zeros(sysd.nx)] if meta.get("controller") == "stc" else None
     if hasattr(ctrl, "qp"):      # the C runs mpcgen's own solver, hot-started: compare with that
         from .qp_backends import make_solver
 
@@ -464,10 +470,15 @@ def verify(folder, problem_path, samples, seed, as_json):
     for _ in range(samples):
         meas = rng.standard_normal(c.nmeas)
         r = rng.standard_normal(c.nr)
+        m_py, m_c = (meas, meas) if plants is None else (sysd.C @ plants[0], sysd.C @ plants[1])
         if c.precision == "float":
-            meas, r = meas.astype(np.float32).astype(float), r.astype(np.float32).astype(float)
-        u_py = np.asarray(py.step(meas, r.reshape(c.N + 1, c.ny)), dtype=float)
-        u_c = c.step(meas, r)
+            m_py, m_c = (m.astype(np.float32).astype(float) for m in (m_py, m_c))
+            r = r.astype(np.float32).astype(float)
+        u_py = np.asarray(py.step(m_py, r.reshape(c.N + 1, c.ny)), dtype=float)
+        u_c = c.step(m_c, r)
+        if plants is not None:
+            e = 0.1 * rng.standard_normal(sysd.nx)
+            plants = [sysd.A @ x + sysd.B @ np.atleast_1d(u) + e for x, u in zip(plants, (u_py, u_c))]
         worst = max(worst, float(np.max(np.abs(u_c - u_py)) / max(1.0, np.max(np.abs(u_py)))))
         if c.nz is not None and c.precision == "double" and c.qp_iterations != py.last_info.get("iterations"):
             iter_mismatch += 1

@@ -102,6 +102,16 @@ class Constraints:
             u = np.minimum(u, self.u_max)
         return u
 
+    def clip_fallback(self, u, u_prev):
+        """The input applied when the QP was not solved: within the first move's rate bounds around
+        ``u_prev`` (if any), then within the amplitude bounds, which win (as in the QP's relaxation)."""
+        u = np.asarray(u, dtype=float)
+        if self.du_min is not None:
+            u = np.maximum(u, np.asarray(u_prev, dtype=float) + self.du_min)
+        if self.du_max is not None:
+            u = np.minimum(u, np.asarray(u_prev, dtype=float) + self.du_max)
+        return self.clip_input(u)
+
     @property
     def any(self):
         """Whether any bound is given."""

@@ -83,6 +83,26 @@ def test_python_backends_give_one_row_per_backend_and_mode(seq):
     assert out["daqp|defaults|Python"]["warm"].own_times is not None
 
 
+def test_proxsuite_warm_pass_right_after_setup_and_repeated(seq):
+    # ProxQP segfaulted when warm-started (WARM_START_WITH_PREVIOUS_RESULT) before its first factorization:
+    # the warm pass ran first, straight after init and an update.  .[test] installs it, so CI must have it.
+    if not CI:
+        pytest.importorskip("proxsuite")
+    from mpcgen.bench.python_backends import PythonBackends
+
+    pb = PythonBackends(seq, ("proxsuite",), qpsolvers=False)
+    assert not pb.missing and [b.solver for b in pb.backends] == ["proxsuite"]
+    (key,) = [r.key for r in pb.templates()]
+    scale = max(1.0, np.abs(seq.z_ref).max())
+    for _ in range(2):             # the second warm pass follows a cold pass on the same QP object
+        modes = pb.run_once()[key]
+        assert set(modes) == {"warm", "cold"}
+        for data in modes.values():
+            assert data.ok.all() and np.all(data.iterations >= 1) and np.all(data.own_times > 0)
+            assert np.max(np.abs(data.z - seq.z_ref)) < 1e-4 * scale     # eps_abs 1e-5 with the gap test
+        assert np.median(modes["warm"].iterations[1:]) < np.median(modes["cold"].iterations)   # really warm
+
+
 # ------------------------------------------------------------------------------------------ C drivers
 
 @pytest.fixture(scope="module")

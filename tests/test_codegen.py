@@ -18,8 +18,10 @@ from mpcgen.scenario import loop_controller, run_problem
 from mpcgen.sim import NonlinearPlant, simulate
 
 SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr", "tank_ogpc_constrained", "maglev_mpc",
-             "tank_clarke_constrained"]
+             "tank_clarke_constrained", "tank_clarke", "first_order_gpc", "first_order_stc"]
 QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained"]
+POLY = ["tank_clarke", "first_order_gpc", "first_order_stc"]
+SELF_TUNING = ["first_order_stc"]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -51,6 +53,32 @@ def _random_inputs(ctrl_c, rng, scale):
     meas = rng.standard_normal(ctrl_c.nmeas) * scale
     r = rng.standard_normal(ctrl_c.nr) * scale
     return meas, r
+
+
+class _Measurements:
+    """Random measurements, or for a self-tuning controller the outputs of its own closed loop.
+
+    An identifier fed outputs that its inputs do not drive estimates b_0 -> 0, so its law's
+    K = A(1)/B(1) and the input grow without bound (|u| ~ 1e162 after 1,000 random samples) and the
+    loop amplifies every rounding difference: Python against Python with theta(0) moved by one ulp
+    differs as much as C against Python.  So each self-tuning controller drives its own copy of the
+    design plant with the same random set points and equation noise (std 0.1).
+    """
+
+    def __init__(self, name, count, rng):
+        self.rng = rng
+        self.sysd = build(*load_problem(ROOT / "problems" / f"{name}.toml")).sysd if name in SELF_TUNING else None
+        self.x = [np.zeros(self.sysd.nx) for _ in range(count)] if self.sysd is not None else None
+
+    def next(self, meas):
+        """The measurement of each controller: ``meas`` (random) or its plant's output."""
+        return [meas] * 2 if self.x is None else [self.sysd.C @ x for x in self.x]
+
+    def advance(self, inputs):
+        """Step every plant with its controller's input."""
+        if self.x is not None:
+            e = 0.1 * self.rng.standard_normal(self.sysd.nx)
+            self.x = [self.sysd.A @ x + self.sysd.B @ np.atleast_1d(u) + e for x, u in zip(self.x, inputs)]
 
 
 @pytest.mark.parametrize("name", SUPPORTED)
@@ -87,10 +115,13 @@ def test_double_equals_python_on_random_inputs(generated, name):
     if hasattr(py, "reset"):
         py.reset()
     worst = 0.0
+    plants = _Measurements(name, 2, rng)
     for _ in range(1000):
         meas, r = _random_inputs(c, rng, 1.0)
-        u_py = py.step(meas, r.reshape(c.N + 1, c.ny))
-        u_c = c.step(meas, r)
+        m_py, m_c = plants.next(meas)
+        u_py = py.step(m_py, r.reshape(c.N + 1, c.ny))
+        u_c = c.step(m_c, r)
+        plants.advance([u_py, u_c])
         assert c.status == 0
         if name in QP:
             assert c.qp_iterations == py.last_info["iterations"]
@@ -104,9 +135,12 @@ def test_float_within_1e4_of_double(generated, name):
     f = CController(generated[name, "float"])
     rng = np.random.default_rng(3)
     worst = 0.0
+    plants = _Measurements(name, 2, rng)
     for _ in range(1000):
         meas, r = _random_inputs(d, rng, 1.0)
-        ud, uf = d.step(meas, r), f.step(meas, r)
+        md, mf = plants.next(meas)
+        ud, uf = d.step(md, r), f.step(mf, r)
+        plants.advance([ud, uf])
         worst = max(worst, np.max(np.abs(uf - ud)) / max(1.0, np.max(np.abs(ud))))
     assert worst < 1e-4
 
@@ -136,6 +170,118 @@ def test_closed_loop_tank_c_equals_python(generated):
     du, _ = signal_from_spec(sim.input_disturbance, 2000, 2.0, 1)
     b = simulate(LinearPlant(built2.sysd), c, 2000, r=r, input_disturbance=du)
     assert np.max(np.abs(a.u - b.u)) < 1e-9
+
+
+def test_closed_loop_tank_clarke_c_equals_python(generated):
+    """Clarke's GPC on the tanks (set-point step, input disturbance): the C loop equals the Python loop to 1e-9."""
+    from mpcgen.problem import signal_from_spec
+    from mpcgen.sim import LinearPlant
+
+    built = build(*load_problem(ROOT / "problems" / "tank_clarke.toml"))
+    a = run_problem(built, steps=2000)
+    c = CController(generated["tank_clarke", "double"])
+    sim = built.problem.simulation
+    r, _ = signal_from_spec(sim.setpoint, 2000 + 31, 2.0, 1)
+    du, _ = signal_from_spec(sim.input_disturbance, 2000, 2.0, 1)
+    b = simulate(LinearPlant(built.sysd), c, 2000, r=r, input_disturbance=du)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9 * max(1.0, np.abs(a.u).max())
+    assert np.max(np.abs(a.y - b.y)) < 1e-9
+    assert abs(b.y[-1, 0] - 1.0) < 1e-6            # the integrator removed the disturbance's offset
+
+
+def test_closed_loop_self_tuning_c_estimates_converge_as_python(generated):
+    """Seed 001's self-tuning scenario over 2,000 samples (equation noise, feedback cut at 500: the law
+    sees 0, the identifier y): the C loop equals the Python loop to 1e-9, estimates included, and they
+    converge to the true a_1 = -0.9, b_0 = 0.8."""
+    from mpcgen.problem import signal_from_spec
+    from mpcgen.sim import LinearPlant
+    from mpcgen.study_figures import EstimateRecorder
+
+    built = build(*load_problem(ROOT / "problems" / "first_order_stc.toml"))
+    py = EstimateRecorder.wrap(built)
+    a = run_problem(built, steps=2000)
+    c = EstimateRecorder(CController(generated["first_order_stc", "double"]))
+    sim = built.problem.simulation
+    r, _ = signal_from_spec(sim.setpoint, 2001, 1.0, 1)
+    b = simulate(LinearPlant(built.sysd), c, 2000, r=r, feedback_cut=sim.feedback_cut,
+                 process_noise_std=sim.process_noise_std, seed=sim.seed)
+    assert np.max(np.abs(a.u - b.u)) < 1e-9 * max(1.0, np.abs(a.u).max())
+    est_py, est_c = np.array(py.estimates), np.array(c.estimates)
+    assert est_c.shape == (2000, 2) and np.max(np.abs(est_c - est_py)) < 1e-9
+    assert np.allclose(est_c[0], [-0.72, 0.64])                       # from the nominal 0.8 x true ...
+    for k in (499, 1999):                                            # ... to the true values
+        assert abs(est_c[k, 0] + 0.9) < 0.03 and abs(est_c[k, 1] - 0.8) < 0.08
+
+
+def test_self_tuning_general_horizons_c_equals_python(tmp_path):
+    """N1 = 2, N2 = 15 > Nu = 2, alpha = 0.7, forgetting 0.98: the on-line design's Jacobi condition check,
+    the elimination with pivoting, numpy's pairwise column sum and the Schur-Cohn test of a degree-2 T_cl
+    equal the Python design in closed loop (each controller on its own plant, same noise) to 1e-12."""
+    (tmp_path / "stc.toml").write_text(textwrap.dedent(f"""
+        name = "stc_general"
+        [model]
+        path = "{ROOT / "models" / "first_order.py"}"
+        [controller]
+        type = "stc"
+        N1 = 2
+        N2 = 15
+        Nu = 2
+        lam = 1.0
+        alpha = 0.7
+        forgetting = 0.98
+    """))
+    built = build(*load_problem(tmp_path / "stc.toml"))
+    c = CController(generate(tmp_path / "stc.toml", out=tmp_path / "gen"))
+    py, sysd = built.controller, built.sysd
+    rng = np.random.default_rng(11)
+    x = [np.zeros(sysd.nx), np.zeros(sysd.nx)]
+    worst = 0.0
+    for _ in range(1000):
+        r = rng.standard_normal(1)
+        u_py, u_c = py.step(sysd.C @ x[0], r), c.step(sysd.C @ x[1], r)[0]
+        assert c.status == 0
+        worst = max(worst, abs(u_c - u_py) / max(1.0, abs(u_py)))
+        e = 0.1 * rng.standard_normal(sysd.nx)
+        x = [sysd.A @ xi + sysd.B @ np.atleast_1d(u) + e for xi, u in zip(x, (u_py, u_c))]
+    assert worst < 1e-12
+    assert np.max(np.abs(c.theta - py.theta)) < 1e-12 and abs(py.theta[0] + 0.9) < 0.05
+
+
+@pytest.mark.parametrize("name", POLY)
+def test_polynomial_nan_input_keeps_the_state(generated, name):
+    """NaN/Inf in y or r: NAME_ERR_INPUT, the last valid input, and the past (and estimate) untouched."""
+    c = CController(generated[name, "double"])
+    ref = CController(generated[name, "double"])
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        meas, r = _random_inputs(c, rng, 0.5)
+        u1 = c.step(meas, r)
+        assert np.array_equal(u1, ref.step(meas, r))
+    theta = c.theta if name in SELF_TUNING else None
+    for bad in (np.nan, np.inf, -np.inf):
+        assert np.array_equal(c.step([bad], r), u1) and c.status == 1
+        assert np.array_equal(c.step(meas, np.full(c.nr, bad)), u1) and c.status == 1
+    if theta is not None:
+        assert np.array_equal(c.theta, theta)
+    meas, r = _random_inputs(c, rng, 0.5)
+    assert np.array_equal(c.step(meas, r), ref.step(meas, r)) and c.status == 0
+
+
+@pytest.mark.parametrize("name", POLY)
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_polynomial_workspace_size_is_sizeof(generated, name, precision):
+    """The README's workspace size (workspace_bytes) is the compiler's sizeof."""
+    import ctypes
+
+    from mpcgen.codegen.emit import workspace_bytes
+    from mpcgen.codegen.ir import controller_ir
+
+    c = CController(generated[name, precision])
+    size = getattr(c._lib, f"{c.prefix}_workspace_size")
+    size.restype = ctypes.c_size_t
+    expected = workspace_bytes(controller_ir(build(*load_problem(ROOT / "problems" / f"{name}.toml"))), precision)
+    assert size() == expected
+    assert f"`{c.prefix}_workspace` {expected} bytes" in (generated[name, precision] / "README.md").read_text()
 
 
 def test_nan_input_returns_error_and_last_input(generated):
@@ -270,8 +416,12 @@ def test_refuses_foreign_folder_and_bad_prefix(tmp_path):
     assert (foreign / "notes.txt").read_text() == "keep me"
     with pytest.raises(CodegenError, match="prefix 'int' is a C or Python keyword"):
         generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "x", prefix="int")
-    with pytest.raises(CodegenError, match="does not support the .* controller yet"):
-        generate(ROOT / "problems" / "first_order_stc.toml", out=tmp_path / "y")
+    clip = (ROOT / "problems" / "tank_ogpc_constrained.toml").read_text().replace(
+        'limit_handling = "qp"', 'limit_handling = "clip"').replace(
+        'path = "../models/two_tank.py"', f'path = "{ROOT / "models" / "two_tank.py"}"')
+    (tmp_path / "clip.toml").write_text(clip)
+    with pytest.raises(CodegenError, match="does not support the SaturatedOGPC controller yet"):
+        generate(tmp_path / "clip.toml", out=tmp_path / "y")
     assert not (tmp_path / "y").exists()
 
 

@@ -217,15 +217,19 @@ def test_setters_reject_bad_bounds_and_change_nothing(folders):
         assert np.array_equal(c.step(meas, r), ref.step(meas, r))
 
 
-def test_iteration_cap_gives_status_and_clamped_unconstrained_input(folders, tmp_path):
-    """Built with -DNAME_QP_MAX_ITER=1: status MAX_ITER and the Python fallback (x0, clamped)."""
-    path, f = folders["tank_ogpc_constrained"]
-    lib = build_library(f["double"], out_dir=tmp_path, extra_flags=["-DTANK_OGPC_CONSTRAINED_QP_MAX_ITER=1"])
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "ogpc_rate", "tank_clarke_constrained"])
+def test_iteration_cap_gives_status_and_the_clamped_fallback(folders, name, tmp_path):
+    """Built with -DNAME_QP_MAX_ITER=1: status MAX_ITER and the Python fallback (the unconstrained
+    minimiser within the first move's rate bounds, then the amplitude bounds)."""
+    path, f = folders[name]
+    prefix = next(f["double"].glob("*.json")).stem
+    lib = build_library(f["double"], out_dir=tmp_path, extra_flags=[f"-D{prefix.upper()}_QP_MAX_ITER=1"])
     c = CController(f["double"], lib=lib)
     py = loop_controller(_reference(path))
     py.reset()
     py.solver.ws.max_iter_default = 1
-    capped = 0
+    cons = _reference(path).qp.constraints
+    capped, u_prev = 0, np.zeros(c.nu)
     for k in range(60):
         r = np.full(c.nr, 1.0 if k > 5 else 0.0)
         meas = np.full(c.nmeas, 0.3 * np.sin(0.2 * k))
@@ -235,6 +239,10 @@ def test_iteration_cap_gives_status_and_clamped_unconstrained_input(folders, tmp
         assert c.status in (0, 2)
         assert (c.status == 2) == (py.last_info["status"] == "max_iter")
         assert np.max(np.abs(u_c - u_py)) < 1e-12 and 0.0 <= u_c[0] <= 0.8
+        if c.status == 2 and cons.du_max is not None:   # the rate bounds hold unless amplitude overrides
+            du = u_c - u_prev
+            assert np.all(du <= cons.du_max + 1e-12) or np.isclose(u_c[0], 0.0) or np.isclose(u_c[0], 0.8)
+        u_prev = u_c
     assert capped > 5
 
 

@@ -11,7 +11,7 @@ MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpc
            "mpcgen.control.strong_stability", "mpcgen.control.rls", "mpcgen.control.constrained",
            "mpcgen.control.constrained_clarke", "mpcgen.control.mpc", "mpcgen.dense_qp", "mpcgen.qp_backends", "mpcgen.sim", "mpcgen.metrics",
            "mpcgen.problem", "mpcgen.scenario", "mpcgen.output", "mpcgen.plots", "mpcgen.cli",
-           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.emit", "mpcgen.build", "mpcgen.reproduce", "mpcgen.study", "mpcgen.study_figures", "mpcgen.qp", "mpcgen.qp.solver"]
+           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.ir_polynomial", "mpcgen.codegen.emit", "mpcgen.build", "mpcgen.reproduce", "mpcgen.study", "mpcgen.study_figures", "mpcgen.qp", "mpcgen.qp.solver"]
 MODULES += ["mpcgen.bench", "mpcgen.bench.rows", "mpcgen.bench.machine", "mpcgen.bench.native",
             "mpcgen.bench.sequences", "mpcgen.bench.python_backends", "mpcgen.bench.osqp_codegen",
             "mpcgen.bench.c_driver", "mpcgen.bench.callgrind", "mpcgen.bench.qemu_cost", "mpcgen.bench.scaling",

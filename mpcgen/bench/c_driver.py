@@ -26,9 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .native import (BUILDS, DRIVER_IO_C, BenchError, compile_c, read_results, results_by_mode, run_driver,
-                     write_sequence)
-from .rows import Row
+from .native import BUILDS, DRIVER_IO_C, BenchError, CompiledDriver, compile_c, write_sequence
 
 __all__ = ["CDriver", "write_floor_folder", "folder_prefix", "folder_precision", "DRIVER_TEMPLATE"]
 
@@ -228,7 +226,7 @@ def folder_precision(folder, prefix):
     raise BenchError(f"{folder}: no 'typedef double|float {prefix}_real;' in its headers")
 
 
-class CDriver:
+class CDriver(CompiledDriver):
     """A generated folder (or the floor) timed on a sequence, in every build.
 
     Parameters
@@ -272,23 +270,3 @@ class CDriver:
             exe = self.work / f"driver_{b.replace(' ', '_').replace('-', '')}"
             self.exes[b] = compile_c(srcs, exe, BUILDS[b], incs)
 
-    def key(self, build):
-        """Row key of a build."""
-        return f"{self.solver}|{self.setting}|{build}"
-
-    def templates(self):
-        """Empty rows, one per build."""
-        return [Row(self.solver, self.setting, b, note=self.note) for b in self.exes]
-
-    def run_once(self, modes="wc"):
-        """One pass per mode in every build: ``{row key: {mode: RunData}}``."""
-        out = {}
-        for b, exe in self.exes.items():
-            res = self.work / "out.bin"
-            run_driver([exe, self.input, res, modes])
-            out[self.key(b)] = results_by_mode(read_results(res), len(self.seq))
-        return out
-
-    def command(self, build, out, modes="wc"):
-        """The driver command line of one build (for callgrind)."""
-        return [str(self.exes[build]), str(self.input), str(out), modes]

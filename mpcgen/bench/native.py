@@ -25,10 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MpcgenError
-from .rows import RunData
+from .rows import Row, RunData
 
 __all__ = ["BenchError", "BUILDS", "DRIVER_IO_C", "write_sequence", "read_results", "compile_c",
-           "run_driver", "results_by_mode"]
+           "run_driver", "results_by_mode", "CompiledDriver"]
 
 
 class BenchError(MpcgenError, RuntimeError):
@@ -165,3 +165,34 @@ def run_driver(cmd, timeout=600, cwd=None):
         raise BenchError(f"{' '.join(map(str, cmd))} exited with {res.returncode}:\n"
                          f"{(res.stderr or res.stdout).strip()[-2000:]}")
     return res
+
+
+class CompiledDriver:
+    """What the compiled timing drivers share (mpcgen's generated C, OSQP's generated C).
+
+    Subclasses set ``solver``, ``setting``, ``note``, ``seq``, ``work`` (a
+    folder), ``input`` (the sequence file) and ``exes`` (build name ->
+    driver executable).
+    """
+
+    def key(self, build):
+        """Row key of a build."""
+        return f"{self.solver}|{self.setting}|{build}"
+
+    def templates(self):
+        """Empty rows, one per build."""
+        return [Row(self.solver, self.setting, b, note=self.note) for b in self.exes]
+
+    def run_once(self, modes="wc"):
+        """One pass per mode in every build: ``{row key: {mode: RunData}}``."""
+        out = {}
+        for b, exe in self.exes.items():
+            res = self.work / "out.bin"
+            run_driver([exe, self.input, res, modes])
+            out[self.key(b)] = results_by_mode(read_results(res), len(self.seq))
+        return out
+
+    def command(self, build, out, modes="wc"):
+        """The driver command line of one build (for callgrind)."""
+        return [str(self.exes[build]), str(self.input), str(out), modes]
+

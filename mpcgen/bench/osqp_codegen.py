@@ -21,9 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .native import (BUILDS, DRIVER_IO_C, BenchError, compile_c, read_results, results_by_mode, run_driver,
-                     write_sequence)
-from .rows import Row
+from .native import BUILDS, DRIVER_IO_C, BenchError, CompiledDriver, compile_c, write_sequence
 
 __all__ = ["OsqpCodegen", "osqp_codegen_folder", "DRIVER_TEMPLATE", "RHO_NOTE"]
 
@@ -131,7 +129,7 @@ def osqp_codegen_folder(seq, eps, folder):
     return folder, rho
 
 
-class OsqpCodegen:
+class OsqpCodegen(CompiledDriver):
     """OSQP's generated code for one sequence at one tolerance, in every build.
 
     Parameters
@@ -173,23 +171,3 @@ class OsqpCodegen:
             self.exes[b] = compile_c(srcs, exe, BUILDS[b], incs)
         self.note = RHO_NOTE.format(rho=self.rho)
 
-    def key(self, build):
-        """Row key of a build."""
-        return f"{self.solver}|{self.setting}|{build}"
-
-    def templates(self):
-        """Empty rows, one per build."""
-        return [Row(self.solver, self.setting, b, note=self.note) for b in self.exes]
-
-    def run_once(self, modes="wc"):
-        """One pass per mode in every build: ``{row key: {mode: RunData}}``."""
-        out = {}
-        for b, exe in self.exes.items():
-            res = self.work / "out.bin"
-            run_driver([exe, self.input, res, modes])
-            out[self.key(b)] = results_by_mode(read_results(res), len(self.seq))
-        return out
-
-    def command(self, build, out, modes="wc"):
-        """The driver command line of one build (for callgrind)."""
-        return [str(self.exes[build]), str(self.input), str(out), modes]

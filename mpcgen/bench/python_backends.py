@@ -12,9 +12,14 @@ Each backend is used the way a user would in a control loop:
   timer: ``update_time + solve_time``.  No polishing (as its generated code).
 * ``quadprog``: ``quadprog.solve_qp`` (Goldfarb-Idnani), cold only; no own
   timer.
-* ``proxsuite``: one persistent ``proxsuite.proxqp.dense.QP``, warm =
-  ``WARM_START_WITH_PREVIOUS_RESULT``, own timer ``info.solve_time``; a row
-  "not installed" without the package.
+* ``proxsuite``: one persistent ``proxsuite.proxqp.dense.QP`` at
+  eps_abs = 1e-5 with its duality-gap stopping test on (without it ProxQP
+  reports solved points far off the solution), ``update(g, l, u)`` then
+  ``solve()``; cold = its default ``EQUALITY_CONSTRAINED_INITIAL_GUESS``,
+  warm = ``WARM_START_WITH_PREVIOUS_RESULT`` from the second QP of the pass
+  on (the first is solved cold: ProxQP crashes when warm-started before it
+  has factorized).  Own timer ``info.solve_time``; a row "not installed"
+  without the package.
 * ``qpsolvers/NAME``: :func:`qpsolvers.solve_qp`, which rebuilds the solver
   on each call, cold only.
 
@@ -162,9 +167,33 @@ class _Quadprog(_Backend):
 
 
 class _Proxsuite(_Backend):
+    """A persistent dense ProxQP object, warm-started with its previous result.
+
+    ProxQP factorizes the KKT matrix on the first ``solve()`` after
+    ``init``/``update`` in ``WARM_START_WITH_PREVIOUS_RESULT`` mode only if
+    its internal ``refactorize`` flag is set; ``init()`` sets it only when that
+    mode was already chosen, and every ``update()`` of vectors only clears it
+    (proxsuite 0.8.0).  A solve in that mode with no earlier solve behind it
+    therefore runs on a factorization that was never computed and kills the
+    interpreter (segmentation fault): switching the setting after ``init`` and
+    ``init`` -> ``update`` -> ``solve`` both do it.  So every pass starts with
+    a cold solve, which factorizes, and a warm pass switches to the previous
+    result only after it, when the workspace holds a factorization.
+
+    Cold is ProxQP's default ``EQUALITY_CONSTRAINED_INITIAL_GUESS`` (built
+    from the current QP alone).  ``check_duality_gap`` is on: ProxQP's default
+    stopping test (primal and dual residuals only) accepts points that still
+    carry multipliers on inactive rows, and reports ``PROXQP_SOLVED`` 8e-3
+    off the solution after one warm-started iteration on the tank sequence
+    (2e-2 cold from ``NO_INITIAL_GUESS``); with the gap test the answers are
+    within a few ``eps_abs`` of the reference.
+    """
+
     solver = "proxsuite"
-    setting = "defaults"
-    note = "persistent proxsuite.proxqp.dense.QP; own timer info.solve_time"
+    setting = SETTING = "eps 1e-05, gap check"
+    note = ("persistent proxsuite.proxqp.dense.QP; cold = its default equality-constrained initial guess, "
+            "warm = WARM_START_WITH_PREVIOUS_RESULT after the first (cold) solve of the pass; "
+            "duality-gap stopping test on; own timer info.solve_time")
 
     def __init__(self, seq):
         import proxsuite
@@ -172,21 +201,40 @@ class _Proxsuite(_Backend):
         super().__init__(seq)
         self.px = proxsuite.proxqp
         s = seq
+        # proxsuite copies what it is given; contiguous float64 rows spare the binding a conversion per call
+        self._g = np.ascontiguousarray(s.f, dtype=float)
+        self._l = np.ascontiguousarray(_clamp(s.lo, 1e20), dtype=float)
+        self._u = np.ascontiguousarray(_clamp(s.hi, 1e20), dtype=float)
+        self._rows = s.nc > 0        # no constraint rows: proxsuite wants None, not empty arrays
+        self._warm = False
+        self._cold = self.px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
         self.qp = self.px.dense.QP(s.nz, 0, s.nc)
-        self.qp.settings.compute_timings = True
-        self.qp.settings.verbose = False
-        self.lo = _clamp(s.lo, 1e20)
-        self.hi = _clamp(s.hi, 1e20)
-        self.qp.init(s.qp.H, s.f[0], None, None, s.qp.Ac, self.lo[0], self.hi[0])
+        st = self.qp.settings     # every setting before init(), which reads initial_guess
+        st.eps_abs = 1e-5
+        st.check_duality_gap = True
+        st.compute_timings = True
+        st.verbose = False
+        st.initial_guess = self._cold
+        H = np.ascontiguousarray(s.qp.H, dtype=float)
+        if self._rows:
+            self.qp.init(H, self._g[0], None, None, np.ascontiguousarray(s.qp.Ac, dtype=float),
+                         self._l[0], self._u[0])
+        else:
+            self.qp.init(H, self._g[0], None, None, None, None, None)
 
     def begin(self, mode):
-        guess = self.px.InitialGuess
-        self.qp.settings.initial_guess = (guess.WARM_START_WITH_PREVIOUS_RESULT if mode == "warm"
-                                          else guess.NO_INITIAL_GUESS)
+        # the first solve of a pass is cold, and it factorizes (see the class doc)
+        self._warm = mode == "warm"
+        self.qp.settings.initial_guess = self._cold
 
     def solve(self, k):
-        self.qp.update(g=self.seq.f[k], l=self.lo[k], u=self.hi[k])
+        if self._rows:
+            self.qp.update(g=self._g[k], l=self._l[k], u=self._u[k])
+        else:
+            self.qp.update(g=self._g[k])
         self.qp.solve()
+        if self._warm:      # a factorization exists now: the next solves may start from this result
+            self.qp.settings.initial_guess = self.px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         r = self.qp.results
         ok = r.info.status == self.px.QPSolverOutput.PROXQP_SOLVED
         return np.array(r.x), r.info.iter, float(r.info.solve_time) * 1e-6, ok
@@ -259,7 +307,7 @@ class PythonBackends:
         makers = {"daqp": [("defaults", lambda: _Daqp(seq))],
                   "osqp": [(f"eps {e:g}", (lambda e=e: _Osqp(seq, e))) for e in osqp_eps],
                   "quadprog": [("exact", lambda: _Quadprog(seq))],
-                  "proxsuite": [("defaults", lambda: _Proxsuite(seq))]}
+                  "proxsuite": [(_Proxsuite.SETTING, lambda: _Proxsuite(seq))]}
         for name in against:
             for setting, make in makers.get(name, []):
                 self._add(name, setting, "Python", make)

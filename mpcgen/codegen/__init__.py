@@ -75,7 +75,8 @@ def generate(problem_path, out=None, precision="double", prefix=None, target="ho
         "target": target, "problem": json.loads(problem.model_dump_json()), "problem_file": problem_file,
         "inputs_sha256": inputs_hash(path.read_text(), model_text, precision, prefix, target, __version__),
         "sizes": {"nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nmeas": ir.nmeas,
-                  **({"nz": ir.qp["nz"], "np": ir.qp["np"], "nc": ir.qp["nc"]} if ir.qp is not None else {})},
+                  **({"nz": ir.qp["nz"], "np": ir.qp["np"], "nc": ir.qp["nc"]} if ir.qp is not None else {}),
+                  **ir.extra.get("meta_sizes", {})},
         "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
     }
     return write_folder(out, files, meta)
@@ -180,8 +181,11 @@ def _qemu_files(built, ir, prefix, precision, files):
     ctrl = loop_controller(built.controller)
     if hasattr(ctrl, "reset"):
         ctrl.reset()
-    expected = [np.asarray(ctrl.step(m, rr.reshape(ir.N + 1, ir.ny)), dtype=float).tolist()
-                for m, rr in zip(meas, r)]
+    if ir.kind == "stc":
+        meas, expected = _closed_loop_vectors(built.sysd, ctrl, r, rng, real, ir.N)
+    else:
+        expected = [np.asarray(ctrl.step(m, rr.reshape(ir.N + 1, ir.ny)), dtype=float).tolist()
+                    for m, rr in zip(meas, r)]
     out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real),
                       ir.qp["nc"] if ir.qp is not None else 0)
     out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
@@ -189,6 +193,28 @@ def _qemu_files(built, ir, prefix, precision, files):
     files_now.update(out)
     out["README.md"] = files["README.md"] + _m4_report(prefix, files_now, ir, real)
     return out
+
+
+def _closed_loop_vectors(sysd, ctrl, r, rng, real, N, noise_std=0.1):
+    """Measurements of the design plant in closed loop with the Python controller (equation noise), and its inputs.
+
+    A self-tuning controller needs outputs that its inputs drive: fed outputs
+    independent of its inputs, its identifier drives b_0 to 0 and its law
+    K = A(1)/B(1) without bound, and no two implementations of that agree.
+    The board replays these measurements (faithful while the controller itself
+    is stable, as seed 001's strongly stable law is).
+    """
+    x = np.zeros(sysd.nx)
+    meas, expected = [], []
+    for rr in r:
+        m = sysd.C @ x
+        if real == "float":
+            m = m.astype(np.float32).astype(float)
+        u = np.atleast_1d(np.asarray(ctrl.step(m, rr.reshape(N + 1, sysd.ny)), dtype=float))
+        meas.append(m)
+        expected.append(u.tolist())
+        x = sysd.A @ x + sysd.B @ u + noise_std * rng.standard_normal(sysd.nx)
+    return np.array(meas), expected
 
 
 def _m4_report(prefix, files, ir, real):

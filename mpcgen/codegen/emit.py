@@ -110,6 +110,7 @@ _DOCS = {
     "row_group": "row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack",
     "row_channel": "input channel (groups 0, 1) or output channel (groups 2-4) of each row",
     "rate_row": "first-move rate rows whose amplitude row wins on a conflict",
+    "du0_row": "the first move's rate row of each input (its bounds clamp the input when the QP fails)",
     "amp_row": "the amplitude row of each rate_row",
     "u_min0": "input amplitude bounds of the problem file (the clamp of the applied input)",
     "u_max0": "input amplitude bounds of the problem file",
@@ -225,6 +226,8 @@ def _all_arrays(ir):
                 ("qp_sign", q["sign"], "real", False), ("qp_norm", q["norm"], "real", False),
                 ("l0", q["l0"], "real", True), ("u0", q["u0"], "real", True),
                 ("row_group", q["group"], "unsigned char", False), ("row_channel", q["channel"], "int", False)]
+        if q["has_du"]:
+            out.append(("du0_row", q["du0_row"], "int", False))
         if len(q["rate_row"]):
             out += [("rate_row", q["rate_row"], "int", False), ("amp_row", q["amp_row"], "int", False)]
     return out

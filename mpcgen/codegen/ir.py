@@ -5,7 +5,9 @@ everything constant (gains, observer and plant matrices) into a
 :class:`ControllerIR`: sizes, flags and named arrays.  Supported: the
 optimal GPC (state or Kalman output feedback, with or without its 2-DOF
 integrator), unconstrained or as the input-constrained QP; Clarke's GPC with
-input bounds; linear MPC; static state feedback (``pd``, ``lqr``).
+input bounds; linear MPC; static state feedback (``pd``, ``lqr``); and, through
+:mod:`mpcgen.codegen.ir_polynomial`, Clarke's GPC in closed form and the strongly
+stable and self-tuning GPC of seed 001.
 """
 
 from __future__ import annotations
@@ -30,7 +32,9 @@ class ControllerIR:
     Attributes
     ----------
     kind : str
-        ``"ogpc"`` or ``"pd"``.
+        ``"ogpc"``, ``"pd"``, the QP kinds ``"ogpc_qp"``, ``"mpc"``, ``"clarke_qp"``, or the
+        polynomial kinds ``"clarke"``, ``"strong"``, ``"stc"``
+        (:mod:`mpcgen.codegen.ir_polynomial`).
     kind_comment : str
         One line for comments and the README.
     nx, nu, ny, N, d : int
@@ -54,7 +58,8 @@ class ControllerIR:
         The segments of the QP parameter p in order (``x``, ``R``,
         ``u_prev``, ``sigma``, ``r0``, ``yhist``, ``vhist``).
     extra : dict
-        Kind-specific sizes (Clarke: ``nF``, ``nG``, ``N1``).
+        Kind-specific sizes (Clarke: ``nF``, ``nG``, ``N1``; the polynomial kinds: see
+        :mod:`mpcgen.codegen.ir_polynomial`).
     """
 
     kind: str
@@ -113,6 +118,11 @@ def controller_ir(built):
              "outputs": list(sysd.output_names)}
     plant = {"A": sysd.A, "B": sysd.B, "C": sysd.C}
     u_op = [float(v) for v in built.op.u] if built.model.nu == sysd.nu else [0.0] * sysd.nu
+    from .ir_polynomial import polynomial_ir
+
+    poly = polynomial_ir(built, names, plant, u_op)   # Clarke's GPC, the strongly stable and self-tuning GPC
+    if poly is not None:
+        return poly
     if isinstance(c, OptimalGPC):
         arrays = {"Phi": c.Phi, "F": c.F, "C": sysd.C}
         if c.observer is not None:
@@ -175,8 +185,9 @@ def controller_ir(built):
                             "state", False, False, arrays, plant, names, u_op)
     raise CodegenError(
         f"{built.path}: code generation does not support the {type(c).__name__} controller yet "
-        "(supported: the optimal GPC with or without input constraints, Clarke's GPC with input "
-        "constraints, linear MPC, and static state feedback)")
+        "(supported: the optimal GPC with or without input constraints, Clarke's GPC with or without input "
+        "constraints, the strongly stable and the self-tuning GPC of seed 001, linear MPC, and static state "
+        "feedback)")
 
 
 def _qp_dict(qp, nu, ny):

@@ -100,7 +100,7 @@ def qp_solver_data(qp, solver_ws, nu, ny):
     dict
         ``n, m, ng, max_iter``; real arrays ``J0, H, As, norm, sign, K, k0,
         L_val, U_val, l0, u0``; integer arrays ``kind, ref, L_ptr, L_col,
-        U_ptr, U_col, group, channel, rate_row, amp_row``; ``groups`` (the
+        U_ptr, U_col, group, channel, du0_row, rate_row, amp_row``; ``groups`` (the
         group codes present).
     """
     from ..control.constrained import _rate_amplitude_pairs
@@ -120,6 +120,10 @@ def qp_solver_data(qp, solver_ws, nu, ny):
     group, channel = row_groups(qp, nu, ny) if qp.nc else (np.zeros(0, int), np.zeros(0, int))
     pairs = _rate_amplitude_pairs(qp) if qp.nc else []
     sign = np.where(ws.kind == _BOX, ws.box_sign, 1.0)
+    du0_row = np.full(nu, -1, dtype=int)       # the first move's rate row of each input channel
+    for i, kind in enumerate(qp.row_kinds):
+        if kind == "du0":
+            du0_row[int(channel[i])] = i
     return {
         "n": ws.n, "m": ws.m, "ng": len(general), "max_iter": ws.max_iter_default,
         "J0": _packed_lower(ws.J0), "H": _packed_lower(ws.H),
@@ -128,6 +132,6 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         "K": K, "k0": k0, "L_ptr": L_ptr, "L_col": L_col, "L_val": L_val,
         "U_ptr": U_ptr, "U_col": U_col, "U_val": U_val, "l0": qp.l0.copy(), "u0": qp.u0.copy(),
         "group": group, "channel": channel,
-        "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
+        "du0_row": du0_row, "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
         "groups": sorted(set(int(g) for g in group)),
     }

@@ -242,7 +242,8 @@ def solve_at(qp, solver, p):
 
     Rate/amplitude conflicts are relaxed first (amplitude bounds win); if the
     backend fails, the unconstrained minimiser is returned (the callers clamp
-    the applied input to the amplitude bounds).
+    the applied input to the first move's rate bounds and then to the
+    amplitude bounds, :meth:`~mpcgen.dense_qp.Constraints.clip_fallback`).
 
     Returns
     -------
@@ -372,6 +373,8 @@ class ConstrainedOGPC(_IntegratingLaw):
         g = self.g
         z, info = self.solve_qp(self.parameter(x, R, self.sigma))
         u = z[:g.sys.nu] + (g.Jtilde @ self.sigma if g.Jtilde is not None else 0.0)
+        if not info["solved"]:     # the best input at hand: rate, then amplitude bounds
+            return self.qp.constraints.clip_fallback(u, self.u_prev), info
         return self.qp.constraints.clip_input(u), info
 
     def _after(self, u, u_lin):

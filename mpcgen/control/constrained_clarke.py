@@ -138,7 +138,11 @@ class ConstrainedClarkeGPC:
         p[lay["R"]] = r[self.c.N1:self.c.N2 + 1]
         p[lay["u_prev"]] = self.u_prev
         z, info = self.solve_qp(p)
-        u = float(self.qp.constraints.clip_input([self.u_prev + z[0]])[0])
+        cons = self.qp.constraints
+        if info["solved"]:
+            u = float(cons.clip_input([self.u_prev + z[0]])[0])
+        else:                      # the best input at hand: rate, then amplitude bounds
+            u = float(cons.clip_fallback([self.u_prev + z[0]], [self.u_prev])[0])
         du = u - self.u_prev
         self._v = np.concatenate([[du], self._v[:-1]]) if self._v.size else self._v
         self.u_prev = u

@@ -195,7 +195,10 @@ class MPC:
         r = np.atleast_2d(np.asarray(r_future, dtype=float))
         r0 = r[0] if r.shape[-1] == self.sys.ny else np.full(self.sys.ny, float(r.reshape(-1)[0]))
         z, info = self.solve_qp(self.parameter(x, r0))
-        u = self.constraints.clip_input(z[:self.sys.nu])
+        if info["solved"]:
+            u = self.constraints.clip_input(z[:self.sys.nu])
+        else:                      # the best input at hand: rate, then amplitude bounds
+            u = self.constraints.clip_fallback(z[:self.sys.nu], self.u_prev)
         self.last_info = info
         self.u_prev = u.copy()
         return u

@@ -193,7 +193,8 @@ maglev_mpc_status maglev_mpc_step(maglev_mpc_workspace *ws, const maglev_mpc_rea
     }
     st = maglev_mpc_solve_qp(ws, ws->p, ws->z);
     for (i = 0; i < MAGLEV_MPC_NU; ++i) {
-        u[i] = maglev_mpc_clamp(ws->z[i], ws->u_min[i], ws->u_max[i]);
+        maglev_mpc_real v = ws->z[i];
+        u[i] = maglev_mpc_clamp(v, ws->u_min[i], ws->u_max[i]);
     }
     if (!maglev_mpc_all_finite(u, MAGLEV_MPC_NU)) {
         maglev_mpc_safe_output(ws, u);

@@ -222,7 +222,11 @@ tank_clarke_constrained_status tank_clarke_constrained_step(tank_clarke_constrai
     }
     ws->p[34] = ws->u_prev[0];
     st = tank_clarke_constrained_solve_qp(ws, ws->p, ws->z);
-    un = tank_clarke_constrained_clamp(ws->u_prev[0] + ws->z[0], ws->u_min[0], ws->u_max[0]);
+    un = ws->u_prev[0] + ws->z[0];
+    if (st != TANK_CLARKE_CONSTRAINED_OK) {   /* no QP solution: the rate bounds, then the amplitude bounds */
+        un = tank_clarke_constrained_clamp(un, ws->u_prev[0] + ws->lo0[tank_clarke_constrained_du0_row[0]], ws->u_prev[0] + ws->hi0[tank_clarke_constrained_du0_row[0]]);
+    }
+    un = tank_clarke_constrained_clamp(un, ws->u_min[0], ws->u_max[0]);
     if (!tank_clarke_constrained_all_finite(&un, 1)) {
         tank_clarke_constrained_safe_output(ws, u);
         ws->status = TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;

@@ -220,6 +220,10 @@ const int tank_clarke_constrained_row_channel[20] = {
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
     0, 0, 0, 0
 };
+/* the first move's rate row of each input (its bounds clamp the input when the QP fails) (1) */
+const int tank_clarke_constrained_du0_row[1] = {
+    0
+};
 /* first-move rate rows whose amplitude row wins on a conflict (1) */
 const int tank_clarke_constrained_rate_row[1] = {
     0

@@ -19,6 +19,7 @@ extern const tank_clarke_constrained_real tank_clarke_constrained_l0[20];   /* c
 extern const tank_clarke_constrained_real tank_clarke_constrained_u0[20];   /* constant part of the upper bounds */
 extern const unsigned char tank_clarke_constrained_row_group[20];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
 extern const int tank_clarke_constrained_row_channel[20];   /* input channel (groups 0, 1) or output channel (groups 2-4) of each row */
+extern const int tank_clarke_constrained_du0_row[1];   /* the first move's rate row of each input (its bounds clamp the input when the QP fails) */
 extern const int tank_clarke_constrained_rate_row[1];   /* first-move rate rows whose amplitude row wins on a conflict */
 extern const int tank_clarke_constrained_amp_row[1];   /* the amplitude row of each rate_row */
 

@@ -1,0 +1,12 @@
+# CMake build of the generated controller first_order_gpc (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(first_order_gpc C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(first_order_gpc STATIC src/first_order_gpc.c src/first_order_gpc_data.c)
+target_include_directories(first_order_gpc PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(first_order_gpc PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(first_order_gpc_demo example/main.c)
+target_link_libraries(first_order_gpc_demo first_order_gpc)

@@ -1,0 +1,12 @@
+# CMake build of the generated controller tank_clarke (mpcgen 0.1.0).
+cmake_minimum_required(VERSION 3.13)
+project(tank_clarke C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+add_library(tank_clarke STATIC src/tank_clarke.c src/tank_clarke_data.c)
+target_include_directories(tank_clarke PUBLIC include PRIVATE src)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(tank_clarke PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+endif()
+add_executable(tank_clarke_demo example/main.c)
+target_link_libraries(tank_clarke_demo tank_clarke)
