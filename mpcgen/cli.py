@@ -437,8 +437,11 @@ def verify(folder, problem_path, samples, seed, as_json):
 
     A self-tuning controller's identifier needs outputs that its inputs drive, so there each
     controller measures its own copy of the design plant, driven by its input plus the same
-    random equation noise (std 0.1).  Exit code 1 on a mismatch (1e-12 relative in double,
-    1e-4 in float).
+    random equation noise (std 0.1).  So does a float build of Clarke's GPC: its law integrates
+    the moves, and on unrelated random outputs each sample's float rounding of the move is
+    integrated with nothing to correct it (2e-4 after 1,000 samples), while in a closed loop
+    the feedback keeps it bounded.  Exit code 1 on a mismatch (1e-12 relative in double, 1e-4
+    in float).
     """
     from pathlib import Path
 
@@ -456,7 +459,8 @@ def verify(folder, problem_path, samples, seed, as_json):
     built = build(*load_problem(problem_path))
     ctrl = built.controller
     sysd = built.sysd
-    plants = [np.zeros(sysd.nx), np.zeros(sysd.nx)] if meta.get("controller") == "stc" else None
+    closed = meta.get("controller") == "stc" or (meta.get("controller") == "clarke" and c.precision == "float")
+    plants = [np.zeros(sysd.nx), np.zeros(sysd.nx)] if closed else None
     if hasattr(ctrl, "qp"):      # the C runs mpcgen's own solver, hot-started: compare with that
         from .qp_backends import make_solver
 

@@ -133,3 +133,27 @@ def test_quiet_and_verbose():
     assert r.returncode == 0 and r.stderr == ""
     r = run("-v", "gains", "problems/tank_ogpc.toml")
     assert r.returncode == 0 and "mpcgen: gains took" in r.stderr
+
+
+GENERATED = sorted(p.parent.name for p in (ROOT / "generated").glob("*/*.json")
+                   if p.stem == p.parent.name and "prefix" in json.loads(p.read_text()))
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_every_committed_generated_folder_passes_verify(name):
+    """mpcgen verify on each folder under generated/: the C equals the Python reference (double)."""
+    r = run("verify", f"generated/{name}", "--samples", "300", "--json")
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = json.loads(r.stdout)
+    assert out["ok"] and out["max_rel_error"] < 1e-12 and out["qp_iteration_mismatches"] == 0
+
+
+def test_verify_float_clarke_runs_in_closed_loop(tmp_path):
+    """A float build of Clarke's integrating law is checked in closed loop (open loop, the rounding of
+    the moves integrates without feedback); there it is within 1e-4 of the Python reference."""
+    r = run("generate", "problems/tank_clarke.toml", "-o", str(tmp_path / "f"), "--precision", "float")
+    assert r.returncode == 0, r.stderr
+    for seed in ("0", "1"):
+        r = run("verify", str(tmp_path / "f"), "--problem", "problems/tank_clarke.toml", "--seed", seed, "--json")
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert json.loads(r.stdout)["max_rel_error"] < 1e-4
