@@ -578,6 +578,8 @@ def _bench_problem_paths(problems):
               help="Timed repeats of each sequence (per QP the fastest repeat counts).")
 @click.option("--steps", type=click.IntRange(min=1), default=None,
               help="Override the number of samples of each problem's scenario.")
+@click.option("--footprint/--no-footprint", default=True, show_default=True,
+              help="Also measure flash, RAM and stack on a Cortex-M4F for every shipped problem.")
 @click.option("--scaling/--no-scaling", default=True, show_default=True,
               help="Also run the scaling table (random plants, m in {1, 2}, N in {10, 30, 60, 100}).")
 @click.option("--instances", type=click.IntRange(min=1), default=3, show_default=True,
@@ -587,7 +589,7 @@ def _bench_problem_paths(problems):
 @click.option("--workdir", type=click.Path(file_okay=False), default=None,
               help="Keep the generated code and drivers here (default: a temporary folder, removed).")
 @click.option("--json", "as_json", is_flag=True, help="Print the results as one JSON object.")
-def bench(problems, against, repeat, steps, scaling, instances, out, workdir, as_json):
+def bench(problems, against, repeat, steps, footprint, scaling, instances, out, workdir, as_json):
     """Time mpcgen's generated QP solver against OSQP (Python and generated C), DAQP, quadprog, proxsuite.
 
     On each problem's closed-loop QP sequence (default: the tank and maglev
@@ -617,11 +619,12 @@ def bench(problems, against, repeat, steps, scaling, instances, out, workdir, as
         load_problem(p)      # a missing or malformed file fails here, before anything is timed
     command = " ".join(["mpcgen bench", *problems, *([f"--against {against}"] if names != list(ALL_AGAINST) else []),
                         f"--repeat {repeat}", *([f"--steps {steps}"] if steps else []),
-                        *([] if scaling else ["--no-scaling"]),
+                        *([] if scaling else ["--no-scaling"]), *([] if footprint else ["--no-footprint"]),
                         *([f"--instances {instances}"] if scaling and instances != 3 else [])])
     options = BenchOptions(against=tuple(names), repeat=repeat, steps=steps, workdir=workdir)
     if as_json or _quiet():
-        result = run_bench(paths, options, scaling=scaling, instances=instances, command=command)
+        result = run_bench(paths, options, scaling=scaling, instances=instances, command=command,
+                           footprint=footprint)
     else:
         from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
@@ -629,7 +632,8 @@ def bench(problems, against, repeat, steps, scaling, instances, out, workdir, as
                       transient=True) as bar:
             task = bar.add_task("starting", total=None)
             options.progress = lambda text: bar.update(task, description=text)
-            result = run_bench(paths, options, scaling=scaling, instances=instances, command=command)
+            result = run_bench(paths, options, scaling=scaling, instances=instances, command=command,
+                               footprint=footprint)
     if out:
         written = write_report(result, out)
     if as_json:

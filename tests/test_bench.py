@@ -292,7 +292,7 @@ def test_targets_say_met_missed_or_not_measured():
 def test_cli_bench_smoke_json_and_markdown(tmp_path, capsys):
     from mpcgen.cli import main
 
-    code = main(["bench", str(TANK), "--repeat", "1", "--steps", "12", "--no-scaling", "--json",
+    code = main(["bench", str(TANK), "--repeat", "1", "--steps", "12", "--no-scaling", "--no-footprint", "--json",
                  "--out", str(tmp_path)])
     out = json.loads(capsys.readouterr().out)
     assert code in (0, None)
@@ -347,3 +347,26 @@ def test_cli_bench_bad_input_exits_2(args, message, capsys):
     assert main(["bench", *args]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_footprint_of_shipped_problems_and_its_table():
+    """Flash/RAM/stack on the Cortex-M4F for a closed-form law and a QP controller, float and double;
+    the float tank GPC fits the 8 KiB / 2 KiB of the benchmark issue, the QP one reports what it takes."""
+    for tool in ("arm-none-eabi-gcc", "arm-none-eabi-size"):
+        require_tool(tool)
+    from mpcgen.bench.footprint import footprints, shipped_problems
+    from mpcgen.bench.report import footprint_table
+
+    names = {p.stem for p in shipped_problems()}
+    assert {"tank_ogpc", "tank_ogpc_constrained", "first_order_stc", "maglev_mpc"} <= names
+    rows = footprints([ROOT / "problems" / "tank_ogpc.toml", ROOT / "problems" / "tank_ogpc_constrained.toml"])
+    by = {(r["problem"], r["precision"]): r for r in rows}
+    assert len(rows) == 4
+    small = by["tank_ogpc", "float"]
+    assert small["qp"] == 0 and 0 < small["flash"] <= 8 * 1024 and 0 < small["ram"] <= 2 * 1024
+    big = by["tank_ogpc_constrained", "float"]
+    assert big["qp"] == 30 and big["flash"] > small["flash"] and big["ram"] > big["workspace"] - 1
+    assert by["tank_ogpc_constrained", "double"]["workspace"] > big["workspace"]
+    assert big["stack"] > 0
+    title, headers, cells, notes = footprint_table(rows)
+    assert len(cells) == 4 and all(len(c) == len(headers) for c in cells)

@@ -15,7 +15,7 @@ MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.model", "mpcgen.equilibrium", "mpc
 MODULES += ["mpcgen.bench", "mpcgen.bench.rows", "mpcgen.bench.machine", "mpcgen.bench.native",
             "mpcgen.bench.sequences", "mpcgen.bench.python_backends", "mpcgen.bench.osqp_codegen",
             "mpcgen.bench.c_driver", "mpcgen.bench.callgrind", "mpcgen.bench.qemu_cost", "mpcgen.bench.scaling",
-            "mpcgen.bench.targets", "mpcgen.bench.report", "mpcgen.bench.suite"]
+            "mpcgen.bench.targets", "mpcgen.bench.report", "mpcgen.bench.suite", "mpcgen.bench.footprint"]
 
 
 @pytest.mark.parametrize("name", MODULES)

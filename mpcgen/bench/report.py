@@ -235,9 +235,25 @@ def _tables(result):
             out.append((None, None, None, [f"{p.name}, Python side: " + "; ".join(parts)]))
     if result.scaling is not None:
         out.append(scaling_table(result.scaling))
+    if result.footprint is not None:
+        out.append(footprint_table(result.footprint))
     if result.targets:
         out.append(targets_table(result.targets))
     return out
+
+
+def footprint_table(rows):
+    """(title, headers, cells, notes) of the Cortex-M4F footprint of every shipped problem."""
+    title = "Cortex-M4F footprint of every shipped problem (arm-none-eabi-gcc -O2, arm-none-eabi-size)"
+    if isinstance(rows, str):
+        return (None, None, None, [f"{title}: {rows}"])
+    headers = ["problem", "controller", "QP rows", "precision", "flash B", "RAM B (workspace)", "stack B"]
+    cells = [[r["problem"], r["controller"], str(r["qp"]), r["precision"], f"{r['flash']:,}",
+              f"{r['ram']:,} ({r['workspace']:,})", str(r["stack"])] for r in rows]
+    notes = ["flash = text + data of the controller's objects (code and static const data); RAM = workspace + "
+             "data + bss; stack = NAME_step's frame plus, with a QP, NAME_solve_qp's, the solver's and its "
+             "largest helper's (-fstack-usage); double on the M4F is software floating point"]
+    return (title, headers, cells, notes)
 
 
 def _md_escape(text):

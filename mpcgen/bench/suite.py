@@ -177,6 +177,10 @@ class BenchResult:
     targets : list of Target
     seconds : float
         Wall time of the whole run.
+    footprint : list of dict or str or None
+        Cortex-M4F flash, RAM and stack of every shipped problem
+        (:func:`mpcgen.bench.footprint.footprints`), the reason it is missing,
+        or None when not asked for.
     """
 
     machine: dict
@@ -186,12 +190,14 @@ class BenchResult:
     scaling: object = None
     targets: list = field(default_factory=list)
     seconds: float = 0.0
+    footprint: object = None
 
     def as_dict(self):
         """Nested dicts for JSON."""
         return {"machine": self.machine, "command": self.command, "options": self.options,
                 "seconds": self.seconds, "problems": [p.as_dict() for p in self.problems],
                 "scaling": None if self.scaling is None else self.scaling.as_dict(),
+                "footprint": self.footprint,
                 "targets": [t.as_dict() for t in self.targets]}
 
 
@@ -524,8 +530,12 @@ def bench_scaling(options=None, instances=3, steps=30, grid=None):
             shutil.rmtree(root, ignore_errors=True)
 
 
-def run_bench(paths=DEFAULT_PROBLEMS, options=None, scaling=True, instances=3, command="mpcgen bench"):
+def run_bench(paths=DEFAULT_PROBLEMS, options=None, scaling=True, instances=3, command="mpcgen bench",
+              footprint=False):
     """Run the benchmark on problem files (and the scaling table) and evaluate the targets.
+
+    ``footprint`` adds the Cortex-M4F footprint table: True for every shipped
+    problem, or a list of problem files.
 
     Returns
     -------
@@ -540,6 +550,13 @@ def run_bench(paths=DEFAULT_PROBLEMS, options=None, scaling=True, instances=3, c
     problems = [bench_problem(p, options) for p in paths]
     scal = bench_scaling(options, instances) if scaling else None
     res = BenchResult(machine, command, options.as_dict(), problems, scal)
+    if footprint:
+        from .footprint import footprints, shipped_problems
+
+        try:
+            res.footprint = footprints(shipped_problems() if footprint is True else footprint)
+        except BenchError as exc:
+            res.footprint = str(exc)
     res.targets = evaluate_targets(res)
     res.seconds = time.perf_counter() - t0
     return res

@@ -17,7 +17,7 @@ from .. import __version__
 from .emit import check_prefix, inputs_hash, render, write_folder
 from .ir import CodegenError, ControllerIR, controller_ir
 
-__all__ = ["generate", "CodegenError", "ControllerIR", "controller_ir"]
+__all__ = ["generate", "m4_footprint", "CodegenError", "ControllerIR", "controller_ir"]
 
 
 def generate(problem_path, out=None, precision="double", prefix=None, target="host"):
@@ -217,18 +217,30 @@ def _closed_loop_vectors(sysd, ctrl, r, rng, real, N, noise_std=0.1):
     return np.array(meas), expected
 
 
-def _m4_report(prefix, files, ir, real):
-    """Flash, RAM and stack of the controller on a Cortex-M4F, measured with arm-none-eabi-gcc."""
+def m4_footprint(prefix, files, ir, real):
+    """Flash, RAM and stack of a controller on a Cortex-M4F, measured with arm-none-eabi-gcc.
+
+    Each ``src/*.c`` of ``files`` (relative path -> text) is cross-compiled
+    with ``-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2
+    -fstack-usage``; ``arm-none-eabi-size`` gives text, data and bss.
+
+    Returns
+    -------
+    dict or None
+        ``flash`` (text + data), ``ram`` (workspace + data + bss),
+        ``workspace``, ``text``, ``data``, ``bss`` and ``stack`` (the frame of
+        ``NAME_step`` plus, with a QP, those of ``NAME_solve_qp``, the solver and
+        its largest helper), in bytes; None when the toolchain is missing.
+    """
     import shutil
     import subprocess
     import tempfile
 
-    head = "\n## Cortex-M4F (QEMU mps2-an386)\n\n"
-    how = ("`make -C qemu run` cross-compiles with `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
-           "-mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2` and runs the test vectors under "
-           "`qemu-system-arm -M mps2-an386 -nographic -semihosting`.\n")
+    from .emit import workspace_bytes
+
     if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
-        return head + how + "\nFlash and RAM: not measured (arm-none-eabi-gcc was not installed at generation).\n"
+        return None
+    frames = {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         for rel, text in files.items():
@@ -244,26 +256,34 @@ def _m4_report(prefix, files, ir, real):
             if res.returncode != 0:
                 raise CodegenError(f"cross-compiling {src} for the Cortex-M4F failed:\n{res.stderr.strip()}")
             objs.append(obj)
+            su = obj.with_suffix(".su")
+            for line in su.read_text().splitlines() if su.exists() else []:
+                frames[line.split("\t")[0].rsplit(":", 1)[-1]] = int(line.split("\t")[1])
         res = subprocess.run(["arm-none-eabi-size", "-B", *map(str, objs)], capture_output=True, text=True)
         text = data = bss = 0
         for line in res.stdout.splitlines()[1:]:
             parts = line.split()
             text, data, bss = text + int(parts[0]), data + int(parts[1]), bss + int(parts[2])
-        stack = 0
-        su = tmp / f"{prefix}.su"
-        if su.exists():
-            for line in su.read_text().splitlines():
-                if f"{prefix}_step" in line:
-                    stack = int(line.split()[-2])
-        qp_stack = 0
-        su = tmp / f"{prefix}_qp.su"
-        if su.exists():
-            for line in su.read_text().splitlines():
-                qp_stack = max(qp_stack, int(line.split()[-2]))
-    from .emit import workspace_bytes
-
+    stack = frames.get(f"{prefix}_step", 0)
+    if f"{prefix}_solve_qp" in frames:
+        stack += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
+        stack += max((v for k, v in frames.items() if not k.startswith(prefix)), default=0)
     ws = workspace_bytes(ir, real)
+    return {"flash": text + data, "ram": ws + data + bss, "workspace": ws, "text": text, "data": data, "bss": bss,
+            "stack": stack}
+
+
+def _m4_report(prefix, files, ir, real):
+    """README section: flash, RAM and stack of the controller on a Cortex-M4F (:func:`m4_footprint`)."""
+    head = "\n## Cortex-M4F (QEMU mps2-an386)\n\n"
+    how = ("`make -C qemu run` cross-compiles with `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
+           "-mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2` and runs the test vectors under "
+           "`qemu-system-arm -M mps2-an386 -nographic -semihosting`.\n")
+    fp = m4_footprint(prefix, files, ir, real)
+    if fp is None:
+        return head + how + "\nFlash and RAM: not measured (arm-none-eabi-gcc was not installed at generation).\n"
     return (head + how + "\n| what | bytes |\n| --- | --- |\n"
-            f"| flash (code + constant data: text + data) | {text + data} |\n"
-            f"| RAM (workspace {ws} + data + bss) | {ws + data + bss} |\n"
-            f"| stack of `{prefix}_step` (-fstack-usage) | {stack} |\n")
+            f"| flash (code + constant data: text + data) | {fp['flash']} |\n"
+            f"| RAM (workspace {fp['workspace']} + data + bss) | {fp['ram']} |\n"
+            f"| stack of `{prefix}_step` (-fstack-usage{', with the QP solver' if ir.qp is not None and ir.qp['nc'] else ''}) "
+            f"| {fp['stack']} |\n")

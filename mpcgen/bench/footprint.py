@@ -1,0 +1,72 @@
+"""Flash, RAM and stack of every shipped problem's controller on a Cortex-M4F.
+
+:func:`footprints` generates the C of each problem file (float and double),
+cross-compiles it with ``arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb
+-mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2`` and reads ``arm-none-eabi-size``
+(:func:`mpcgen.codegen.m4_footprint`, the figures the generated README
+reports for ``--target cortex-m4-qemu``).  Closed-form laws and QP
+controllers alike: this is the table an engineer picks a part number from.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+from .native import BenchError
+
+__all__ = ["shipped_problems", "footprints"]
+
+
+def shipped_problems(root=None):
+    """The problem files under ``problems/`` (next to the package's repository, or ``root``)."""
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
+    return sorted((root / "problems").glob("*.toml"))
+
+
+def footprints(paths, precisions=("float", "double")):
+    """Footprint rows of problem files.
+
+    Parameters
+    ----------
+    paths : sequence of path
+        Problem files.
+    precisions : sequence of str
+        ``"float"`` and/or ``"double"``.
+
+    Returns
+    -------
+    list of dict
+        One per (problem, precision): ``problem``, ``precision``,
+        ``controller`` (the IR kind), ``qp`` (constraint rows, 0 for a
+        closed-form law) and the keys of :func:`mpcgen.codegen.m4_footprint`;
+        or ``error`` with the reason when a problem cannot be measured.
+
+    Raises
+    ------
+    BenchError
+        When the ARM toolchain is not installed.
+    """
+    from ..codegen import generate, m4_footprint
+    from ..codegen.ir import controller_ir
+    from ..problem import build, load_problem
+
+    if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
+        raise BenchError("not installed: arm-none-eabi-gcc / arm-none-eabi-size")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="mpcgen_footprint_") as tmp:
+        for path in paths:
+            path = Path(path)
+            built = build(*load_problem(path))
+            ir = controller_ir(built)
+            for precision in precisions:
+                row = {"problem": built.name, "precision": precision, "controller": ir.kind,
+                       "qp": ir.qp["nc"] if ir.qp is not None else 0}
+                folder = generate(path, out=Path(tmp) / f"{built.name}_{precision}", precision=precision)
+                files = {str(p.relative_to(folder)): p.read_text() for p in folder.rglob("*")
+                         if p.is_file() and p.suffix in (".c", ".h")}
+                prefix = next(folder.glob("*.json")).stem
+                row.update(m4_footprint(prefix, files, ir, "double" if precision == "double" else "float"))
+                rows.append(row)
+    return rows
