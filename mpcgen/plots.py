@@ -29,6 +29,14 @@ def save_figure(fig, path, dpi=110):
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _finish(fig, path):
+    """The figure itself when ``path`` is None, else write it to ``path`` (and close it) and return None."""
+    if path is None:
+        return fig
+    save_figure(fig, path)
+    return None
+
+
 def plot_run(res, title="", path=None, bounds=None):
     """Outputs with set points (top) and inputs (bottom) of a :class:`~mpcgen.sim.SimResult`.
 
@@ -60,10 +68,7 @@ def plot_run(res, title="", path=None, bounds=None):
     ax2.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_gain_characteristics(curves, Ts, path=None, title="Gain characteristics (seed 000, Fig. 5)"):
@@ -90,10 +95,7 @@ def plot_gain_characteristics(curves, Ts, path=None, title="Gain characteristics
         ax.axvline(3.141592653589793 / Ts, color="k", lw=0.6, ls=":")
     ax2.legend(fontsize=8)
     fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Closed-loop poles against lambda",
@@ -135,10 +137,7 @@ def plot_pole_loci(lams, loci, zeros=None, open_loop=None, path=None, title="Clo
     ax.set_ylabel("Im")
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title(title, fontsize=10)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def _bound_lines(ax, bounds, color="k"):
@@ -190,10 +189,7 @@ def plot_responses(traces, title="", path=None, ylabel="output", ulabel="input")
     a2.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_activity(labels, t, at_bound=None, du=None, path=None, title="Input and constraint activity"):
@@ -247,10 +243,7 @@ def plot_activity(labels, t, at_bound=None, du=None, path=None, title="Input and
         ax.set_yticklabels(labels, fontsize=7)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_strong_stability(traces, alphas, rates, levels, cut_time, path=None,
@@ -297,10 +290,7 @@ def plot_strong_stability(traces, alphas, rates, levels, cut_time, path=None,
     a2.legend(fontsize=7)
     a2.grid(True, alpha=0.3)
     fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_parameter_estimates(t, series, truth, names, cut_time=None, path=None,
@@ -338,10 +328,7 @@ def plot_parameter_estimates(t, series, truth, names, cut_time=None, path=None,
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("time")
     fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
 
 
 def plot_spectra(window, spectra, excitation=None, resonances=None, fmax=None, path=None,
@@ -398,7 +385,4 @@ def plot_spectra(window, spectra, excitation=None, resonances=None, fmax=None, p
     a2.legend(fontsize=7)
     a2.grid(True, which="both", alpha=0.3)
     fig.suptitle(title)
-    if path is None:
-        return fig
-    save_figure(fig, path)
-    return None
+    return _finish(fig, path)
