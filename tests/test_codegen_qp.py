@@ -394,3 +394,34 @@ def test_readme_workspace_size_is_sizeof(name, precision, tmp_path):
     expected = workspace_bytes(controller_ir(build(*load_problem(ROOT / "problems" / f"{name}.toml"))), precision)
     assert size() == expected
     assert f"`{c.prefix}_workspace` {expected} bytes" in (folder / "README.md").read_text()
+
+
+@pytest.mark.parametrize("m, N, seed", [(1, 8, 0), (2, 8, 1), (2, 15, 2), (1, 15, 3)])
+def test_random_mimo_mpc_with_rate_bounds_c_equals_reference(m, N, seed, tmp_path):
+    """Random stable 4-state plants (m inputs) under MPC with amplitude and rate bounds: the generated
+    solver takes the Python reference's iterations and agrees to 1e-12 on 300 cold and 300 hot QPs."""
+    from mpcgen.bench.scaling import make_instance, write_problem_files
+
+    inst = make_instance(m, N, seed, steps=5)
+    path = write_problem_files(inst, tmp_path)
+    rate = ", ".join(repr(0.3 * float(b)) for b in inst.bound)
+    text = path.read_text().replace("[constraints]\n", f"[constraints]\ndu_min = [{', '.join('-' + v for v in rate.split(', '))}]\n"
+                                    f"du_max = [{rate}]\n")
+    path.write_text(text)
+    c = CController(generate(path, out=tmp_path / "gen"))
+    ref = _reference(path)
+    assert ref.qp.nc == 2 * N * m and ref.qp.nz == N * m
+    rng = np.random.default_rng(seed)
+    worst, active, p = 0.0, 0, None
+    for k in range(600):
+        cold = k < 300
+        p = rng.standard_normal(ref.qp.np) * 2.0 if cold or k % 30 == 0 else p + 0.05 * rng.standard_normal(p.size)
+        if cold:
+            c.qp_forget()
+            ref.solver.forget()
+        z, status, its = c.solve_qp(p)
+        z_py, info = ref.solve_qp(p)
+        assert status == 0 and info["solved"] and its == info["iterations"], (k, status, its, info)
+        active += info["active"] > 0
+        worst = max(worst, np.max(np.abs(z - z_py)) / max(1.0, np.max(np.abs(z_py))))
+    assert worst < 1e-12 and active > 100
