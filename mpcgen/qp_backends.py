@@ -132,17 +132,18 @@ class _Mpcgen:
         self._solve = solve
         self.ws = QPWorkspace(qp.H, qp.Ac)
         self.K, self.k0 = parametric_solution(qp)
-        self.hot = True
-        self.last = None
 
     def forget(self):
         """Make the next solve a cold start."""
         self.ws.forget()
 
+    def unconstrained(self, p):
+        """The unconstrained minimiser ``-(K p + k0)``, as the generated C computes its x0."""
+        return -(self.K @ np.asarray(p, dtype=float) + self.k0)
+
     def solve(self, f, lo, hi, p=None):
-        x0 = None if p is None else -(self.K @ np.asarray(p, dtype=float) + self.k0)
-        res = self._solve(self.ws, f, lo, hi, keep=self.hot, x0=x0)
-        self.last = res
+        x0 = None if p is None else self.unconstrained(p)
+        res = self._solve(self.ws, f, lo, hi, keep=True, x0=x0)
         ok = int(res.status) == 0
         return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
                           res.status.name.lower(), res.iterations, res.active)

@@ -117,6 +117,43 @@ MEASURED_BEGIN = "<!-- measured at generation: begin -->"
 MEASURED_END = "<!-- measured at generation: end -->"
 
 
+def _compile_sources(files, tmp, compiler, what):
+    """Write ``files`` into ``tmp`` and compile each ``src/*.c`` with ``-fstack-usage``.
+
+    ``compiler`` is the command and its flags before ``-I``; returns the
+    object files and the stack frame of every function (bytes, by name).
+    """
+    import subprocess
+
+    tmp = Path(tmp)
+    for rel, text in files.items():
+        (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp / rel).write_text(text)
+    (tmp / "obj").mkdir(exist_ok=True)
+    objs, frames = [], {}
+    for rel in sorted(r for r in files if r.startswith("src/") and r.endswith(".c")):
+        obj = tmp / "obj" / (Path(rel).stem + ".o")
+        res = subprocess.run([*compiler, "-fstack-usage", "-I", str(tmp / "include"), "-I", str(tmp / "src"),
+                              "-c", str(tmp / rel), "-o", str(obj)], capture_output=True, text=True, cwd=tmp)
+        if res.returncode != 0:
+            raise CodegenError(f"{what} {Path(rel).name} failed:\n{res.stderr.strip()}")
+        objs.append(obj)
+        su = obj.with_suffix(".su")
+        for line in su.read_text().splitlines() if su.exists() else []:
+            where, nbytes = line.split("\t")[:2]
+            frames[where.rsplit(":", 1)[-1]] = int(nbytes)
+    return objs, frames
+
+
+def _worst_stack(prefix, frames):
+    """``NAME_step``'s frame plus, with a QP, those of ``NAME_solve_qp``, the solver and its largest helper."""
+    stack = frames.get(f"{prefix}_step", 0)
+    if f"{prefix}_solve_qp" in frames:
+        stack += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
+        stack += max((v for k, v in frames.items() if not k.startswith(prefix)), default=0)
+    return stack
+
+
 def _host_stack_report(prefix, files):
     """README section: stack frames from ``cc -O2 -fstack-usage`` (static helpers are inlined or listed)."""
     import shutil
@@ -128,36 +165,13 @@ def _host_stack_report(prefix, files):
     if shutil.which("cc") is None:
         return head + "Not measured: no host C compiler (`cc`) at generation.\n" + tail
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        for rel, text in files.items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_text(text)
-        frames = {}
-        for rel in sorted(r for r in files if r.startswith("src/") and r.endswith(".c")):
-            src = tmp / rel
-            res = subprocess.run(["cc", "-std=c99", "-O2", "-fstack-usage", "-I", str(tmp / "include"), "-I",
-                                  str(tmp / "src"), "-c", str(src), "-o", str(src.with_suffix(".o"))],
-                                 capture_output=True, text=True, cwd=tmp)
-            if res.returncode != 0:
-                raise CodegenError(f"compiling {rel} for the stack report failed:\n{res.stderr.strip()}")
-            su = src.with_suffix(".su")
-            if not su.exists():
-                su = tmp / (src.stem + ".su")
-            for line in su.read_text().splitlines() if su.exists() else []:
-                where, nbytes = line.split("\t")[0], int(line.split("\t")[1])
-                frames[where.rsplit(":", 1)[-1]] = nbytes
-        version = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
-    step = frames.get(f"{prefix}_step", 0)
-    chain = step
-    if f"{prefix}_solve_qp" in frames:
-        chain += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
-        helpers = [v for k, v in frames.items() if not k.startswith(prefix)]
-        chain += max(helpers, default=0)
+        _, frames = _compile_sources(files, tmp, ["cc", "-std=c99", "-O2"], "compiling for the stack report:")
+    version = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     rows = "".join(f"| `{k}` | {v} |\n" for k, v in sorted(frames.items()))
     return (head + f"`-fstack-usage` with `{version}` at `-O2` (bytes per frame; static helpers that are "
             "not listed were inlined):\n\n| function | bytes |\n| --- | --- |\n" + rows +
             f"\nWorst case for one `{prefix}_step` (its frame, plus `solve_qp`, the solver and its largest "
-            f"helper when there is a QP): {chain} bytes.\n" + tail)
+            f"helper when there is a QP): {_worst_stack(prefix, frames)} bytes.\n" + tail)
 
 
 def _qemu_files(built, ir, prefix, precision, files):
@@ -240,34 +254,16 @@ def m4_footprint(prefix, files, ir, real):
 
     if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
         return None
-    frames = {}
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        for rel, text in files.items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_text(text)
-        objs = []
-        for src in sorted(rel.split("/")[-1] for rel in files if rel.startswith("src/") and rel.endswith(".c")):
-            obj = tmp / (src[:-2] + ".o")
-            cmd = ["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
-                   "-O2", "-std=c99", "-fstack-usage", "-I", str(tmp / "include"), "-I", str(tmp / "src"),
-                   "-c", str(tmp / "src" / src), "-o", str(obj)]
-            res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
-            if res.returncode != 0:
-                raise CodegenError(f"cross-compiling {src} for the Cortex-M4F failed:\n{res.stderr.strip()}")
-            objs.append(obj)
-            su = obj.with_suffix(".su")
-            for line in su.read_text().splitlines() if su.exists() else []:
-                frames[line.split("\t")[0].rsplit(":", 1)[-1]] = int(line.split("\t")[1])
+        objs, frames = _compile_sources(
+            files, tmp, ["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+                         "-O2", "-std=c99"], "cross-compiling for the Cortex-M4F:")
         res = subprocess.run(["arm-none-eabi-size", "-B", *map(str, objs)], capture_output=True, text=True)
-        text = data = bss = 0
-        for line in res.stdout.splitlines()[1:]:
-            parts = line.split()
-            text, data, bss = text + int(parts[0]), data + int(parts[1]), bss + int(parts[2])
-    stack = frames.get(f"{prefix}_step", 0)
-    if f"{prefix}_solve_qp" in frames:
-        stack += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
-        stack += max((v for k, v in frames.items() if not k.startswith(prefix)), default=0)
+    text = data = bss = 0
+    for line in res.stdout.splitlines()[1:]:
+        parts = line.split()
+        text, data, bss = text + int(parts[0]), data + int(parts[1]), bss + int(parts[2])
+    stack = _worst_stack(prefix, frames)
     ws = workspace_bytes(ir, real)
     return {"flash": text + data, "ram": ws + data + bss, "workspace": ws, "text": text, "data": data, "bss": bss,
             "stack": stack}

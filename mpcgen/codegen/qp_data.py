@@ -25,7 +25,7 @@ import scipy.linalg as sla
 
 __all__ = ["GROUPS", "parametric_solution", "qp_solver_data", "row_groups"]
 
-#: Row groups of the bound setters (the C constants NAME_ROW_*).
+#: Row groups of the bound setters (the values of NAME_row_group in the generated data).
 GROUPS = {"u": 0, "u_cum": 0, "du0": 1, "du": 1, "y_max": 2, "y_min": 3, "slack": 4}
 
 
@@ -58,17 +58,13 @@ def row_groups(qp, nu, ny):
     """
     groups, channels = [], []
     nV = qp.layout.get("nV", qp.nz)
-    counters = {}
     for i, kind in enumerate(qp.row_kinds):
         g = GROUPS[kind]
         groups.append(g)
-        if g in (0, 1):
+        if g in (0, 1):      # the last move the row touches, modulo the inputs
             nz = np.flatnonzero(qp.Ac[i, :nV])
             channels.append(int(nz[-1]) % nu if nz.size else 0)
-        elif g == 4:
-            channels.append(counters.get(4, 0))
-            counters[4] = counters.get(4, 0) + 1
-        else:
+        else:                # output rows and slacks: the slack they carry
             nz = np.flatnonzero(qp.Ac[i, nV:])
             channels.append(int(nz[0]) if nz.size else 0)
     return np.array(groups, dtype=int), np.array(channels, dtype=int)
@@ -100,8 +96,7 @@ def qp_solver_data(qp, solver_ws, nu, ny):
     dict
         ``n, m, ng, max_iter``; real arrays ``J0, H, As, norm, sign, K, k0,
         L_val, U_val, l0, u0``; integer arrays ``kind, ref, L_ptr, L_col,
-        U_ptr, U_col, group, channel, du0_row, rate_row, amp_row``; ``groups`` (the
-        group codes present).
+        U_ptr, U_col, group, channel, du0_row, rate_row, amp_row``.
     """
     from ..control.constrained import _rate_amplitude_pairs
     from ..qp.solver import _BOX, _GENERAL
@@ -133,5 +128,4 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         "U_ptr": U_ptr, "U_col": U_col, "U_val": U_val, "l0": qp.l0.copy(), "u0": qp.u0.copy(),
         "group": group, "channel": channel,
         "du0_row": du0_row, "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
-        "groups": sorted(set(int(g) for g in group)),
     }

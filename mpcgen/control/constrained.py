@@ -255,16 +255,12 @@ def solve_at(qp, solver, p):
     _, f, _, lo, hi = qp.at(p)
     lo, hi = lo.copy(), hi.copy()
     relaxed = _relax_rate_conflicts(qp, lo, hi)
-    if getattr(solver, "parametric", False):
-        sol = solver.solve(f, lo, hi, p=p)
-        fallback = -(solver.K @ p + solver.k0)     # the generated C's x0
-    else:
-        sol = solver.solve(f, lo, hi)
-        fallback = None
+    parametric = getattr(solver, "parametric", False)
+    sol = solver.solve(f, lo, hi, p=p) if parametric else solver.solve(f, lo, hi)
     if sol.solved and np.all(np.isfinite(sol.z)):
         z = sol.z
-    else:
-        z = fallback if fallback is not None else qp.unconstrained(p)
+    else:                       # the parametric backend's x0 is the generated C's
+        z = solver.unconstrained(p) if parametric else qp.unconstrained(p)
     Az = qp.Ac @ z
     active = int(np.sum((np.abs(Az - lo) < 1e-8) | (np.abs(Az - hi) < 1e-8)))
     return z, {"status": sol.status, "iterations": sol.iterations, "solved": sol.solved,
