@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ROOT, require_tool
 from mpcgen.reference import tolerance
-from mpcgen.build import CController, build_library
+from mpcgen.build import STRICT_FLAGS, CController, build_library
 from mpcgen.codegen import generate
 from mpcgen.app.problem import build, load_problem
 from mpcgen.qp.backends import make_solver
@@ -361,27 +361,103 @@ def test_fuzz_with_setters_under_asan_ubsan(folders, name, tmp_path):
     assert counts[0] > 10_000 and counts[1] > 1_000 and counts[4] > 100   # ok, bad input, rejected bounds
 
 
-def test_two_qp_controllers_link_into_one_binary(folders, tmp_path):
+SOLVER_FILES = ("mpcgen_qp.c", "mpcgen_qp.h", "mpcgen_qp_config.h")
+
+
+def test_solver_source_is_the_same_in_every_folder_of_a_precision(folders):
+    """The QP solver is shipped, not generated: src/mpcgen_qp.c and mpcgen_qp.h are the package's files, and with
+    the configuration header they are byte-identical in every QP folder of one precision."""
+    from mpcgen.codegen.qp_data import SOLVER_SOURCES
+
+    shipped = {p.name: p.read_bytes() for p in SOLVER_SOURCES}
+    by_precision = {}
+    for name in ALL:
+        for prec, folder in folders[name][1].items():
+            texts = {f: (folder / "src" / f).read_bytes() for f in SOLVER_FILES}
+            assert {f: texts[f] for f in shipped} == shipped, name
+            assert by_precision.setdefault(prec, texts) == texts, (name, prec)
+            assert not list((folder / "include").glob("*qp*")), "the solver's header is not public"
+    assert by_precision["double"]["mpcgen_qp.c"] == by_precision["float"]["mpcgen_qp.c"]
+    assert by_precision["double"]["mpcgen_qp_config.h"] != by_precision["float"]["mpcgen_qp_config.h"]
+
+
+TWO_QP_MAIN = r"""
+#include <stdio.h>
+#include "tank_ogpc_constrained.h"
+#include "maglev_mpc.h"
+int main(void) {
+    static tank_ogpc_constrained_workspace a;
+    static maglev_mpc_workspace b;
+    tank_ogpc_constrained_real ma[TANK_OGPC_CONSTRAINED_NMEAS], ra[TANK_OGPC_CONSTRAINED_NR], ua[TANK_OGPC_CONSTRAINED_NU];
+    maglev_mpc_real mb[MAGLEV_MPC_NMEAS], rb[MAGLEV_MPC_NR], ub[MAGLEV_MPC_NU];
+    int k, i, bad = 0;
+    tank_ogpc_constrained_init(&a);
+    maglev_mpc_init(&b);
+    for (k = 0; k < 20; ++k) {
+        for (i = 0; i < TANK_OGPC_CONSTRAINED_NMEAS; ++i) ma[i] = (tank_ogpc_constrained_real)(0.1 * k - 0.5 * i);
+        for (i = 0; i < TANK_OGPC_CONSTRAINED_NR; ++i) ra[i] = (tank_ogpc_constrained_real)1;
+        for (i = 0; i < MAGLEV_MPC_NMEAS; ++i) mb[i] = (maglev_mpc_real)(1e-4 * (k % 7) - 2e-4 * i);
+        for (i = 0; i < MAGLEV_MPC_NR; ++i) rb[i] = (maglev_mpc_real)(k > 5 ? 1e-4 : 0.0);
+        bad += tank_ogpc_constrained_step(&a, ma, ra, ua) != TANK_OGPC_CONSTRAINED_OK;
+        bad += maglev_mpc_step(&b, mb, rb, ub) != MAGLEV_MPC_OK;
+        printf("%.17g %d %.17g %d\n", (double)ua[0], tank_ogpc_constrained_qp_iterations(&a), (double)ub[0],
+               maglev_mpc_qp_iterations(&b));
+    }
+    return bad;
+}
+"""
+
+
+def _two_qp_loops(steps=20):
+    """The Python references of the program above: (u, iterations) of each controller per sample."""
+    tank, mag = _reference(ROOT / "problems" / "tank_ogpc_constrained.toml"), _reference(ROOT / "problems" / "maglev_mpc.toml")
+    rows = []
+    for k in range(steps):
+        ua = tank.step(np.array([0.1 * k - 0.5 * i for i in range(tank.nmeas)]), 1.0)[0]
+        ia = tank.last_info["iterations"]
+        mb = np.array([1e-4 * (k % 7) - 2e-4 * i for i in range(mag.nmeas)])
+        ub = mag.step(mb, 1e-4 if k > 5 else 0.0)[0]
+        rows.append((ua, ia, ub, mag.last_info["iterations"]))
+    return rows
+
+
+@pytest.mark.parametrize("precisions", [("double", "double"), ("double", "float")])
+def test_two_qp_controllers_link_into_one_binary_with_one_solver(folders, precisions, tmp_path):
+    """tank_ogpc_constrained and maglev_mpc (different prefixes) in one program that calls both: each
+    controller's own sources, and the solver compiled once per precision (one copy of mpcgen_qp_solve_d
+    serves both double controllers; a float one brings mpcgen_qp_solve_f).  Both equal their Python
+    references, iterations included."""
+    require_tool("nm")
     main = tmp_path / "two.c"
-    main.write_text(textwrap.dedent("""
-        #include "tank_ogpc_constrained.h"
-        #include "maglev_mpc.h"
-        int main(void) {
-            static tank_ogpc_constrained_workspace a; static maglev_mpc_workspace b;
-            double ma[1] = {0}, ra[TANK_OGPC_CONSTRAINED_NR] = {0}, ua[1];
-            double mb[MAGLEV_MPC_NMEAS] = {0}, rb[MAGLEV_MPC_NR] = {0}, ub[1];
-            tank_ogpc_constrained_init(&a); maglev_mpc_init(&b);
-            return (int)tank_ogpc_constrained_step(&a, ma, ra, ua) + (int)maglev_mpc_step(&b, mb, rb, ub);
-        }
-    """))
-    cmd = ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror"]
-    for name in ("tank_ogpc_constrained", "maglev_mpc"):
-        folder = folders[name][1]["double"]
-        cmd += ["-I", str(folder / "include"), "-I", str(folder / "src"),
-                *sorted(str(p) for p in (folder / "src").glob("*.c"))]
+    main.write_text(TWO_QP_MAIN)
+    objs, incs, solver_objs = [], [], {}
+    for name, prec in zip(("tank_ogpc_constrained", "maglev_mpc"), precisions):
+        folder = folders[name][1][prec]
+        incs += ["-I", str(folder / "include")]
+        for src in sorted((folder / "src").glob("*.c")):
+            if src.name == "mpcgen_qp.c":
+                if prec in solver_objs:
+                    continue                      # the solver of this precision is compiled once
+                solver_objs[prec] = obj = tmp_path / f"mpcgen_qp_{prec}.o"
+            else:
+                obj = tmp_path / (src.stem + ".o")
+            subprocess.run(["cc", *STRICT_FLAGS, "-O2", "-c", "-I", str(folder / "include"), "-I", str(folder / "src"),
+                            str(src), "-o", str(obj)], check=True)
+            objs.append(obj)
     exe = tmp_path / "two"
-    subprocess.run([*cmd, str(main), "-o", str(exe), "-lm"], check=True)
-    assert subprocess.run([str(exe)]).returncode == 0
+    subprocess.run(["cc", *STRICT_FLAGS, *incs, str(main), *map(str, objs), "-o", str(exe), "-lm"], check=True)
+    defined = subprocess.run(["nm", "--defined-only", str(exe)], capture_output=True, text=True).stdout
+    assert len(re.findall(r" T mpcgen_qp_solve_d$", defined, flags=re.M)) == 1
+    assert len(re.findall(r" T mpcgen_qp_solve_f$", defined, flags=re.M)) == (1 if "float" in precisions else 0)
+    res = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    got = [line.split() for line in res.stdout.strip().splitlines()]
+    tol = [1e-12 if p == "double" else 1e-4 for p in precisions]
+    for (ua, ia, ub, ib), row in zip(_two_qp_loops(), got):
+        assert abs(float(row[0]) - ua) <= tol[0] * max(1.0, abs(ua)) and int(row[1]) == ia
+        assert abs(float(row[2]) - ub) <= tol[1] * max(1.0, abs(ub))
+        if precisions[1] == "double":
+            assert int(row[3]) == ib
 
 
 @pytest.mark.parametrize("name", QP + ["tank_ogpc", "maglev_pd_step"])

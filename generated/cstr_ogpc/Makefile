@@ -6,7 +6,7 @@ CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 
-SRC = src/cstr_ogpc.c src/cstr_ogpc_data.c src/cstr_ogpc_qp.c
+SRC = src/cstr_ogpc.c src/cstr_ogpc_data.c src/mpcgen_qp.c
 OBJ = $(SRC:.c=.o)
 
 all: libcstr_ogpc.a example/cstr_ogpc_demo

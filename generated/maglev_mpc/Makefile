@@ -6,7 +6,7 @@ CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 
-SRC = src/maglev_mpc.c src/maglev_mpc_data.c src/maglev_mpc_qp.c
+SRC = src/maglev_mpc.c src/maglev_mpc_data.c src/mpcgen_qp.c
 OBJ = $(SRC:.c=.o)
 
 all: libmaglev_mpc.a example/maglev_mpc_demo

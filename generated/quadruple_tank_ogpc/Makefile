@@ -6,7 +6,7 @@ CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 
-SRC = src/quadruple_tank_ogpc.c src/quadruple_tank_ogpc_data.c src/quadruple_tank_ogpc_qp.c
+SRC = src/quadruple_tank_ogpc.c src/quadruple_tank_ogpc_data.c src/mpcgen_qp.c
 OBJ = $(SRC:.c=.o)
 
 all: libquadruple_tank_ogpc.a example/quadruple_tank_ogpc_demo

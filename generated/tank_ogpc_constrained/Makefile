@@ -6,7 +6,7 @@ CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 
-SRC = src/tank_ogpc_constrained.c src/tank_ogpc_constrained_data.c src/tank_ogpc_constrained_qp.c
+SRC = src/tank_ogpc_constrained.c src/tank_ogpc_constrained_data.c src/mpcgen_qp.c
 OBJ = $(SRC:.c=.o)
 
 all: libtank_ogpc_constrained.a example/tank_ogpc_constrained_demo

@@ -23,9 +23,9 @@ import numpy as np
 
 from .. import __version__
 from ..names import C_KEYWORDS
-from ..qp.solver import DUAL_TOL
 from .ir import CodegenError
 from .ir_polynomial import POLY_KINDS
+from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, solver_config, solver_work_sizes
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
 
@@ -144,17 +144,17 @@ def workspace_bytes(ir, real):
     if q is None:
         return _struct_size([("real", 2 * ir.nx + 4 * ir.ny + ir.nu), ("int", 2)], size)
     fields = []
+    ints = 4
     if q["nc"]:
-        n, m = q["n"], q["m"]
-        qp_bytes = _struct_size([("real", 2 * n * n + 8 * n), ("int", 3 * n + 1), ("real", 2 * m),
-                                 ("int", 3 * m + 3)], size)
-        fields += [(("struct", qp_bytes, size), 1), ("real", 4 * m)]
+        rwork, iwork = solver_work_sizes(q["n"], q["m"])
+        fields += [("real", q["n"] + rwork + 4 * q["m"])]
+        ints += iwork
     reals = q["np"] + q["nz"] + 3 * ir.nu
     if ir.kind == "clarke_qp":
         reals += max(ir.extra["nF"], 1) + max(ir.extra["nG"], 1)
     if ir.kind == "ogpc_qp":
         reals += ir.ny + 2 * ir.nx + 4 * ir.ny
-    fields += [("real", reals + ir.nu), ("int", 4)]
+    fields += [("real", reals + ir.nu), ("int", ints)]
     return _struct_size(fields, size)
 
 
@@ -176,7 +176,7 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     ws_bytes = workspace_bytes(ir, real)
     qp_ctx = _qp_context(ir, real)
     poly_ctx = _poly_context(ir, real)
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + ([f"src/{prefix}_qp.c"] if qp_ctx.get("nc") else [])
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if qp_ctx.get("nc") else [])
     ctx = {
         **qp_ctx, **poly_ctx, "kind": ir.kind, "sources": sources,
         "uses_math": ir.qp is not None or poly_ctx["poly_sqrt"],
@@ -206,8 +206,15 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "README.md": env.get_template("README.md.j2").render(ctx),
     }
     if qp_ctx.get("nc"):
-        files[f"include/{prefix}_qp.h"] = env.get_template("qp.h.j2").render(ctx)
-        files[f"src/{prefix}_qp.c"] = env.get_template("qp.c.j2").render(ctx)
+        files.update(solver_files(real))
+    return files
+
+
+def solver_files(real):
+    """The QP solver's files of ``src/``: the fixed sources and the configuration of the precision."""
+    files = {f"src/{path.name}": path.read_text() for path in SOLVER_SOURCES}
+    files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(
+        real=real, qp_config=solver_config(real, c_number))
     return files
 
 
@@ -255,15 +262,13 @@ def _qp_context(ir, real):
     q = ir.qp
     if q is None:
         return {"qp": None, "nc": 0}
-    tol = {"double": ("1e-12", "1e-20", "1e-14"), "float": ("1e-6f", "1e-10f", "1e-6f")}[real]
     offsets, off = {}, 0
     for name, size in ir.params:
         offsets[name] = (off, size)
         off += size
     return {"qp": q, "qp_n": q["n"], "qp_m": q["m"], "qp_ng": q["ng"], "qp_max_iter": q["max_iter"],
-            "qp_tol": tol[0], "qp_dep_tol2": tol[1], "qp_r_tol": tol[2],
-            "qp_dual_tol": c_number(DUAL_TOL if real == "double" else 1e-3, real),
-            "qp_tie": "1e-9" if real == "double" else "1e-5f", "nz": q["nz"], "np_": q["np"],
+            "qp_real_work": solver_work_sizes(q["n"], q["m"])[0], "qp_int_work": solver_work_sizes(q["n"], q["m"])[1],
+            "nz": q["nz"], "np_": q["np"],
             "nc": q["nc"], "npairs": len(q["rate_row"]), "has_u": q["has_u"], "has_du": q["has_du"],
             "has_y": q["has_y"], "params": ir.params, "poff": offsets, "extra": ir.extra,
             "sqrt": "sqrtf" if real == "float" else "sqrt",
@@ -294,7 +299,7 @@ def _env():
 def render_qemu(prefix, real, steps, meas_body, r_body, nc=0):
     """The files of ``qemu/`` (start-up, linker script, runner, vectors, Makefile)."""
     env = _env()
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + ([f"src/{prefix}_qp.c"] if nc else [])
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if nc else [])
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
            "fmt": "%.17g" if real == "double" else "%.9g", "nc": nc, "sources": sources}
     return {

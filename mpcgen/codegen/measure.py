@@ -47,12 +47,17 @@ def compile_sources(files, tmp, compiler, what):
     return objs, frames
 
 
+#: The solver's entry point in each precision (``mpcgen_qp_solve`` with the suffix of mpcgen_qp_config.h).
+SOLVER_ENTRIES = ("mpcgen_qp_solve_d", "mpcgen_qp_solve_f")
+
+
 def worst_stack(prefix, frames):
     """``NAME_step``'s frame plus, with a QP, those of ``NAME_solve_qp``, the solver and its largest helper."""
     stack = frames.get(f"{prefix}_step", 0)
     if f"{prefix}_solve_qp" in frames:
-        stack += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
-        stack += max((v for k, v in frames.items() if not k.startswith(prefix)), default=0)
+        stack += frames[f"{prefix}_solve_qp"] + max(frames.get(e, 0) for e in SOLVER_ENTRIES)
+        stack += max((v for k, v in frames.items() if not k.startswith(prefix) and k not in SOLVER_ENTRIES),
+                     default=0)
     return stack
 
 

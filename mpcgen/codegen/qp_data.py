@@ -22,10 +22,74 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..qp.dense import RowKind
-from ..qp.solver import ROW_BOX, ROW_GENERAL
+from collections import namedtuple
+from pathlib import Path
 
-__all__ = ["qp_solver_data", "row_groups"]
+from ..qp import solver as qp_solver
+from ..qp.dense import RowKind
+from ..qp.solver import DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+
+__all__ = ["qp_solver_data", "row_groups", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
+           "FLOAT_TOLERANCES"]
+
+#: The fixed C sources of the solver, shipped in the package and copied unchanged into ``src/``.
+SOLVER_SOURCES = tuple(Path(__file__).parent / "c" / name for name in ("mpcgen_qp.h", "mpcgen_qp.c"))
+#: The generated header that configures them (one text per precision).
+SOLVER_CONFIG = "mpcgen_qp_config.h"
+
+#: The solver's tolerances in float (eps 1.2e-7 leaves no room for those of double): primal
+#: feasibility, linear dependence (squared), ratio test, ties, dual feasibility of a hot start.
+FLOAT_TOLERANCES = {"tol": 1e-6, "dep_tol2": 1e-10, "r_tol": 1e-6, "tie": 1e-5, "dual_tol": 1e-3}
+
+#: One macro of ``mpcgen_qp_config.h``.
+ConfigMacro = namedtuple("ConfigMacro", "name value doc")
+
+
+def solver_work_sizes(n, m):
+    """Lengths of the solver's real and int work arrays (``MPCGEN_QP_REAL_WORK``, ``MPCGEN_QP_INT_WORK``).
+
+    Jt and R (n x n), x, d, z, r, u, w, tmp (n), the scaled bounds (2 m); the
+    active set (3 n), the row flags (3 m) and the solver's state (4 ints): the
+    fields of :class:`mpcgen.qp.QPWorkspace` (x0 is the caller's).
+    """
+    return 2 * n * n + 7 * n + 2 * m, 3 * n + 3 * m + 4
+
+
+def solver_config(real, number):
+    """The macros of ``mpcgen_qp_config.h`` for a precision.
+
+    The tolerances are those of :mod:`mpcgen.qp.solver` in double
+    (``DEFAULT_TOL``, ``DEFAULT_DEP_TOL`` squared as the reference squares it,
+    ``_R_TOL``, ``_TIE``, ``DUAL_TOL``) and :data:`FLOAT_TOLERANCES` in float;
+    ``number(value, real)`` writes a C literal.
+    """
+    if real == "double":
+        tol = {"tol": DEFAULT_TOL, "dep_tol2": DEFAULT_DEP_TOL * DEFAULT_DEP_TOL, "r_tol": qp_solver._R_TOL,
+               "tie": qp_solver._TIE, "dual_tol": DUAL_TOL}
+        where = "mpcgen.qp.solver"
+    else:
+        tol = FLOAT_TOLERANCES
+        where = "mpcgen.codegen.qp_data.FLOAT_TOLERANCES"
+    return [
+        ConfigMacro("MPCGEN_QP_SYMBOL(name)", "name##" + ("_d" if real == "double" else "_f"),
+                    "the external symbols carry the suffix of the precision (a float and a double "
+                    "controller link together)"),
+        ConfigMacro("MPCGEN_QP_SQRT", "sqrt" if real == "double" else "sqrtf", "the square root of <math.h>"),
+        ConfigMacro("MPCGEN_QP_ZERO", number(0.0, real), "0 in the solver's type"),
+        ConfigMacro("MPCGEN_QP_ONE", number(1.0, real), "1 in the solver's type"),
+        ConfigMacro("MPCGEN_QP_TOL", number(tol["tol"], real),
+                    f"primal feasibility, relative ({where}: {'DEFAULT_TOL' if real == 'double' else 'tol'})"),
+        ConfigMacro("MPCGEN_QP_DEP_TOL2", number(tol["dep_tol2"], real),
+                    f"linear dependence, squared ({where}: "
+                    f"{'DEFAULT_DEP_TOL * DEFAULT_DEP_TOL' if real == 'double' else 'dep_tol2'})"),
+        ConfigMacro("MPCGEN_QP_R_TOL", number(tol["r_tol"], real),
+                    f"ratio test threshold on r, relative ({where}: {'_R_TOL' if real == 'double' else 'r_tol'})"),
+        ConfigMacro("MPCGEN_QP_TIE", number(tol["tie"], real),
+                    f"relative tie tolerance of the choices ({where}: {'_TIE' if real == 'double' else 'tie'})"),
+        ConfigMacro("MPCGEN_QP_DUAL_TOL", number(tol["dual_tol"], real),
+                    f"dual feasibility of the final active set, relative ({where}: "
+                    f"{'DUAL_TOL' if real == 'double' else 'dual_tol'})"),
+    ]
 
 
 def _packed_lower(M):

@@ -6,6 +6,26 @@
 #include <math.h>
 #include "cstr_ogpc.h"
 #include "cstr_ogpc_data.h"
+#include "mpcgen_qp.h"
+
+#define CSTR_OGPC_QP_N 41           /* decision variables */
+#define CSTR_OGPC_QP_M 121           /* constraint rows */
+#ifndef CSTR_OGPC_QP_MAX_ITER
+#define CSTR_OGPC_QP_MAX_ITER 1670  /* iteration cap: 10 (n + m) + 50 (-DCSTR_OGPC_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in cstr_ogpc_real */
+typedef char cstr_ogpc_check_qp_real[sizeof(cstr_ogpc_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char cstr_ogpc_check_qp_real_work[sizeof(((const cstr_ogpc_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(CSTR_OGPC_QP_N, CSTR_OGPC_QP_M) * sizeof(cstr_ogpc_real) ? 1 : -1];
+typedef char cstr_ogpc_check_qp_int_work[sizeof(((const cstr_ogpc_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(CSTR_OGPC_QP_N, CSTR_OGPC_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (cstr_ogpc_data.c) */
+static const mpcgen_qp_data cstr_ogpc_qp = {
+    CSTR_OGPC_QP_N, CSTR_OGPC_QP_M, cstr_ogpc_qp_J0, cstr_ogpc_qp_H, cstr_ogpc_qp_As,
+    cstr_ogpc_qp_kind, cstr_ogpc_qp_ref, cstr_ogpc_qp_sign, cstr_ogpc_qp_norm
+};
 
 /* Length and offset of R(t+d) = [r(t+d), ..., r(t+N)] inside r. */
 #define CSTR_OGPC_NRR 40
@@ -75,8 +95,7 @@ void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0)
     ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = CSTR_OGPC_OK;
 }
 
@@ -87,7 +106,7 @@ int cstr_ogpc_qp_iterations(const cstr_ogpc_workspace *ws)
 
 void cstr_ogpc_qp_forget(cstr_ogpc_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_real *p, cstr_ogpc_real *z)
@@ -95,7 +114,7 @@ cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_rea
     int i, j;
     int st;
     cstr_ogpc_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!cstr_ogpc_all_finite(p, CSTR_OGPC_NP)) {
         ws->qp_iter = 0;
         ws->qp_status = 3;
@@ -382,17 +401,18 @@ cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_rea
             ws->hi[ri] = ws->lo[ai];
         }
     }
-    st = cstr_ogpc_qp_solve(&ws->qp, ws->lo, ws->hi, CSTR_OGPC_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&cstr_ogpc_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         CSTR_OGPC_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < CSTR_OGPC_NZ; ++i) {
-        z[i] = st == CSTR_OGPC_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == CSTR_OGPC_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return CSTR_OGPC_OK;
     }
-    return st == CSTR_OGPC_QP_MAX_ITER_REACHED ? CSTR_OGPC_ERR_QP_MAX_ITER
-         : st == CSTR_OGPC_QP_INFEASIBLE ? CSTR_OGPC_ERR_QP_INFEASIBLE : CSTR_OGPC_ERR_NUMERIC;
+    for (i = 0; i < CSTR_OGPC_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? CSTR_OGPC_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? CSTR_OGPC_ERR_QP_INFEASIBLE : CSTR_OGPC_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */

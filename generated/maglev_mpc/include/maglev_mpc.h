@@ -31,10 +31,9 @@ typedef enum {
     MAGLEV_MPC_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
 } maglev_mpc_status;
 
-#include "maglev_mpc_qp.h"
-
 typedef struct {
-    maglev_mpc_qp_workspace qp;          /* the QP solver's work arrays and kept factors */
+    maglev_mpc_real qp_x0[MAGLEV_MPC_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    maglev_mpc_real qp_real_work[980];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
     maglev_mpc_real lo0[MAGLEV_MPC_NC];      /* constant part of the row bounds (set by the setters) */
     maglev_mpc_real hi0[MAGLEV_MPC_NC];
     maglev_mpc_real lo[MAGLEV_MPC_NC];       /* bounds of the last QP */
@@ -45,6 +44,7 @@ typedef struct {
     maglev_mpc_real u_max[MAGLEV_MPC_NU];
     maglev_mpc_real u_prev[MAGLEV_MPC_NU];   /* u(t-1) */
     maglev_mpc_real u_last[MAGLEV_MPC_NU];   /* last valid input */
+    int qp_int_work[124];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
     int has_prev;                      /* whether x_prev ... h_prev hold a sample */
     int qp_iter;                       /* iterations of the last QP (0 without constraints) */
     int qp_status;                     /* MAGLEV_MPC_QP_* status of the last QP (0 without constraints) */

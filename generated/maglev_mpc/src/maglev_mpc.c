@@ -4,6 +4,26 @@
 #include <math.h>
 #include "maglev_mpc.h"
 #include "maglev_mpc_data.h"
+#include "mpcgen_qp.h"
+
+#define MAGLEV_MPC_QP_N 20           /* decision variables */
+#define MAGLEV_MPC_QP_M 20           /* constraint rows */
+#ifndef MAGLEV_MPC_QP_MAX_ITER
+#define MAGLEV_MPC_QP_MAX_ITER 450  /* iteration cap: 10 (n + m) + 50 (-DMAGLEV_MPC_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in maglev_mpc_real */
+typedef char maglev_mpc_check_qp_real[sizeof(maglev_mpc_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char maglev_mpc_check_qp_real_work[sizeof(((const maglev_mpc_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M) * sizeof(maglev_mpc_real) ? 1 : -1];
+typedef char maglev_mpc_check_qp_int_work[sizeof(((const maglev_mpc_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (maglev_mpc_data.c) */
+static const mpcgen_qp_data maglev_mpc_qp = {
+    MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M, maglev_mpc_qp_J0, maglev_mpc_qp_H, 0,
+    maglev_mpc_qp_kind, maglev_mpc_qp_ref, maglev_mpc_qp_sign, maglev_mpc_qp_norm
+};
 
 
 /* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
@@ -60,8 +80,7 @@ void maglev_mpc_reset(maglev_mpc_workspace *ws, const maglev_mpc_real *x0)
     ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = MAGLEV_MPC_OK;
 }
 
@@ -72,7 +91,7 @@ int maglev_mpc_qp_iterations(const maglev_mpc_workspace *ws)
 
 void maglev_mpc_qp_forget(maglev_mpc_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc_real *p, maglev_mpc_real *z)
@@ -80,7 +99,7 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
     int i, j;
     int st;
     maglev_mpc_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!maglev_mpc_all_finite(p, MAGLEV_MPC_NP)) {
         ws->qp_iter = 0;
         ws->qp_status = 3;
@@ -148,17 +167,18 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
     ws->hi[18] = ws->hi0[18];
     ws->lo[19] = ws->lo0[19];
     ws->hi[19] = ws->hi0[19];
-    st = maglev_mpc_qp_solve(&ws->qp, ws->lo, ws->hi, MAGLEV_MPC_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&maglev_mpc_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         MAGLEV_MPC_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
-        z[i] = st == MAGLEV_MPC_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == MAGLEV_MPC_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return MAGLEV_MPC_OK;
     }
-    return st == MAGLEV_MPC_QP_MAX_ITER_REACHED ? MAGLEV_MPC_ERR_QP_MAX_ITER
-         : st == MAGLEV_MPC_QP_INFEASIBLE ? MAGLEV_MPC_ERR_QP_INFEASIBLE : MAGLEV_MPC_ERR_NUMERIC;
+    for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? MAGLEV_MPC_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? MAGLEV_MPC_ERR_QP_INFEASIBLE : MAGLEV_MPC_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */

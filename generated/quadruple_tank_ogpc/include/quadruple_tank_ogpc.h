@@ -31,10 +31,9 @@ typedef enum {
     QUADRUPLE_TANK_OGPC_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
 } quadruple_tank_ogpc_status;
 
-#include "quadruple_tank_ogpc_qp.h"
-
 typedef struct {
-    quadruple_tank_ogpc_qp_workspace qp;          /* the QP solver's work arrays and kept factors */
+    quadruple_tank_ogpc_real qp_x0[QUADRUPLE_TANK_OGPC_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    quadruple_tank_ogpc_real qp_real_work[1326];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
     quadruple_tank_ogpc_real lo0[QUADRUPLE_TANK_OGPC_NC];      /* constant part of the row bounds (set by the setters) */
     quadruple_tank_ogpc_real hi0[QUADRUPLE_TANK_OGPC_NC];
     quadruple_tank_ogpc_real lo[QUADRUPLE_TANK_OGPC_NC];       /* bounds of the last QP */
@@ -52,6 +51,7 @@ typedef struct {
     quadruple_tank_ogpc_real r_prev[QUADRUPLE_TANK_OGPC_NY];   /* r(t-1) */
     quadruple_tank_ogpc_real h_prev[QUADRUPLE_TANK_OGPC_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
     quadruple_tank_ogpc_real u_last[QUADRUPLE_TANK_OGPC_NU];   /* last valid input */
+    int qp_int_work[376];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
     int has_prev;                      /* whether x_prev ... h_prev hold a sample */
     int qp_iter;                       /* iterations of the last QP (0 without constraints) */
     int qp_status;                     /* QUADRUPLE_TANK_OGPC_QP_* status of the last QP (0 without constraints) */

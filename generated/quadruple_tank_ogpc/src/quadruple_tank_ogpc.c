@@ -6,6 +6,26 @@
 #include <math.h>
 #include "quadruple_tank_ogpc.h"
 #include "quadruple_tank_ogpc_data.h"
+#include "mpcgen_qp.h"
+
+#define QUADRUPLE_TANK_OGPC_QP_N 22           /* decision variables */
+#define QUADRUPLE_TANK_OGPC_QP_M 102           /* constraint rows */
+#ifndef QUADRUPLE_TANK_OGPC_QP_MAX_ITER
+#define QUADRUPLE_TANK_OGPC_QP_MAX_ITER 1290  /* iteration cap: 10 (n + m) + 50 (-DQUADRUPLE_TANK_OGPC_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in quadruple_tank_ogpc_real */
+typedef char quadruple_tank_ogpc_check_qp_real[sizeof(quadruple_tank_ogpc_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char quadruple_tank_ogpc_check_qp_real_work[sizeof(((const quadruple_tank_ogpc_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(QUADRUPLE_TANK_OGPC_QP_N, QUADRUPLE_TANK_OGPC_QP_M) * sizeof(quadruple_tank_ogpc_real) ? 1 : -1];
+typedef char quadruple_tank_ogpc_check_qp_int_work[sizeof(((const quadruple_tank_ogpc_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(QUADRUPLE_TANK_OGPC_QP_N, QUADRUPLE_TANK_OGPC_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (quadruple_tank_ogpc_data.c) */
+static const mpcgen_qp_data quadruple_tank_ogpc_qp = {
+    QUADRUPLE_TANK_OGPC_QP_N, QUADRUPLE_TANK_OGPC_QP_M, quadruple_tank_ogpc_qp_J0, quadruple_tank_ogpc_qp_H, quadruple_tank_ogpc_qp_As,
+    quadruple_tank_ogpc_qp_kind, quadruple_tank_ogpc_qp_ref, quadruple_tank_ogpc_qp_sign, quadruple_tank_ogpc_qp_norm
+};
 
 /* Length and offset of R(t+d) = [r(t+d), ..., r(t+N)] inside r. */
 #define QUADRUPLE_TANK_OGPC_NRR 60
@@ -75,8 +95,7 @@ void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadrupl
     ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = QUADRUPLE_TANK_OGPC_OK;
 }
 
@@ -87,7 +106,7 @@ int quadruple_tank_ogpc_qp_iterations(const quadruple_tank_ogpc_workspace *ws)
 
 void quadruple_tank_ogpc_qp_forget(quadruple_tank_ogpc_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *p, quadruple_tank_ogpc_real *z)
@@ -95,7 +114,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_work
     int i, j;
     int st;
     quadruple_tank_ogpc_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!quadruple_tank_ogpc_all_finite(p, QUADRUPLE_TANK_OGPC_NP)) {
         ws->qp_iter = 0;
         ws->qp_status = 3;
@@ -344,17 +363,18 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_work
             ws->hi[ri] = ws->lo[ai];
         }
     }
-    st = quadruple_tank_ogpc_qp_solve(&ws->qp, ws->lo, ws->hi, QUADRUPLE_TANK_OGPC_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&quadruple_tank_ogpc_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         QUADRUPLE_TANK_OGPC_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < QUADRUPLE_TANK_OGPC_NZ; ++i) {
-        z[i] = st == QUADRUPLE_TANK_OGPC_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == QUADRUPLE_TANK_OGPC_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return QUADRUPLE_TANK_OGPC_OK;
     }
-    return st == QUADRUPLE_TANK_OGPC_QP_MAX_ITER_REACHED ? QUADRUPLE_TANK_OGPC_ERR_QP_MAX_ITER
-         : st == QUADRUPLE_TANK_OGPC_QP_INFEASIBLE ? QUADRUPLE_TANK_OGPC_ERR_QP_INFEASIBLE : QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
+    for (i = 0; i < QUADRUPLE_TANK_OGPC_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? QUADRUPLE_TANK_OGPC_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? QUADRUPLE_TANK_OGPC_ERR_QP_INFEASIBLE : QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */

@@ -31,10 +31,9 @@ typedef enum {
     TANK_CLARKE_CONSTRAINED_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
 } tank_clarke_constrained_status;
 
-#include "tank_clarke_constrained_qp.h"
-
 typedef struct {
-    tank_clarke_constrained_qp_workspace qp;          /* the QP solver's work arrays and kept factors */
+    tank_clarke_constrained_real qp_x0[TANK_CLARKE_CONSTRAINED_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    tank_clarke_constrained_real qp_real_work[310];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
     tank_clarke_constrained_real lo0[TANK_CLARKE_CONSTRAINED_NC];      /* constant part of the row bounds (set by the setters) */
     tank_clarke_constrained_real hi0[TANK_CLARKE_CONSTRAINED_NC];
     tank_clarke_constrained_real lo[TANK_CLARKE_CONSTRAINED_NC];       /* bounds of the last QP */
@@ -47,6 +46,7 @@ typedef struct {
     tank_clarke_constrained_real yhist[3];     /* y(t), y(t-1), ... */
     tank_clarke_constrained_real vhist[1];     /* du(t-1), du(t-2), ... */
     tank_clarke_constrained_real u_last[TANK_CLARKE_CONSTRAINED_NU];   /* last valid input */
+    int qp_int_work[94];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
     int has_prev;                      /* whether x_prev ... h_prev hold a sample */
     int qp_iter;                       /* iterations of the last QP (0 without constraints) */
     int qp_status;                     /* TANK_CLARKE_CONSTRAINED_QP_* status of the last QP (0 without constraints) */

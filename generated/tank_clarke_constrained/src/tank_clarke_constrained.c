@@ -5,6 +5,26 @@
 #include <math.h>
 #include "tank_clarke_constrained.h"
 #include "tank_clarke_constrained_data.h"
+#include "mpcgen_qp.h"
+
+#define TANK_CLARKE_CONSTRAINED_QP_N 10           /* decision variables */
+#define TANK_CLARKE_CONSTRAINED_QP_M 20           /* constraint rows */
+#ifndef TANK_CLARKE_CONSTRAINED_QP_MAX_ITER
+#define TANK_CLARKE_CONSTRAINED_QP_MAX_ITER 350  /* iteration cap: 10 (n + m) + 50 (-DTANK_CLARKE_CONSTRAINED_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in tank_clarke_constrained_real */
+typedef char tank_clarke_constrained_check_qp_real[sizeof(tank_clarke_constrained_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char tank_clarke_constrained_check_qp_real_work[sizeof(((const tank_clarke_constrained_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M) * sizeof(tank_clarke_constrained_real) ? 1 : -1];
+typedef char tank_clarke_constrained_check_qp_int_work[sizeof(((const tank_clarke_constrained_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (tank_clarke_constrained_data.c) */
+static const mpcgen_qp_data tank_clarke_constrained_qp = {
+    TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M, tank_clarke_constrained_qp_J0, tank_clarke_constrained_qp_H, tank_clarke_constrained_qp_As,
+    tank_clarke_constrained_qp_kind, tank_clarke_constrained_qp_ref, tank_clarke_constrained_qp_sign, tank_clarke_constrained_qp_norm
+};
 
 
 /* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
@@ -67,8 +87,7 @@ void tank_clarke_constrained_reset(tank_clarke_constrained_workspace *ws, const 
     ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = TANK_CLARKE_CONSTRAINED_OK;
 }
 
@@ -79,7 +98,7 @@ int tank_clarke_constrained_qp_iterations(const tank_clarke_constrained_workspac
 
 void tank_clarke_constrained_qp_forget(tank_clarke_constrained_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_constrained_workspace *ws, const tank_clarke_constrained_real *p, tank_clarke_constrained_real *z)
@@ -87,7 +106,7 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
     int i, j;
     int st;
     tank_clarke_constrained_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!tank_clarke_constrained_all_finite(p, TANK_CLARKE_CONSTRAINED_NP)) {
         ws->qp_iter = 0;
         ws->qp_status = 3;
@@ -172,17 +191,18 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
             ws->hi[ri] = ws->lo[ai];
         }
     }
-    st = tank_clarke_constrained_qp_solve(&ws->qp, ws->lo, ws->hi, TANK_CLARKE_CONSTRAINED_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&tank_clarke_constrained_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         TANK_CLARKE_CONSTRAINED_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
-        z[i] = st == TANK_CLARKE_CONSTRAINED_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == TANK_CLARKE_CONSTRAINED_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return TANK_CLARKE_CONSTRAINED_OK;
     }
-    return st == TANK_CLARKE_CONSTRAINED_QP_MAX_ITER_REACHED ? TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER
-         : st == TANK_CLARKE_CONSTRAINED_QP_INFEASIBLE ? TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */

@@ -6,6 +6,26 @@
 #include <math.h>
 #include "tank_ogpc_constrained.h"
 #include "tank_ogpc_constrained_data.h"
+#include "mpcgen_qp.h"
+
+#define TANK_OGPC_CONSTRAINED_QP_N 30           /* decision variables */
+#define TANK_OGPC_CONSTRAINED_QP_M 30           /* constraint rows */
+#ifndef TANK_OGPC_CONSTRAINED_QP_MAX_ITER
+#define TANK_OGPC_CONSTRAINED_QP_MAX_ITER 650  /* iteration cap: 10 (n + m) + 50 (-DTANK_OGPC_CONSTRAINED_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in tank_ogpc_constrained_real */
+typedef char tank_ogpc_constrained_check_qp_real[sizeof(tank_ogpc_constrained_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char tank_ogpc_constrained_check_qp_real_work[sizeof(((const tank_ogpc_constrained_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(TANK_OGPC_CONSTRAINED_QP_N, TANK_OGPC_CONSTRAINED_QP_M) * sizeof(tank_ogpc_constrained_real) ? 1 : -1];
+typedef char tank_ogpc_constrained_check_qp_int_work[sizeof(((const tank_ogpc_constrained_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(TANK_OGPC_CONSTRAINED_QP_N, TANK_OGPC_CONSTRAINED_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (tank_ogpc_constrained_data.c) */
+static const mpcgen_qp_data tank_ogpc_constrained_qp = {
+    TANK_OGPC_CONSTRAINED_QP_N, TANK_OGPC_CONSTRAINED_QP_M, tank_ogpc_constrained_qp_J0, tank_ogpc_constrained_qp_H, 0,
+    tank_ogpc_constrained_qp_kind, tank_ogpc_constrained_qp_ref, tank_ogpc_constrained_qp_sign, tank_ogpc_constrained_qp_norm
+};
 
 /* Length and offset of R(t+d) = [r(t+d), ..., r(t+N)] inside r. */
 #define TANK_OGPC_CONSTRAINED_NRR 30
@@ -75,8 +95,7 @@ void tank_ogpc_constrained_reset(tank_ogpc_constrained_workspace *ws, const tank
     ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = TANK_OGPC_CONSTRAINED_OK;
 }
 
@@ -87,7 +106,7 @@ int tank_ogpc_constrained_qp_iterations(const tank_ogpc_constrained_workspace *w
 
 void tank_ogpc_constrained_qp_forget(tank_ogpc_constrained_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constrained_workspace *ws, const tank_ogpc_constrained_real *p, tank_ogpc_constrained_real *z)
@@ -95,7 +114,7 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
     int i, j;
     int st;
     tank_ogpc_constrained_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!tank_ogpc_constrained_all_finite(p, TANK_OGPC_CONSTRAINED_NP)) {
         ws->qp_iter = 0;
         ws->qp_status = 3;
@@ -190,17 +209,18 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
     ws->hi[28] = (-1.5412617740177861 * p[32]) + ws->hi0[28];
     ws->lo[29] = (-1.5412617740177861 * p[32]) + ws->lo0[29];
     ws->hi[29] = (-1.5412617740177861 * p[32]) + ws->hi0[29];
-    st = tank_ogpc_constrained_qp_solve(&ws->qp, ws->lo, ws->hi, TANK_OGPC_CONSTRAINED_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&tank_ogpc_constrained_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         TANK_OGPC_CONSTRAINED_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {
-        z[i] = st == TANK_OGPC_CONSTRAINED_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == TANK_OGPC_CONSTRAINED_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return TANK_OGPC_CONSTRAINED_OK;
     }
-    return st == TANK_OGPC_CONSTRAINED_QP_MAX_ITER_REACHED ? TANK_OGPC_CONSTRAINED_ERR_QP_MAX_ITER
-         : st == TANK_OGPC_CONSTRAINED_QP_INFEASIBLE ? TANK_OGPC_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
+    for (i = 0; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? TANK_OGPC_CONSTRAINED_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? TANK_OGPC_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */
