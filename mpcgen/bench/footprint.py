@@ -61,7 +61,7 @@ def footprints(paths, precisions=("float", "double")):
             ir = built.controller.to_ir()
             for precision in precisions:
                 row = {"problem": built.name, "precision": precision, "controller": ir.kind,
-                       "qp": ir.qp["nc"] if ir.qp is not None else 0}
+                       "qp": ir.qp.nc if ir.qp is not None else 0}
                 folder = generate(built.controller, out=Path(tmp) / f"{built.name}_{precision}", precision=precision,
                                   name=built.name)
                 files = {str(p.relative_to(folder)): p.read_text() for p in folder.rglob("*")

@@ -23,11 +23,12 @@ import numpy as np
 
 from .. import __version__
 from ..names import C_KEYWORDS
-from .ir import CodegenError
-from .ir_polynomial import POLY_KINDS
-from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, solver_config, solver_work_sizes
+from ..errors import CodegenError
+from .ir import SizeMacro, workspace_bytes
+from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, solver_config
 
-__all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix"]
+__all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix",
+           "size_macros", "workspace_decls", "workspace_bytes", "solver_files"]
 
 _TEMPLATES = Path(__file__).parent / "templates"
 
@@ -86,126 +87,82 @@ def c_array_body(M, real, per_line=4, bounds=False):
     return "\n".join(lines)
 
 
-_DOCS = {
-    "Phi": "feed-forward gain on the set points (Kobayashi et al. 1999 eqs 20-23 for the GPC)",
-    "F": "state feedback gain, Kobayashi et al. 1999 eq 24",
-    "C": "output matrix of the design model",
-    "A": "state matrix of the design model (Kalman predictor)",
-    "B": "input matrix of the design model (Kalman predictor)",
-    "K": "Kalman predictor gain, Kobayashi et al. 1999 eq 37",
-    "Et": "E~ = C (I - A + B F)^-1, Kobayashi et al. 1999 eq 31",
-    "Jt": "integral gain J~ = (1 - xi)(E~ B)^-1, Kobayashi et al. 1999 eq 44",
-    "EBPhi": "E~ B Phi, for h(t) of Kobayashi et al. 1999 eq 35",
-    "EtB": "E~ B, the feedback of what the constraints changed into the integrator",
-    "qp_J0": "L^-1 with H = L L' (packed lower rows), the solver's initial J'",
-    "qp_H": "the QP Hessian H (packed lower rows), for the KKT refinement",
-    "qp_As": "general constraint rows divided by their norms",
-    "qp_kind": "row kind: 0 general, 1 box (one nonzero), 2 zero",
-    "qp_ref": "box row: its column; general row: its row in qp_As",
-    "qp_sign": "box row: the sign of its nonzero",
-    "qp_norm": "Euclidean norm of each constraint row",
-    "HiFt": "(H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0)",
-    "Hif0": "H^-1 f0",
-    "l0": "constant part of the lower bounds (the problem file's bounds)",
-    "u0": "constant part of the upper bounds",
-    "row_group": "row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack",
-    "row_channel": "input channel (groups 0, 1) or output channel (groups 2-4) of each row",
-    "rate_row": "first-move rate rows whose amplitude row wins on a conflict",
-    "du0_row": "the first move's rate row of each input (its bounds clamp the input when the QP fails)",
-    "amp_row": "the amplitude row of each rate_row",
-    "u_min0": "input amplitude bounds of the problem file (the clamp of the applied input)",
-    "u_max0": "input amplitude bounds of the problem file",
-}
+#: The dimension macros of every controller: (name, attribute of Dimensions, doc).
+_COMMON_SIZES = (("NX", "nx", "plant states"), ("NU", "nu", "inputs"), ("NY", "ny", "outputs"),
+                 ("N", "N", "prediction horizon"), ("NR", "nr", "set points per step: r(t), ..., r(t+N), NY each"),
+                 ("NMEAS", "nmeas", "length of the measurement passed to NAME_step"))
 
 
-def _struct_size(fields, real_size):
-    """sizeof of a C struct of ``(kind, count)`` fields in order ('real', 'int' or ('struct', bytes, align))."""
-    off, align = 0, 4
-    for kind, count in fields:
-        size, al = (real_size, real_size) if kind == "real" else (4, 4) if kind == "int" else kind[1:]
-        if count == 0:
-            continue
-        off = -(-off // al) * al + size * count
-        align = max(align, al)
-    return -(-off // align) * align
+def size_macros(ir, prefix):
+    """The public dimension macros of a controller (:class:`~mpcgen.codegen.ir.SizeMacro`), common ones first."""
+    common = [SizeMacro(name=n, value=getattr(ir.dims, a), doc=d.replace("NAME", prefix)) for n, a, d in _COMMON_SIZES]
+    return common + list(ir.sizes)
 
 
-def workspace_bytes(ir, real):
-    """sizeof(NAME_workspace) on the usual 32- and 64-bit ABIs: the header's fields in order, with padding."""
-    size = 8 if real == "double" else 4
-    q = ir.qp
-    if ir.kind in POLY_KINDS:                   # histories of y, v (u or du) and w, (u_prev,) u_last
-        e = ir.extra
-        reals = e["nS"] + max(e["nR"] - 1, 1) + e["nT"] + (ir.nu if ir.kind == "clarke" else 0)
-        if ir.kind == "stc":                    # longer u history, yid, theta, Gamma, the law
-            reals = (e["NYH"] + e["NVH"] + e["NWH"] + e["NYID"] + e["NTH"] * (1 + e["NTH"])
-                     + e["nR"] + e["nS"] + e["nT"])
-        return _struct_size([("real", reals + ir.nu), ("int", 4 if ir.kind == "stc" else 2)], size)
-    if q is None:
-        return _struct_size([("real", 2 * ir.nx + 4 * ir.ny + ir.nu), ("int", 2)], size)
-    fields = []
-    ints = 4
-    if q["nc"]:
-        rwork, iwork = solver_work_sizes(q["n"], q["m"])
-        fields += [("real", q["n"] + rwork + 4 * q["m"])]
-        ints += iwork
-    reals = q["np"] + q["nz"] + 3 * ir.nu
-    if ir.kind == "clarke_qp":
-        reals += max(ir.extra["nF"], 1) + max(ir.extra["nG"], 1)
-    if ir.kind == "ogpc_qp":
-        reals += ir.ny + 2 * ir.nx + 4 * ir.ny
-    fields += [("real", reals + ir.nu), ("int", ints)]
-    return _struct_size(fields, size)
+def workspace_decls(ir, prefix, macros):
+    """The field declarations of ``NAME_workspace`` (:attr:`ControllerIR.workspace`), with their docs."""
+    values = {m.name: m.value for m in macros}
+    ctypes = {"real": f"{prefix}_real", "int": "int", "status": f"{prefix}_status"}
+    out = []
+    for f in ir.workspace:
+        if f.count_macro is not None and values.get(f.count_macro) != f.count:
+            raise CodegenError(f"internal: workspace field {f.name} has {f.count} entries, "
+                               f"but {prefix.upper()}_{f.count_macro} is {values.get(f.count_macro)}")
+        size = "" if f.count is None else f"[{prefix.upper()}_{f.count_macro}]" if f.count_macro else f"[{f.count}]"
+        out.append(_commented(f"    {ctypes[f.ctype]} {f.name}{size};", f.doc, 48))
+    return out
 
 
 def render(ir, prefix, real, problem_comment, description, problem_file, options, demo_steps=60):
     """Render every file of the folder: a dict relative path -> text."""
+    kind_template = f"{ir.kind}.c.j2"
+    if not (_TEMPLATES / kind_template).is_file():
+        raise CodegenError(f"internal: no template {kind_template} for the controller kind {ir.kind!r}")
     env = _env()
     arrays = []
     data_bytes = 0
-    size_of = 8 if real == "double" else 4
-    docs = {**_DOCS, **ir.extra.get("docs", {})}
-    for name, M, ctype, bounds in _all_arrays(ir):
-        M = np.atleast_2d(np.asarray(M, dtype=float))
-        c_type = f"{prefix}_real" if ctype == "real" else ctype
-        arrays.append({"name": name, "rows": M.shape[0], "cols": M.shape[1], "size": max(1, M.size),
-                       "doc": docs.get(name, name), "body": c_array_body(M, real if ctype == "real" else ctype,
-                                                                         bounds=bounds),
-                       "ctype": c_type})
-        data_bytes += max(1, M.size) * (size_of if ctype == "real" else 4 if ctype == "int" else 1)
-    ws_bytes = workspace_bytes(ir, real)
-    qp_ctx = _qp_context(ir, real)
-    poly_ctx = _poly_context(ir, real)
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if qp_ctx.get("nc") else [])
+    size_of = {"real": 8 if real == "double" else 4, "int": 4, "unsigned char": 1}
+    for a in ir.arrays:
+        arrays.append({"name": a.name, "rows": a.values.shape[0], "cols": a.values.shape[1], "size": a.size,
+                       "doc": a.doc, "ctype": f"{prefix}_real" if a.ctype == "real" else a.ctype,
+                       "body": c_array_body(a.values, real if a.ctype == "real" else a.ctype,
+                                            bounds=a.may_hold_inf)})
+        data_bytes += a.size * size_of[a.ctype]
+    q = ir.qp
+    has_solver = q is not None and q.nc > 0
+    macros = size_macros(ir, prefix)
+    model = ir.model
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if has_solver else [])
     ctx = {
-        **qp_ctx, **poly_ctx, "kind": ir.kind, "sources": sources,
-        "uses_math": ir.qp is not None or poly_ctx["poly_sqrt"],
+        "ir": ir, "dims": ir.dims, "q": q, "s": ir.settings, "kind_template": kind_template,
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
-        "zero": c_number(0.0, real), "one": c_number(1.0, real),
-        "nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nrr": ir.nrr, "roff": ir.roff,
-        "nmeas": ir.nmeas, "measures": ir.measures, "observer": ir.observer, "integrator": ir.integrator,
-        "kind_comment": ir.kind_comment, "problem_comment": problem_comment, "arrays": arrays,
-        "plant_A": c_array_body(ir.plant["A"], real), "plant_B": c_array_body(ir.plant["B"], real),
-        "plant_C": c_array_body(ir.plant["C"], real), "demo_steps": demo_steps,
-        "description": description, "problem_file": problem_file, "options": options,
-        "data_bytes": data_bytes, "ws_bytes": ws_bytes,
-        "meas_names": ", ".join(ir.names["states"] if ir.measures == "state" else ir.names["outputs"]),
-        "out_names": ", ".join(ir.names["outputs"]), "in_names": ", ".join(ir.names["inputs"]),
-        "u_op": ", ".join(format(v, ".10g") for v in ir.u_op),
+        "zero": c_number(0.0, real), "one": c_number(1.0, real), "num": lambda v: c_number(v, real),
+        "sqrt": "sqrtf" if real == "float" else "sqrt",
+        "arrays": arrays, "size_macros": macros, "workspace": workspace_decls(ir, prefix, macros),
+        "data_bytes": data_bytes, "ws_bytes": workspace_bytes(ir, real), "sources": sources,
+        "has_solver": has_solver, "uses_sqrt": has_solver or ir.uses_sqrt,
+        "uses_math": has_solver or ir.uses_sqrt, "data_uses_math": any(a.may_hold_inf for a in ir.arrays),
+        "bound_rows": _bound_rows(q, real) if has_solver else [],
+        "problem_comment": problem_comment, "description": description, "problem_file": problem_file,
+        "options": options, "demo_steps": demo_steps,
+        "plant_A": c_array_body(model.A, real), "plant_B": c_array_body(model.B, real),
+        "plant_C": c_array_body(model.C, real),
+        "meas_names": ", ".join(model.state_names if ir.measures == "state" else model.output_names),
+        "out_names": ", ".join(model.output_names), "in_names": ", ".join(model.input_names),
+        "u_op": ", ".join(format(v, ".10g") for v in model.u_op),
     }
     files = {
         f"include/{prefix}_config.h": env.get_template("config.h.j2").render(ctx),
         f"include/{prefix}.h": env.get_template("header.h.j2").render(ctx),
         f"src/{prefix}_data.h": env.get_template("data.h.j2").render(ctx),
         f"src/{prefix}_data.c": env.get_template("data.c.j2").render(ctx),
-        f"src/{prefix}.c": env.get_template("controller_poly.c.j2" if ir.kind in POLY_KINDS else
-                                            "controller_qp.c.j2" if ir.qp is not None else "controller.c.j2").render(ctx),
+        f"src/{prefix}.c": env.get_template(kind_template).render(ctx),
         "example/main.c": env.get_template("main.c.j2").render(ctx),
         "Makefile": env.get_template("Makefile.j2").render(ctx),
         "CMakeLists.txt": env.get_template("CMakeLists.txt.j2").render(ctx),
         "README.md": env.get_template("README.md.j2").render(ctx),
     }
-    if qp_ctx.get("nc"):
+    if has_solver:
         files.update(solver_files(real))
     return files
 
@@ -218,29 +175,6 @@ def solver_files(real):
     return files
 
 
-def _all_arrays(ir):
-    """(name, values, C type, may hold inf) of every constant array of the controller."""
-    out = [(name, M, "real", False) for name, M in ir.arrays.items()]
-    q = ir.qp
-    if q is None:
-        return out
-    out += [("HiFt", q["K"].T, "real", False), ("Hif0", q["k0"], "real", False),
-            ("u_min0", q["u_min"], "real", True), ("u_max0", q["u_max"], "real", True)]
-    if q["nc"]:
-        out += [("qp_J0", q["J0"], "real", False), ("qp_H", q["H"], "real", False)]
-        if q["ng"]:
-            out.append(("qp_As", q["As"], "real", False))
-        out += [("qp_kind", q["kind"], "unsigned char", False), ("qp_ref", q["ref"], "int", False),
-                ("qp_sign", q["sign"], "real", False), ("qp_norm", q["norm"], "real", False),
-                ("l0", q["l0"], "real", True), ("u0", q["u0"], "real", True),
-                ("row_group", q["group"], "unsigned char", False), ("row_channel", q["channel"], "int", False)]
-        if q["has_du"]:
-            out.append(("du0_row", q["du0_row"], "int", False))
-        if len(q["rate_row"]):
-            out += [("rate_row", q["rate_row"], "int", False), ("amp_row", q["amp_row"], "int", False)]
-    return out
-
-
 def _bound_rows(q, real):
     """Per constraint row, the C expressions of ``L p`` and ``U p`` (the sparsity is known offline).
 
@@ -248,60 +182,56 @@ def _bound_rows(q, real):
     compressed-row loop would compute), or ``None`` for an empty row.
     """
     rows = []
-    for i in range(q["nc"]):
+    for i in range(q.nc):
         exprs = []
-        for ptr, col, val in ((q["L_ptr"], q["L_col"], q["L_val"]), (q["U_ptr"], q["U_col"], q["U_val"])):
-            terms = [f"{c_number(val[k], real)} * p[{int(col[k])}]" for k in range(ptr[i], ptr[i + 1])]
+        for M in (q.L, q.U):
+            terms = [f"{c_number(M.val[k], real)} * p[{int(M.col[k])}]" for k in range(M.ptr[i], M.ptr[i + 1])]
             exprs.append(" + ".join(terms) if terms else None)
         rows.append({"i": i, "lo": exprs[0], "hi": exprs[1]})
     return rows
 
 
-def _qp_context(ir, real):
-    """Template variables of the QP controllers."""
-    q = ir.qp
-    if q is None:
-        return {"qp": None, "nc": 0}
-    offsets, off = {}, 0
-    for name, size in ir.params:
-        offsets[name] = (off, size)
-        off += size
-    return {"qp": q, "qp_n": q["n"], "qp_m": q["m"], "qp_ng": q["ng"], "qp_max_iter": q["max_iter"],
-            "qp_real_work": solver_work_sizes(q["n"], q["m"])[0], "qp_int_work": solver_work_sizes(q["n"], q["m"])[1],
-            "nz": q["nz"], "np_": q["np"],
-            "nc": q["nc"], "npairs": len(q["rate_row"]), "has_u": q["has_u"], "has_du": q["has_du"],
-            "has_y": q["has_y"], "params": ir.params, "poff": offsets, "extra": ir.extra,
-            "sqrt": "sqrtf" if real == "float" else "sqrt",
-            "qp_has_zero": bool(np.any(np.asarray(q["kind"]) == 2)),
-            "bound_rows": _bound_rows(q, real),
-            "y_max_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 2)),
-            "y_min_channels": sorted(set(int(c) for g, c in zip(q["group"], q["channel"]) if g == 3))}
+def _pad(text, width):
+    """``text`` and at least one space, up to ``width`` columns (aligned comments)."""
+    return text + " " * max(1, width - len(text))
 
 
-def _poly_context(ir, real):
-    """Template variables of the polynomial controllers (Clarke's GPC, the strongly stable and self-tuning GPC)."""
-    if ir.kind not in POLY_KINDS:
-        return {"poly": None, "poly_sqrt": False}
-    e = ir.extra
-    num = {"half": 0.5, "tol": 1e-12, "cond_max": 1e12, "jacobi_tiny": 1e-18 if real == "double" else 1e-9}
-    if ir.kind == "stc":
-        num.update({"lam": e["lam"], "alpha": e["alpha"], "rho": e["forgetting"]})
-    sqrt = ir.kind == "stc" and e["Nu"] > 1
-    return {"poly": {**{k: v for k, v in e.items() if k != "docs"}, **{k: c_number(v, real) for k, v in num.items()}},
-            "poly_sqrt": sqrt, **({"sqrt": "sqrtf" if real == "float" else "sqrt"} if sqrt else {})}
+def _commented(code, doc, column, width=110):
+    """A line of C with its comment from ``column`` on, or, when that is too long for ``width``, the
+    comment (wrapped) on the lines above it."""
+    import textwrap
+
+    if not doc:
+        return code
+    head = _pad(code, column)
+    if len(head) + len(doc) + 6 <= width:
+        return f"{head}/* {doc} */"
+    indent = code[:len(code) - len(code.lstrip())]
+    lines = textwrap.wrap(doc, width - len(indent) - 6)
+    return indent + "/* " + ("\n" + indent + " * ").join(lines) + " */\n" + code
+
+
+def _chomp(value):
+    """An expression's output without its trailing newline: the template's own newline ends the line
+    (so a macro that ends in a block tag can be called on a line of its own)."""
+    return value[:-1] if isinstance(value, str) and value.endswith("\n") else value
 
 
 def _env():
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), keep_trailing_newline=True,
-                              undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), keep_trailing_newline=True,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
+                             finalize=_chomp)
+    env.filters["pad"] = _pad
+    env.filters["commented"] = _commented
+    return env
 
 
-def render_qemu(prefix, real, steps, meas_body, r_body, nc=0):
+def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False):
     """The files of ``qemu/`` (start-up, linker script, runner, vectors, Makefile)."""
     env = _env()
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if nc else [])
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if has_solver else [])
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
-           "fmt": "%.17g" if real == "double" else "%.9g", "nc": nc, "sources": sources}
+           "fmt": "%.17g" if real == "double" else "%.9g", "sources": sources}
     return {
         "qemu/startup.c": env.get_template("qemu_startup.c.j2").render(ctx),
         "qemu/link.ld": env.get_template("qemu_link.ld.j2").render(ctx),

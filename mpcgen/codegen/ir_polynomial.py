@@ -21,31 +21,130 @@ lengths of the histories the C keeps:
   nominal model and every fixed length of the on-line design.
 
 The C keeps every polynomial at its largest length (the Python trims trailing
-zeros; a zero coefficient adds nothing to a sum).
+zeros; a zero coefficient adds nothing to a sum).  The kind's settings are a
+:class:`PolyLaw` (the lengths of the law and of the histories) inside
+:class:`ClarkeSettings`, :class:`StrongSettings` or :class:`STCSettings`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..control.polynomials import polyadd, shift, trim
 from ..errors import CodegenError
-from .ir import ControllerIR, model_context
+from .ir import (ConstArray, ControllerIR, Dimensions, SizeMacro, Status, WorkspaceField, common_statuses,
+                 model_context)
 
-__all__ = ["POLY_KINDS", "clarke_ir", "strong_ir", "stc_ir", "stc_sizes"]
+__all__ = ["POLY_KINDS", "PolyLaw", "ClarkeSettings", "StrongSettings", "STCSizes", "STCSettings", "clarke_ir",
+           "strong_ir", "stc_ir", "stc_sizes"]
 
-#: The IR kinds built here (``controller_poly.c.j2`` renders them).
+#: The IR kinds built here.
 POLY_KINDS = ("clarke", "strong", "stc")
 
 #: numpy's pairwise summation is ported for at most this many terms (its unrolled block).
 _PAIRWISE_MAX = 128
 
 
-def _context(c):
-    """(nx, names, plant, u_op) of a polynomial controller: its design model, or the law's own SISO realisation."""
+@dataclass(frozen=True, kw_only=True)
+class PolyLaw:
+    """The lengths of a law R v = T w - S y and of the histories the C keeps.
+
+    Attributes
+    ----------
+    nR, nS, nT : int
+        Coefficients of R (on v(t), v(t-1), ...), S (on y) and T (on w).
+    n_yhist, n_vhist, n_whist : int
+        y(t), y(t-1), ...; v(t-1), v(t-2), ...; w(t), w(t-1), ...
+    """
+
+    nR: int
+    nS: int
+    nT: int
+    n_yhist: int
+    n_vhist: int
+    n_whist: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClarkeSettings:
+    """Clarke's GPC in closed form (kind ``clarke``): with Δ the law acts on the moves and rho(t) = k R."""
+
+    law: PolyLaw
+    N1: int
+    N2: int
+    integrate: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class StrongSettings:
+    """The strongly stable GPC (kind ``strong``): the constant extended law of Yanou et al. eq 52."""
+
+    law: PolyLaw
+
+
+@dataclass(frozen=True, kw_only=True)
+class STCSizes:
+    """Every fixed length of the self-tuning design (:func:`stc_sizes`)."""
+
+    NA: int
+    NB: int
+    NF: int
+    NFW: int
+    NG: int
+    NR0: int
+    NT: int
+    NTCL: int
+    NRE: int
+    NSE: int
+    NTE: int
+    NROWS: int
+    NTH: int
+    NYID: int
+    NVH: int
+    NYH: int
+    NWH: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class STCSettings:
+    """The self-tuning GPC (kind ``stc``): RLS and the redesign of eq 52 every sample.
+
+    Attributes
+    ----------
+    law : PolyLaw
+    sizes : STCSizes
+    n, m, delay : int
+        Degrees of Â and B̂, the delay k_m (eq 59).
+    N1, N2, Nu : int
+    lam, alpha, forgetting : float
+    pairwise : bool
+        Whether the held input's column of G sums more than one coefficient (numpy's pairwise sum, N2 > Nu).
+    """
+
+    law: PolyLaw
+    sizes: STCSizes
+    n: int
+    m: int
+    delay: int
+    N1: int
+    N2: int
+    Nu: int
+    lam: float
+    alpha: float
+    forgetting: float
+    pairwise: bool
+
+
+#: The status a polynomial law adds.
+POLY_STATUS = Status(name="ERR_NUMERIC", value=5, doc="the numbers overflowed (huge inputs): the last valid input is "
+                                                      "returned, the state is not updated")
+
+
+def _sys(c):
+    """The design model of a polynomial controller."""
     if c.sys is not None:
-        names, plant, u_op = model_context(c.sys)
-        return c.sys.nx, names, plant, u_op
+        return c.sys
     raise CodegenError(f"{type(c).__name__} needs its design model for code generation (build it from a "
                        "DiscreteLTI with from_lti, or set its sys)")
 
@@ -58,12 +157,48 @@ def _pad(p, n, what):
 
 
 def _clarke_R0(c):
-    """R_0 = C + z^-1 Σ k_j Γ_j of :meth:`ClarkeGPC._design`, computed as there (Kobayashi et al. 1999 eq 41)."""
+    """R_0 = C + z^-1 Σ k_j Γ_j of :meth:`ClarkeGPC._design`, computed as there (Kobayashi et al. 1999 eq 41):
+    the sum padded to the longer, trailing zeros trimmed (at least one coefficient kept)."""
     nG = max(Gm.size for Gm in c.Gamma)
     Gam_k = np.zeros(nG)
     for kj, Gm in zip(c.k, c.Gamma):
         Gam_k[:Gm.size] += kj * Gm
-    return trim(polyadd(c.C_poly, shift(Gam_k, 1)))
+    C, shifted = np.asarray(c.C_poly, dtype=float).reshape(-1), np.concatenate([np.zeros(1), Gam_k])
+    out = np.zeros(max(C.size, shifted.size))
+    out[:C.size] += C
+    out[:shifted.size] += shifted
+    n = out.size
+    while n > 1 and abs(out[n - 1]) <= 0.0:
+        n -= 1
+    return out[:n].copy()
+
+
+def _real(name, count, doc, macro=None):
+    """A real workspace field."""
+    return WorkspaceField(name=name, ctype="real", count=count, doc=doc, count_macro=macro)
+
+
+def _history_fields(law, v_doc, w_doc):
+    return [WorkspaceField(name="yhist", ctype="real", count=law.n_yhist, doc="y(t), y(t-1), ... as the law sees it"),
+            WorkspaceField(name="vhist", ctype="real", count=law.n_vhist, doc=v_doc),
+            WorkspaceField(name="whist", ctype="real", count=law.n_whist, doc=w_doc)]
+
+
+def _tail_fields():
+    return [WorkspaceField(name="u_last", ctype="real", count=1, doc="last valid input", count_macro="NU"),
+            WorkspaceField(name="status", ctype="status", doc="status of the last step")]
+
+
+def _law_arrays(values, docs):
+    return tuple(ConstArray(name=k, values=v, doc=docs[k]) for k, v in values.items())
+
+
+def _poly_ir(kind, comment, c, N, arrays, fields, settings, sizes=(), uses_sqrt=False):
+    sysd = _sys(c)
+    return ControllerIR(kind=kind, comment=comment, dims=Dimensions(nx=sysd.nx, nu=1, ny=1, N=N, nmeas=1),
+                        measures="output", model=model_context(sysd), arrays=arrays, workspace=tuple(fields),
+                        statuses=common_statuses() + (POLY_STATUS,), sizes=tuple(sizes), settings=settings,
+                        uses_sqrt=uses_sqrt)
 
 
 def clarke_ir(c):
@@ -84,30 +219,31 @@ def clarke_ir(c):
     ControllerIR
         Kind ``"clarke"``, N = N2 (``step`` reads r(t) ... r(t+N2)).
     """
-    nx, names, plant, u_op = _context(c)
+    _sys(c)
     R, S, _ = c.controller_polynomials()
-    if c.integrate:
-        Rl, Tl = _clarke_R0(c), c.setpoint_polynomial
-    else:
-        Rl, Tl = R, c.setpoint_polynomial
-    arrays = {"law_R": Rl, "law_S": S, "law_T": Tl}
+    Rl = _clarke_R0(c) if c.integrate else R
+    Tl = c.setpoint_polynomial
+    values = {"law_R": Rl, "law_S": S, "law_T": Tl}
     docs = {"law_S": "S = sum_j k_j F_j on y(t), y(t-1), ... (Kobayashi et al. 1999 eq 40; Yanou et al. eq 37: F_p)"}
     if c.integrate:
-        arrays["k"] = c.k
+        values["k"] = c.k
         docs.update({"k": "first row of (G'G + lambda I)^-1 G', weights of r(t+N1) ... r(t+N2) (Kobayashi et al. 1999 eq 41)",
                      "law_R": "R0 = C + z^-1 sum_j k_j Gamma_j on du(t), du(t-1), ... (R = Delta R0)",
                      "law_T": "C(z^-1) on rho(t) = sum_j k_j r(t+j), rho(t-1), ..."})
         what = "with Delta (Kobayashi et al. 1999), du(t) = (C rho - S y - (R0 - 1) du) / R0(0), u = u(t-1) + du"
+        v_doc, w_doc = "du(t-1), du(t-2), ...", "rho(t) = sum_j k_j r(t+j), rho(t-1), ..."
     else:
         docs.update({"law_R": "R = 1 + z^-1 S_p on u(t), u(t-1), ... (Yanou et al. eq 36)",
                      "law_T": "T = F_p + (1 + z^-1 S_p) K on w(t) = r(t+1), w(t-1), ... (Yanou et al. eq 36)"})
         what = "without Delta (Yanou et al.), R u = T w - S y with w = r(t+1)"
+        v_doc, w_doc = "u(t-1), u(t-2), ...", "w(t) = r(t+1), w(t-1), ..."
     comment = (f"Clarke's GPC (closed form, RST law {what}), N1 = {c.N1}, N2 = {c.N2}, Nu = {c.Nu}, "
                f"lambda = {c.lam:g}")
-    extra = {"N1": c.N1, "N2": c.N2, "integrate": c.integrate, "nR": Rl.size, "nS": S.size, "nT": Tl.size,
-             "docs": docs}
-    return ControllerIR("clarke", comment, nx, 1, 1, c.N2, 0, "output", False, False, arrays, plant, names, u_op,
-                        extra=extra)
+    law = PolyLaw(nR=Rl.size, nS=S.size, nT=Tl.size, n_yhist=S.size, n_vhist=max(Rl.size - 1, 1), n_whist=Tl.size)
+    fields = _history_fields(law, v_doc, w_doc)
+    fields.append(WorkspaceField(name="u_prev", ctype="real", count=1, doc="u(t-1)", count_macro="NU"))
+    return _poly_ir("clarke", comment, c, c.N2, _law_arrays(values, docs), fields + _tail_fields(),
+                    ClarkeSettings(law=law, N1=c.N1, N2=c.N2, integrate=bool(c.integrate)))
 
 
 def strong_ir(c):
@@ -125,18 +261,18 @@ def strong_ir(c):
     ControllerIR
         Kind ``"strong"``, N = 0 (``step`` reads r(t) only).
     """
-    nx, names, plant, u_op = _context(c)
+    _sys(c)
     R, S, T = c.controller_polynomials()
-    arrays = {"law_R": R, "law_S": S, "law_T": T}
     docs = {"law_R": "R_e = R T_cl - U z^-1 B on u(t-1), u(t-2), ... (Yanou et al. eq 52)",
             "law_S": "S_e = S T_cl + U A on y(t), y(t-1), ... (Yanou et al. eq 52)",
             "law_T": "T_e = T T_cl on w(t) = r(t), w(t-1), ... (Yanou et al. eq 52)"}
     g = c.gpc
     comment = (f"strongly stable GPC (Yanou et al. eq 52), N1 = {g.N1}, N2 = {g.N2}, Nu = {g.Nu}, "
                f"lambda = {g.lam:g}, alpha = {c.alpha:g}, U = {c.U:.6g}, s(alpha) = {c.s:.6g}")
-    extra = {"nR": R.size, "nS": S.size, "nT": T.size, "docs": docs}
-    return ControllerIR("strong", comment, nx, 1, 1, 0, 0, "output", False, False, arrays, plant, names, u_op,
-                        extra=extra)
+    law = PolyLaw(nR=R.size, nS=S.size, nT=T.size, n_yhist=S.size, n_vhist=max(R.size - 1, 1), n_whist=T.size)
+    fields = _history_fields(law, "u(t-1), u(t-2), ...", "w(t) = r(t), w(t-1), ...") + _tail_fields()
+    return _poly_ir("strong", comment, c, 0, _law_arrays({"law_R": R, "law_S": S, "law_T": T}, docs), fields,
+                    StrongSettings(law=law))
 
 
 def stc_sizes(n, m, delay, N1, N2, Nu):
@@ -153,7 +289,7 @@ def stc_sizes(n, m, delay, N1, N2, Nu):
 
     Returns
     -------
-    dict
+    STCSizes
         ``NA`` (Â), ``NB`` (z^-(delay-1) B̂), ``NF`` (F_j of the Diophantine
         equation without Δ), ``NFW`` (its working width), ``NG`` (Γ_j),
         ``NR0`` (R = 1 + z^-1 S_p), ``NT`` (T of Yanou et al. eq 36), ``NTCL``
@@ -171,9 +307,8 @@ def stc_sizes(n, m, delay, N1, N2, Nu):
     NRE = max(NR0 + NTCL - 1, NB + 1)
     NSE = max(NF + NTCL - 1, NA)
     NTE = NT + NTCL - 1
-    return {"NA": NA, "NB": NB, "NF": NF, "NFW": max(NF, NA), "NG": NG, "NR0": NR0, "NT": NT, "NTCL": NTCL,
-            "NRE": NRE, "NSE": NSE, "NTE": NTE, "NROWS": N2 - N1 + 1, "NTH": n + m + 1,
-            "NYID": max(n, 1), "NVH": max(NRE - 1, delay + m), "NYH": NSE, "NWH": NTE}
+    return STCSizes(NA=NA, NB=NB, NF=NF, NFW=max(NF, NA), NG=NG, NR0=NR0, NT=NT, NTCL=NTCL, NRE=NRE, NSE=NSE, NTE=NTE,
+                    NROWS=N2 - N1 + 1, NTH=n + m + 1, NYID=max(n, 1), NVH=max(NRE - 1, delay + m), NYH=NSE, NWH=NTE)
 
 
 def stc_ir(c):
@@ -182,7 +317,7 @@ def stc_ir(c):
     The arrays are θ̂(0) (``theta0``), Γ(0) (``Gamma0``) and the law designed
     from the nominal model (``law_R``, ``law_S``, ``law_T``, R_e, S_e, T_e of
     eq 52 padded to their largest lengths), which the workspace starts from;
-    ``extra`` holds λ, α, the forgetting factor, the orders and every length
+    the settings hold λ, α, the forgetting factor, the orders and every length
     of :func:`stc_sizes`.
 
     Parameters
@@ -200,7 +335,7 @@ def stc_ir(c):
         If N2 - Nu + 1 exceeds 128 (the column sum of G beyond the control
         horizon is numpy's pairwise sum, ported for one unrolled block).
     """
-    nx, names, plant, u_op = _context(c)
+    _sys(c)
     N1, N2, Nu = int(c.N1), int(c.N2), int(c.Nu)
     if N2 - Nu + 1 > _PAIRWISE_MAX:
         raise CodegenError(f"the self-tuning GPC with N2 - Nu + 1 = {N2 - Nu + 1} > {_PAIRWISE_MAX} is not "
@@ -208,8 +343,8 @@ def stc_ir(c):
     sz = stc_sizes(c.n, c.m, c.delay, N1, N2, Nu)
     R, S, T = c.nominal_law.controller_polynomials()
     est = c.estimator
-    arrays = {"theta0": est.theta0, "Gamma0": est.Gamma0, "law_R": _pad(R, sz["NRE"], "R_e"),
-              "law_S": _pad(S, sz["NSE"], "S_e"), "law_T": _pad(T, sz["NTE"], "T_e")}
+    values = {"theta0": est.theta0, "Gamma0": est.Gamma0, "law_R": _pad(R, sz.NRE, "R_e"),
+              "law_S": _pad(S, sz.NSE, "S_e"), "law_T": _pad(T, sz.NTE, "T_e")}
     docs = {"theta0": "initial estimate theta^(0) = [a_1 ... a_n, b_0 ... b_m] (Yanou et al. eq 58)",
             "Gamma0": "initial covariance Gamma(0) of the RLS (Yanou et al. eqs 55-56)",
             "law_R": "R_e of the nominal model, the law until the first redesign (Yanou et al. eq 52)",
@@ -218,9 +353,21 @@ def stc_ir(c):
     comment = (f"self-tuning strongly stable GPC (Yanou et al.: RLS eqs 55-59, redesign of eq 52 every sample), "
                f"n = {c.n}, m = {c.m}, delay = {c.delay}, N1 = {N1}, N2 = {N2}, Nu = {Nu}, lambda = {float(c.lam):g}, "
                f"alpha = {c.alpha:g}, forgetting = {est.forgetting:g}")
-    extra = {**sz, "n": c.n, "m": c.m, "delay": c.delay, "N1": N1, "N2": N2, "Nu": Nu,
-             "lam": float(c.lam), "alpha": float(c.alpha), "forgetting": float(est.forgetting),
-             "nR": sz["NRE"], "nS": sz["NSE"], "nT": sz["NTE"], "pairwise": N2 > Nu, "docs": docs,
-             "meta_sizes": {"ntheta": sz["NTH"]}}
-    return ControllerIR("stc", comment, nx, 1, 1, 0, 0, "output", False, False, arrays, plant, names, u_op,
-                        extra=extra)
+    law = PolyLaw(nR=sz.NRE, nS=sz.NSE, nT=sz.NTE, n_yhist=sz.NYH, n_vhist=sz.NVH, n_whist=sz.NWH)
+    fields = _history_fields(law, "u(t-1), u(t-2), ...", "w(t) = r(t), w(t-1), ...") + [
+        _real("yid", sz.NYID, "y(t-1), ..., y(t-n) as the identifier sees it"),
+        _real("theta", sz.NTH, "the estimate theta^(t) (Yanou et al., eq 58)", "NTHETA"),
+        _real("Gamma", sz.NTH * sz.NTH, "its covariance Gamma(t) (eqs 55-56), row major"),
+        _real("law_R", sz.NRE, "R_e, S_e, T_e of the law in force (eq 52)"),
+        _real("law_S", sz.NSE, ""),
+        _real("law_T", sz.NTE, ""),
+        WorkspaceField(name="u_last", ctype="real", count=1, doc="last valid input", count_macro="NU"),
+        WorkspaceField(name="design_failures", ctype="int",
+                       doc="samples whose estimate gave no valid design (the law was kept)"),
+        WorkspaceField(name="feedback", ctype="int", doc="0: the feedback path is cut (the law sees 0, the identifier y)"),
+        WorkspaceField(name="status", ctype="status", doc="status of the last step")]
+    settings = STCSettings(law=law, sizes=sz, n=int(c.n), m=int(c.m), delay=int(c.delay), N1=N1, N2=N2, Nu=Nu,
+                           lam=float(c.lam), alpha=float(c.alpha), forgetting=float(est.forgetting), pairwise=N2 > Nu)
+    sizes = (SizeMacro(name="NTHETA", value=sz.NTH, json="ntheta",
+                       doc="estimated parameters theta = [a_1 ... a_n, b_0 ... b_m] (Yanou et al., eq 58)"),)
+    return _poly_ir("stc", comment, c, 0, _law_arrays(values, docs), fields, settings, sizes, uses_sqrt=Nu > 1)

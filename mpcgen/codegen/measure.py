@@ -100,7 +100,7 @@ def m4_footprint(prefix, files, ir, real):
     import subprocess
     import tempfile
 
-    from .emit import workspace_bytes
+    from .ir import workspace_bytes
 
     if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
         return None
@@ -131,5 +131,5 @@ def m4_report(prefix, files, ir, real):
     return (head + how + "\n| what | bytes |\n| --- | --- |\n"
             f"| flash (code + constant data: text + data) | {fp['flash']} |\n"
             f"| RAM (workspace {fp['workspace']} + data + bss) | {fp['ram']} |\n"
-            f"| stack of `{prefix}_step` (-fstack-usage{', with the QP solver' if ir.qp is not None and ir.qp['nc'] else ''}) "
+            f"| stack of `{prefix}_step` (-fstack-usage{', with the QP solver' if ir.qp is not None and ir.qp.nc else ''}) "
             f"| {fp['stack']} |\n")

@@ -98,13 +98,11 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
         "target": target, "name": name,
         "problem": None if problem is None else json.loads(problem.model_dump_json()), "problem_file": problem_file,
         "inputs_sha256": inputs_hash(*texts, precision, prefix, target, __version__),
-        "sizes": {"nx": ir.nx, "nu": ir.nu, "ny": ir.ny, "N": ir.N, "nr": ir.nr, "nmeas": ir.nmeas,
-                  **({"nz": ir.qp["nz"], "np": ir.qp["np"], "nc": ir.qp["nc"]} if ir.qp is not None else {}),
-                  **ir.extra.get("meta_sizes", {})},
+        "sizes": ir.json_sizes,
         "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
     }
     if ir.qp is not None:
-        meta["qp"] = {"cond_H": ir.qp["cond_H"]}
+        meta["qp"] = {"cond_H": ir.qp.cond_H}
     return write_folder(out, files, meta)
 
 
@@ -142,12 +140,12 @@ def precision_warnings(ir, precision):
     flagged in float anyway: their multipliers are of the order of the soft
     weight times the slack scale (1e8).
     """
-    if ir.qp is None or precision != "float" or not ir.qp["nc"]:
+    if ir.qp is None or precision != "float" or not ir.qp.nc:
         return []
     out = []
-    cond = ir.qp["cond_H"]
+    cond = ir.qp.cond_H
     eps = float(np.finfo(np.float32).eps)
-    if ir.qp["has_y"]:
+    if ir.qp.has_y:
         out.append("soft output bounds in float: their exact-penalty multipliers (soft_weight times the slack "
                    "scale, about 1e8) leave float (eps 1.2e-7) no digits for the degenerate rate/amplitude "
                    "ties, and the dual method can cycle to the iteration cap; use --precision double")

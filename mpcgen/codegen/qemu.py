@@ -20,24 +20,25 @@ QEMU_STEPS = 200
 
 def qemu_files(controller, ir, prefix, precision, files):
     """The qemu/ folder: runner, start-up, linker script, vectors, expected answers; README section."""
-    from ..reference import reference_controller
+    from ..reference import closed_loop_inputs, reference_controller
     from .emit import c_array_body, render_qemu
 
     rng = np.random.default_rng(0)
-    meas = rng.standard_normal((QEMU_STEPS, ir.nmeas))
-    r = rng.standard_normal((QEMU_STEPS, ir.nr))
+    dims = ir.dims
+    meas = rng.standard_normal((QEMU_STEPS, dims.nmeas))
+    r = rng.standard_normal((QEMU_STEPS, dims.nr))
     real = "double" if precision == "double" else "float"
     if real == "float":  # the Python answers are for the inputs the board actually sees
         meas = meas.astype(np.float32).astype(float)
         r = r.astype(np.float32).astype(float)
     ctrl = reference_controller(controller)
-    if ir.kind == "stc":
-        meas, expected = _closed_loop_vectors(controller.sys, ctrl, r, rng, real, ir.N)
+    if closed_loop_inputs(ir.kind, real):
+        meas, expected = _closed_loop_vectors(controller.sys, ctrl, r, rng, real, dims.N)
     else:
-        expected = [np.asarray(ctrl.step(m, rr.reshape(ir.N + 1, ir.ny)), dtype=float).tolist()
+        expected = [np.asarray(ctrl.step(m, rr.reshape(dims.N + 1, dims.ny)), dtype=float).tolist()
                     for m, rr in zip(meas, r)]
     out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real),
-                      ir.qp["nc"] if ir.qp is not None else 0)
+                      ir.qp is not None and ir.qp.nc > 0)
     out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
     files_now = dict(files)
     files_now.update(out)

@@ -20,16 +20,17 @@ computed once here:
 
 from __future__ import annotations
 
-import numpy as np
-
 from collections import namedtuple
 from pathlib import Path
+
+import numpy as np
 
 from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
 from ..qp.solver import DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+from .ir import ParamSegment, QPData, SparseRows
 
-__all__ = ["qp_solver_data", "row_groups", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
+__all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
            "FLOAT_TOLERANCES"]
 
 #: The fixed C sources of the solver, shipped in the package and copied unchanged into ``src/``.
@@ -48,11 +49,11 @@ ConfigMacro = namedtuple("ConfigMacro", "name value doc")
 def solver_work_sizes(n, m):
     """Lengths of the solver's real and int work arrays (``MPCGEN_QP_REAL_WORK``, ``MPCGEN_QP_INT_WORK``).
 
-    Jt and R (n x n), x, d, z, r, u, w, tmp (n), the scaled bounds (2 m); the
+    Jt and R (n x n), d, z, r, u, w, tmp (n), the scaled bounds (2 m); the
     active set (3 n), the row flags (3 m) and the solver's state (4 ints): the
-    fields of :class:`mpcgen.qp.QPWorkspace` (x0 is the caller's).
+    fields of :class:`mpcgen.qp.QPWorkspace` (x0 and the iterate x are the caller's).
     """
-    return 2 * n * n + 7 * n + 2 * m, 3 * n + 3 * m + 4
+    return 2 * n * n + 6 * n + 2 * m, 3 * n + 3 * m + 4
 
 
 def solver_config(real, number):
@@ -117,18 +118,8 @@ def row_groups(qp, nu, ny):
     return np.array(groups, dtype=int), np.array(channels, dtype=int)
 
 
-def _csr(M):
-    ptr, col, val = [0], [], []
-    for row in M:
-        nz = np.flatnonzero(row)
-        col.extend(int(j) for j in nz)
-        val.extend(float(row[j]) for j in nz)
-        ptr.append(len(col))
-    return np.array(ptr, dtype=int), np.array(col, dtype=int), np.array(val, dtype=float)
-
-
 def qp_solver_data(qp, solver_ws, nu, ny):
-    """Everything the C templates need for a QP controller.
+    """Everything the C needs for a QP controller.
 
     Parameters
     ----------
@@ -140,10 +131,7 @@ def qp_solver_data(qp, solver_ws, nu, ny):
 
     Returns
     -------
-    dict
-        ``n, m, ng, max_iter``; real arrays ``J0, H, As, norm, sign, K, k0,
-        L_val, U_val, l0, u0``; integer arrays ``kind, ref, L_ptr, L_col,
-        U_ptr, U_col, group, channel, du0_row, rate_row, amp_row``.
+    QPData
     """
     ws = solver_ws
     K, k0 = qp.parametric_solution()
@@ -154,8 +142,6 @@ def qp_solver_data(qp, solver_ws, nu, ny):
             ref[i] = ws.box_col[i]
         elif ws.kind[i] == ROW_GENERAL:
             ref[i] = general.index(i)
-    L_ptr, L_col, L_val = _csr(qp.L)
-    U_ptr, U_col, U_val = _csr(qp.U)
     group, channel = row_groups(qp, nu, ny) if qp.nc else (np.zeros(0, int), np.zeros(0, int))
     pairs = qp.rate_amplitude_pairs
     sign = np.where(ws.kind == ROW_BOX, ws.box_sign, 1.0)
@@ -163,13 +149,27 @@ def qp_solver_data(qp, solver_ws, nu, ny):
     for i, kind in enumerate(qp.row_kinds):
         if kind is RowKind.RATE_FIRST:
             du0_row[int(channel[i])] = i
-    return {
-        "n": ws.n, "m": ws.m, "ng": len(general), "max_iter": ws.max_iter_default,
-        "J0": _packed_lower(ws.J0), "H": _packed_lower(ws.H),
-        "As": ws.As[general] if general else np.zeros((0, ws.n)),
-        "norm": ws.row_norm.copy(), "sign": sign, "kind": ws.kind.astype(int), "ref": ref,
-        "K": K, "k0": k0, "L_ptr": L_ptr, "L_col": L_col, "L_val": L_val,
-        "U_ptr": U_ptr, "U_col": U_col, "U_val": U_val, "l0": qp.l0.copy(), "u0": qp.u0.copy(),
-        "group": group, "channel": channel,
-        "du0_row": du0_row, "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
-    }
+    cons = qp.constraints
+    layout, off = [], 0
+    for seg in qp.layout:
+        layout.append(ParamSegment(name=seg.name, offset=off, size=seg.size))
+        off += seg.size
+    return QPData(
+        n=ws.n, m=ws.m, ng=len(general), max_iter=ws.max_iter_default, nz=qp.nz, np=qp.np, nc=qp.nc,
+        J0=_packed_lower(ws.J0), H=_packed_lower(ws.H), As=ws.As[general] if general else np.zeros((0, ws.n)),
+        norm=ws.row_norm.copy(), sign=sign, kind=ws.kind.astype(int), ref=ref, K=K, k0=k0,
+        L=SparseRows.from_dense(qp.L), U=SparseRows.from_dense(qp.U), l0=qp.l0.copy(), u0=qp.u0.copy(),
+        group=group, channel=channel, du0_row=du0_row, rate_row=np.array([a for a, _ in pairs], dtype=int),
+        amp_row=np.array([b for _, b in pairs], dtype=int),
+        u_min=cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),
+        u_max=cons.u_max if cons.u_max is not None else np.full(nu, np.inf),
+        has_u=cons.u_min is not None or cons.u_max is not None, has_du=bool(cons.has_rate),
+        has_y=bool(cons.has_output), cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout))
+
+
+def qp_ir_data(qp, nu, ny):
+    """The :class:`~mpcgen.codegen.ir.QPData` of a controller's :class:`~mpcgen.qp.dense.DenseQP`
+    (the numbers of the Python reference's own :class:`~mpcgen.qp.QPWorkspace`)."""
+    from ..qp import QPWorkspace
+
+    return qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny)

@@ -241,8 +241,8 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
         return {**self.g.gains(), "limit_handling": "qp", **self.qp_gains()}
 
     def to_ir(self):
-        """The IR of the QP controller (:func:`mpcgen.codegen.ir.ogpc_qp_ir`)."""
-        from ..codegen.ir import ogpc_qp_ir
+        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.ogpc_qp_ir`)."""
+        from ..codegen.ir_qp import ogpc_qp_ir
 
         return ogpc_qp_ir(self)
 

@@ -132,7 +132,7 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
         return {**self.c.gains(), **self.qp_gains()}
 
     def to_ir(self):
-        """The IR of the QP controller (:func:`mpcgen.codegen.ir.clarke_qp_ir`)."""
-        from ..codegen.ir import clarke_qp_ir
+        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.clarke_qp_ir`)."""
+        from ..codegen.ir_qp import clarke_qp_ir
 
         return clarke_qp_ir(self)

@@ -188,8 +188,8 @@ class MPC(QPControllerMixin, Controller):
                 **self.qp_gains()}
 
     def to_ir(self):
-        """The IR of the QP controller (:func:`mpcgen.codegen.ir.mpc_ir`)."""
-        from ..codegen.ir import mpc_ir
+        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.mpc_ir`)."""
+        from ..codegen.ir_qp import mpc_ir
 
         return mpc_ir(self)
 

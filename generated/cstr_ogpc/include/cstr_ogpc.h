@@ -9,65 +9,72 @@
 #include <stddef.h>
 #include "cstr_ogpc_config.h"
 
-#define CSTR_OGPC_NX 2      /* plant states */
-#define CSTR_OGPC_NU 1      /* inputs */
-#define CSTR_OGPC_NY 1      /* outputs */
-#define CSTR_OGPC_N 40        /* prediction horizon */
-#define CSTR_OGPC_NR 41      /* set points per step: r(t), ..., r(t+N), NY each */
-#define CSTR_OGPC_NMEAS 1   /* length of the measurement passed to cstr_ogpc_step */
+#define CSTR_OGPC_NX 2                  /* plant states */
+#define CSTR_OGPC_NU 1                  /* inputs */
+#define CSTR_OGPC_NY 1                  /* outputs */
+#define CSTR_OGPC_N 40                  /* prediction horizon */
+#define CSTR_OGPC_NR 41                 /* set points per step: r(t), ..., r(t+N), NY each */
+#define CSTR_OGPC_NMEAS 1               /* length of the measurement passed to cstr_ogpc_step */
+#define CSTR_OGPC_NZ 41                 /* QP decision variables */
+#define CSTR_OGPC_NP 44                 /* QP parameter p: x (2), R (40), u_prev (1), sigma (1) */
+#define CSTR_OGPC_NC 121                /* QP constraint rows */
 #define CSTR_OGPC_MEASURES_OUTPUT 1   /* cstr_ogpc_step takes the output */
-#define CSTR_OGPC_NZ 41      /* QP decision variables */
-#define CSTR_OGPC_NP 44      /* QP parameter p: x (2), R (40), u_prev (1), sigma (1) */
-#define CSTR_OGPC_NC 121      /* QP constraint rows */
 
 typedef enum {
-    CSTR_OGPC_OK = 0,            /* the input was computed */
-    CSTR_OGPC_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    CSTR_OGPC_ERR_QP_MAX_ITER = 2,   /* iteration cap reached: the unconstrained minimiser, clamped */
-    CSTR_OGPC_ERR_QP_INFEASIBLE = 3, /* the bounds admit no solution: the unconstrained minimiser, clamped */
-    CSTR_OGPC_ERR_BOUNDS = 4,        /* a bound setter got NaN, lo > hi or a bound the problem has no rows for;
-                                      nothing was changed */
-    CSTR_OGPC_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
+    CSTR_OGPC_OK = 0,                       /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    CSTR_OGPC_ERR_INPUT = 1,
+    CSTR_OGPC_ERR_QP_MAX_ITER = 2,          /* iteration cap reached: the unconstrained minimiser, clamped */
+    /* the bounds admit no solution: the unconstrained minimiser, clamped */
+    CSTR_OGPC_ERR_QP_INFEASIBLE = 3,
+    /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
+    CSTR_OGPC_ERR_BOUNDS = 4,
+    /* the data overflowed (huge inputs): the last valid input, clamped */
+    CSTR_OGPC_ERR_NUMERIC = 5
 } cstr_ogpc_status;
 
 typedef struct {
-    cstr_ogpc_real qp_x0[CSTR_OGPC_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
-    cstr_ogpc_real qp_real_work[3891];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
-    cstr_ogpc_real lo0[CSTR_OGPC_NC];      /* constant part of the row bounds (set by the setters) */
+    cstr_ogpc_real qp_x0[CSTR_OGPC_NZ];         /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
+    cstr_ogpc_real qp_real_work[3850];
+    cstr_ogpc_real lo0[CSTR_OGPC_NC];           /* constant part of the row bounds (set by the setters) */
     cstr_ogpc_real hi0[CSTR_OGPC_NC];
-    cstr_ogpc_real lo[CSTR_OGPC_NC];       /* bounds of the last QP */
+    cstr_ogpc_real lo[CSTR_OGPC_NC];            /* bounds of the last QP */
     cstr_ogpc_real hi[CSTR_OGPC_NC];
-    cstr_ogpc_real p[CSTR_OGPC_NP];        /* parameter of the last QP */
-    cstr_ogpc_real z[CSTR_OGPC_NZ];        /* solution of the last QP */
-    cstr_ogpc_real u_min[CSTR_OGPC_NU];    /* amplitude bounds of the applied input */
+    cstr_ogpc_real p[CSTR_OGPC_NP];             /* parameter of the last QP */
+    cstr_ogpc_real z[CSTR_OGPC_NZ];             /* solution of the last QP */
+    cstr_ogpc_real u_min[CSTR_OGPC_NU];         /* amplitude bounds of the applied input */
     cstr_ogpc_real u_max[CSTR_OGPC_NU];
-    cstr_ogpc_real u_prev[CSTR_OGPC_NU];   /* u(t-1) */
-    cstr_ogpc_real corr[CSTR_OGPC_NY];     /* E~ B (u - u_lin): what the constraints changed, into sigma */
-    cstr_ogpc_real xhat[CSTR_OGPC_NX];     /* state estimate (Kalman predictor) or last state */
-    cstr_ogpc_real sigma[CSTR_OGPC_NY];    /* integrator state of the 2-DOF integrator */
-    cstr_ogpc_real x_prev[CSTR_OGPC_NX];   /* x(t-1) used by the integrator */
-    cstr_ogpc_real y_prev[CSTR_OGPC_NY];   /* y(t-1) */
-    cstr_ogpc_real r_prev[CSTR_OGPC_NY];   /* r(t-1) */
-    cstr_ogpc_real h_prev[CSTR_OGPC_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    cstr_ogpc_real u_last[CSTR_OGPC_NU];   /* last valid input */
-    int qp_int_work[490];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int qp_iter;                       /* iterations of the last QP (0 without constraints) */
-    int qp_status;                     /* CSTR_OGPC_QP_* status of the last QP (0 without constraints) */
-    cstr_ogpc_status status;             /* status of the last cstr_ogpc_step */
+    cstr_ogpc_real u_prev[CSTR_OGPC_NU];        /* u(t-1) */
+    cstr_ogpc_real xhat[CSTR_OGPC_NX];          /* state estimate x^(t+1) of the Kalman predictor */
+    /* E~ B (u - u_lin): what the constraints changed, into sigma */
+    cstr_ogpc_real corr[CSTR_OGPC_NY];
+    cstr_ogpc_real sigma[CSTR_OGPC_NY];         /* integrator state of the 2-DOF integrator */
+    cstr_ogpc_real x_prev[CSTR_OGPC_NX];        /* x(t-1) used by the integrator */
+    cstr_ogpc_real y_prev[CSTR_OGPC_NY];        /* y(t-1) */
+    cstr_ogpc_real r_prev[CSTR_OGPC_NY];        /* r(t-1) */
+    cstr_ogpc_real h_prev[CSTR_OGPC_NY];        /* h(t-1) (Kobayashi et al. 1999, eq 35) */
+    cstr_ogpc_real u_last[CSTR_OGPC_NU];        /* last valid input */
+    int qp_int_work[490];                       /* the QP solver's active set and state (src/mpcgen_qp.h) */
+    int has_prev;                               /* whether x_prev ... h_prev hold a sample */
+    int qp_iter;                                /* iterations of the last QP (0 without constraints) */
+    /* MPCGEN_QP_* status of the last QP (0 without constraints) */
+    int qp_status;
+    cstr_ogpc_status status;                    /* status of the last step */
 } cstr_ogpc_workspace;
 
 /* sizeof(cstr_ogpc_workspace), for callers that allocate it by size. */
 size_t cstr_ogpc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (cstr_ogpc_reset(ws, NULL)). */
 void cstr_ogpc_init(cstr_ogpc_workspace *ws);
 
-/* Reset to a known state estimate x0 (CSTR_OGPC_NX values; NULL for zeros) and clear the integrator. */
+/* Reset the Kalman predictor to a known state estimate x0 (CSTR_OGPC_NX values; NULL for zeros) and clear
+ * the integrator. */
 void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0);
 
-/* One sample: observer, integrator, QP, clamp (exactly as mpcgen's Python step).
+/* One sample: Kalman estimate, integrator, QP, clamp (exactly as mpcgen's Python step).
  * meas: the output (CSTR_OGPC_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (CSTR_OGPC_NR values, NY per step); u: out, CSTR_OGPC_NU values. */
 cstr_ogpc_status cstr_ogpc_step(cstr_ogpc_workspace *ws, const cstr_ogpc_real *meas, const cstr_ogpc_real *r,

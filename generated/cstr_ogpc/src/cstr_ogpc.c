@@ -23,7 +23,7 @@ typedef char cstr_ogpc_check_qp_int_work[sizeof(((const cstr_ogpc_workspace *)0)
 
 /* the QP's constant data (cstr_ogpc_data.c) */
 static const mpcgen_qp_data cstr_ogpc_qp = {
-    CSTR_OGPC_QP_N, CSTR_OGPC_QP_M, cstr_ogpc_qp_J0, cstr_ogpc_qp_H, cstr_ogpc_qp_As,
+    CSTR_OGPC_QP_N, CSTR_OGPC_QP_M, 0, cstr_ogpc_qp_J0, cstr_ogpc_qp_H, cstr_ogpc_qp_As,
     cstr_ogpc_qp_kind, cstr_ogpc_qp_ref, cstr_ogpc_qp_sign, cstr_ogpc_qp_norm
 };
 
@@ -31,7 +31,7 @@ static const mpcgen_qp_data cstr_ogpc_qp = {
 #define CSTR_OGPC_NRR 40
 #define CSTR_OGPC_ROFF 1
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int cstr_ogpc_all_finite(const cstr_ogpc_real *v, int n)
 {
     int i;
@@ -73,6 +73,8 @@ void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0)
     int i;
     for (i = 0; i < CSTR_OGPC_NX; ++i) {
         ws->xhat[i] = x0 ? x0[i] : 0.0;
+    }
+    for (i = 0; i < CSTR_OGPC_NX; ++i) {
         ws->x_prev[i] = 0.0;
     }
     for (i = 0; i < CSTR_OGPC_NY; ++i) {
@@ -82,6 +84,7 @@ void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0)
         ws->h_prev[i] = 0.0;
         ws->corr[i] = 0.0;
     }
+    ws->has_prev = 0;
     for (i = 0; i < CSTR_OGPC_NU; ++i) {
         ws->u_prev[i] = 0.0;
         ws->u_last[i] = 0.0;
@@ -92,7 +95,6 @@ void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0)
     for (i = 0; i < CSTR_OGPC_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
     mpcgen_qp_forget(ws->qp_int_work);

@@ -9,35 +9,35 @@
 #include <stddef.h>
 #include "first_order_gpc_config.h"
 
-#define FIRST_ORDER_GPC_NX 1      /* plant states */
-#define FIRST_ORDER_GPC_NU 1      /* inputs */
-#define FIRST_ORDER_GPC_NY 1      /* outputs */
-#define FIRST_ORDER_GPC_N 0        /* prediction horizon */
-#define FIRST_ORDER_GPC_NR 1      /* set points per step: r(t), ..., r(t+N), NY each */
-#define FIRST_ORDER_GPC_NMEAS 1   /* length of the measurement passed to first_order_gpc_step */
+#define FIRST_ORDER_GPC_NX 1            /* plant states */
+#define FIRST_ORDER_GPC_NU 1            /* inputs */
+#define FIRST_ORDER_GPC_NY 1            /* outputs */
+#define FIRST_ORDER_GPC_N 0             /* prediction horizon */
+#define FIRST_ORDER_GPC_NR 1            /* set points per step: r(t), ..., r(t+N), NY each */
+#define FIRST_ORDER_GPC_NMEAS 1         /* length of the measurement passed to first_order_gpc_step */
 #define FIRST_ORDER_GPC_MEASURES_OUTPUT 1   /* first_order_gpc_step takes the output */
 
 typedef enum {
-    FIRST_ORDER_GPC_OK = 0,            /* the input was computed */
-    FIRST_ORDER_GPC_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    FIRST_ORDER_GPC_ERR_NUMERIC = 5        /* the numbers overflowed (huge inputs): the last valid input is returned,
-                                  the state is not updated */
+    FIRST_ORDER_GPC_OK = 0,                 /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    FIRST_ORDER_GPC_ERR_INPUT = 1,
+    /* the numbers overflowed (huge inputs): the last valid input is returned, the state is not updated */
+    FIRST_ORDER_GPC_ERR_NUMERIC = 5
 } first_order_gpc_status;
 
 typedef struct {
-    first_order_gpc_real yhist[2];      /* y(t), y(t-1), ... as the law sees it */
-    first_order_gpc_real vhist[1];      /* u(t-1), u(t-2), ... */
-    first_order_gpc_real whist[2];      /* w(t) = r(t), w(t-1), ... */
-    first_order_gpc_real u_last[FIRST_ORDER_GPC_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    first_order_gpc_status status;             /* status of the last first_order_gpc_step */
+    first_order_gpc_real yhist[2];              /* y(t), y(t-1), ... as the law sees it */
+    first_order_gpc_real vhist[1];              /* u(t-1), u(t-2), ... */
+    first_order_gpc_real whist[2];              /* w(t) = r(t), w(t-1), ... */
+    first_order_gpc_real u_last[FIRST_ORDER_GPC_NU]; /* last valid input */
+    first_order_gpc_status status;              /* status of the last step */
 } first_order_gpc_workspace;
 
 /* sizeof(first_order_gpc_workspace), for callers that allocate it by size. */
 size_t first_order_gpc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (first_order_gpc_reset(ws, NULL)). */
 void first_order_gpc_init(first_order_gpc_workspace *ws);
 
 /* Zero the past signals; x0 is not used (pass NULL). */

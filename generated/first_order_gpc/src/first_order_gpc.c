@@ -83,7 +83,6 @@ void first_order_gpc_reset(first_order_gpc_workspace *ws, const first_order_gpc_
     for (i = 0; i < FIRST_ORDER_GPC_NU; ++i) {
         ws->u_last[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->status = FIRST_ORDER_GPC_OK;
 }
 

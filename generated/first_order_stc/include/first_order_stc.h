@@ -9,44 +9,47 @@
 #include <stddef.h>
 #include "first_order_stc_config.h"
 
-#define FIRST_ORDER_STC_NX 1      /* plant states */
-#define FIRST_ORDER_STC_NU 1      /* inputs */
-#define FIRST_ORDER_STC_NY 1      /* outputs */
-#define FIRST_ORDER_STC_N 0        /* prediction horizon */
-#define FIRST_ORDER_STC_NR 1      /* set points per step: r(t), ..., r(t+N), NY each */
-#define FIRST_ORDER_STC_NMEAS 1   /* length of the measurement passed to first_order_stc_step */
+#define FIRST_ORDER_STC_NX 1            /* plant states */
+#define FIRST_ORDER_STC_NU 1            /* inputs */
+#define FIRST_ORDER_STC_NY 1            /* outputs */
+#define FIRST_ORDER_STC_N 0             /* prediction horizon */
+#define FIRST_ORDER_STC_NR 1            /* set points per step: r(t), ..., r(t+N), NY each */
+#define FIRST_ORDER_STC_NMEAS 1         /* length of the measurement passed to first_order_stc_step */
+/* estimated parameters theta = [a_1 ... a_n, b_0 ... b_m] (Yanou et al., eq 58) */
+#define FIRST_ORDER_STC_NTHETA 2
 #define FIRST_ORDER_STC_MEASURES_OUTPUT 1   /* first_order_stc_step takes the output */
-#define FIRST_ORDER_STC_NTHETA 2  /* estimated parameters theta = [a_1 ... a_n, b_0 ... b_m] (Yanou et al., eq 58) */
 
 typedef enum {
-    FIRST_ORDER_STC_OK = 0,            /* the input was computed */
-    FIRST_ORDER_STC_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    FIRST_ORDER_STC_ERR_NUMERIC = 5        /* the numbers overflowed (huge inputs): the last valid input is returned,
-                                  the state is not updated */
+    FIRST_ORDER_STC_OK = 0,                 /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    FIRST_ORDER_STC_ERR_INPUT = 1,
+    /* the numbers overflowed (huge inputs): the last valid input is returned, the state is not updated */
+    FIRST_ORDER_STC_ERR_NUMERIC = 5
 } first_order_stc_status;
 
 typedef struct {
-    first_order_stc_real yhist[3];      /* y(t), y(t-1), ... as the law sees it */
-    first_order_stc_real vhist[3];      /* u(t-1), u(t-2), ... */
-    first_order_stc_real whist[4];      /* w(t) = r(t), w(t-1), ... */
-    first_order_stc_real yid[1];        /* y(t-1), ..., y(t-n) as the identifier sees it */
-    first_order_stc_real theta[FIRST_ORDER_STC_NTHETA];   /* the estimate theta^(t) (Yanou et al., eq 58) */
-    first_order_stc_real Gamma[FIRST_ORDER_STC_NTHETA * FIRST_ORDER_STC_NTHETA];   /* its covariance Gamma(t) (eqs 55-56), row major */
-    first_order_stc_real law_R[4];      /* R_e, S_e, T_e of the law in force (eq 52) */
+    first_order_stc_real yhist[3];              /* y(t), y(t-1), ... as the law sees it */
+    first_order_stc_real vhist[3];              /* u(t-1), u(t-2), ... */
+    first_order_stc_real whist[4];              /* w(t) = r(t), w(t-1), ... */
+    first_order_stc_real yid[1];                /* y(t-1), ..., y(t-n) as the identifier sees it */
+    first_order_stc_real theta[FIRST_ORDER_STC_NTHETA]; /* the estimate theta^(t) (Yanou et al., eq 58) */
+    first_order_stc_real Gamma[4];              /* its covariance Gamma(t) (eqs 55-56), row major */
+    first_order_stc_real law_R[4];              /* R_e, S_e, T_e of the law in force (eq 52) */
     first_order_stc_real law_S[3];
     first_order_stc_real law_T[4];
-    first_order_stc_real u_last[FIRST_ORDER_STC_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int design_failures;               /* samples whose estimate gave no valid design (the law was kept) */
-    int feedback;                      /* 0: the feedback path is cut (the law sees 0, the identifier y) */
-    first_order_stc_status status;             /* status of the last first_order_stc_step */
+    first_order_stc_real u_last[FIRST_ORDER_STC_NU]; /* last valid input */
+    /* samples whose estimate gave no valid design (the law was kept) */
+    int design_failures;
+    /* 0: the feedback path is cut (the law sees 0, the identifier y) */
+    int feedback;
+    first_order_stc_status status;              /* status of the last step */
 } first_order_stc_workspace;
 
 /* sizeof(first_order_stc_workspace), for callers that allocate it by size. */
 size_t first_order_stc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (first_order_stc_reset(ws, NULL)). */
 void first_order_stc_init(first_order_stc_workspace *ws);
 
 /* Zero the past signals, restore theta^(0), Gamma(0) and the nominal law; x0 is not used (pass NULL). */

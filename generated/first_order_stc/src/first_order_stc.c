@@ -475,7 +475,6 @@ void first_order_stc_reset(first_order_stc_workspace *ws, const first_order_stc_
     }
     ws->design_failures = 0;
     ws->feedback = 1;
-    ws->has_prev = 0;
     ws->status = FIRST_ORDER_STC_OK;
 }
 

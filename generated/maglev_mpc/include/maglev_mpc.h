@@ -9,55 +9,59 @@
 #include <stddef.h>
 #include "maglev_mpc_config.h"
 
-#define MAGLEV_MPC_NX 3      /* plant states */
-#define MAGLEV_MPC_NU 1      /* inputs */
-#define MAGLEV_MPC_NY 1      /* outputs */
-#define MAGLEV_MPC_N 20        /* prediction horizon */
-#define MAGLEV_MPC_NR 21      /* set points per step: r(t), ..., r(t+N), NY each */
-#define MAGLEV_MPC_NMEAS 3   /* length of the measurement passed to maglev_mpc_step */
+#define MAGLEV_MPC_NX 3                 /* plant states */
+#define MAGLEV_MPC_NU 1                 /* inputs */
+#define MAGLEV_MPC_NY 1                 /* outputs */
+#define MAGLEV_MPC_N 20                 /* prediction horizon */
+#define MAGLEV_MPC_NR 21                /* set points per step: r(t), ..., r(t+N), NY each */
+#define MAGLEV_MPC_NMEAS 3              /* length of the measurement passed to maglev_mpc_step */
+#define MAGLEV_MPC_NZ 20                /* QP decision variables */
+#define MAGLEV_MPC_NP 5                 /* QP parameter p: x (3), r0 (1), u_prev (1) */
+#define MAGLEV_MPC_NC 20                /* QP constraint rows */
 #define MAGLEV_MPC_MEASURES_STATE 1   /* maglev_mpc_step takes the state */
-#define MAGLEV_MPC_NZ 20      /* QP decision variables */
-#define MAGLEV_MPC_NP 5      /* QP parameter p: x (3), r0 (1), u_prev (1) */
-#define MAGLEV_MPC_NC 20      /* QP constraint rows */
 
 typedef enum {
-    MAGLEV_MPC_OK = 0,            /* the input was computed */
-    MAGLEV_MPC_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    MAGLEV_MPC_ERR_QP_MAX_ITER = 2,   /* iteration cap reached: the unconstrained minimiser, clamped */
-    MAGLEV_MPC_ERR_QP_INFEASIBLE = 3, /* the bounds admit no solution: the unconstrained minimiser, clamped */
-    MAGLEV_MPC_ERR_BOUNDS = 4,        /* a bound setter got NaN, lo > hi or a bound the problem has no rows for;
-                                      nothing was changed */
-    MAGLEV_MPC_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
+    MAGLEV_MPC_OK = 0,                      /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    MAGLEV_MPC_ERR_INPUT = 1,
+    MAGLEV_MPC_ERR_QP_MAX_ITER = 2,         /* iteration cap reached: the unconstrained minimiser, clamped */
+    /* the bounds admit no solution: the unconstrained minimiser, clamped */
+    MAGLEV_MPC_ERR_QP_INFEASIBLE = 3,
+    /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
+    MAGLEV_MPC_ERR_BOUNDS = 4,
+    /* the data overflowed (huge inputs): the last valid input, clamped */
+    MAGLEV_MPC_ERR_NUMERIC = 5
 } maglev_mpc_status;
 
 typedef struct {
-    maglev_mpc_real qp_x0[MAGLEV_MPC_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
-    maglev_mpc_real qp_real_work[980];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
-    maglev_mpc_real lo0[MAGLEV_MPC_NC];      /* constant part of the row bounds (set by the setters) */
+    maglev_mpc_real qp_x0[MAGLEV_MPC_NZ];       /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
+    maglev_mpc_real qp_real_work[960];
+    maglev_mpc_real lo0[MAGLEV_MPC_NC];         /* constant part of the row bounds (set by the setters) */
     maglev_mpc_real hi0[MAGLEV_MPC_NC];
-    maglev_mpc_real lo[MAGLEV_MPC_NC];       /* bounds of the last QP */
+    maglev_mpc_real lo[MAGLEV_MPC_NC];          /* bounds of the last QP */
     maglev_mpc_real hi[MAGLEV_MPC_NC];
-    maglev_mpc_real p[MAGLEV_MPC_NP];        /* parameter of the last QP */
-    maglev_mpc_real z[MAGLEV_MPC_NZ];        /* solution of the last QP */
-    maglev_mpc_real u_min[MAGLEV_MPC_NU];    /* amplitude bounds of the applied input */
+    maglev_mpc_real p[MAGLEV_MPC_NP];           /* parameter of the last QP */
+    maglev_mpc_real z[MAGLEV_MPC_NZ];           /* solution of the last QP */
+    maglev_mpc_real u_min[MAGLEV_MPC_NU];       /* amplitude bounds of the applied input */
     maglev_mpc_real u_max[MAGLEV_MPC_NU];
-    maglev_mpc_real u_prev[MAGLEV_MPC_NU];   /* u(t-1) */
-    maglev_mpc_real u_last[MAGLEV_MPC_NU];   /* last valid input */
-    int qp_int_work[124];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int qp_iter;                       /* iterations of the last QP (0 without constraints) */
-    int qp_status;                     /* MAGLEV_MPC_QP_* status of the last QP (0 without constraints) */
-    maglev_mpc_status status;             /* status of the last maglev_mpc_step */
+    maglev_mpc_real u_prev[MAGLEV_MPC_NU];      /* u(t-1) */
+    maglev_mpc_real u_last[MAGLEV_MPC_NU];      /* last valid input */
+    int qp_int_work[124];                       /* the QP solver's active set and state (src/mpcgen_qp.h) */
+    int qp_iter;                                /* iterations of the last QP (0 without constraints) */
+    /* MPCGEN_QP_* status of the last QP (0 without constraints) */
+    int qp_status;
+    maglev_mpc_status status;                   /* status of the last step */
 } maglev_mpc_workspace;
 
 /* sizeof(maglev_mpc_workspace), for callers that allocate it by size. */
 size_t maglev_mpc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (maglev_mpc_reset(ws, NULL)). */
 void maglev_mpc_init(maglev_mpc_workspace *ws);
 
-/* Reset to a known state estimate x0 (MAGLEV_MPC_NX values; NULL for zeros) and clear the integrator. */
+/* Clear the past input and the QP's kept active set; x0 is not used (the state is measured; pass NULL). */
 void maglev_mpc_reset(maglev_mpc_workspace *ws, const maglev_mpc_real *x0);
 
 /* One sample: QP, clamp (exactly as mpcgen's Python step).

@@ -21,12 +21,11 @@ typedef char maglev_mpc_check_qp_int_work[sizeof(((const maglev_mpc_workspace *)
 
 /* the QP's constant data (maglev_mpc_data.c) */
 static const mpcgen_qp_data maglev_mpc_qp = {
-    MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M, maglev_mpc_qp_J0, maglev_mpc_qp_H, 0,
+    MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M, 0, maglev_mpc_qp_J0, maglev_mpc_qp_H, 0,
     maglev_mpc_qp_kind, maglev_mpc_qp_ref, maglev_mpc_qp_sign, maglev_mpc_qp_norm
 };
 
-
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int maglev_mpc_all_finite(const maglev_mpc_real *v, int n)
 {
     int i;
@@ -77,7 +76,6 @@ void maglev_mpc_reset(maglev_mpc_workspace *ws, const maglev_mpc_real *x0)
     for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
     mpcgen_qp_forget(ws->qp_int_work);

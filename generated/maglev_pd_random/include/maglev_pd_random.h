@@ -9,42 +9,36 @@
 #include <stddef.h>
 #include "maglev_pd_random_config.h"
 
-#define MAGLEV_PD_RANDOM_NX 3      /* plant states */
-#define MAGLEV_PD_RANDOM_NU 1      /* inputs */
-#define MAGLEV_PD_RANDOM_NY 1      /* outputs */
-#define MAGLEV_PD_RANDOM_N 0        /* prediction horizon */
-#define MAGLEV_PD_RANDOM_NR 1      /* set points per step: r(t), ..., r(t+N), NY each */
-#define MAGLEV_PD_RANDOM_NMEAS 3   /* length of the measurement passed to maglev_pd_random_step */
+#define MAGLEV_PD_RANDOM_NX 3           /* plant states */
+#define MAGLEV_PD_RANDOM_NU 1           /* inputs */
+#define MAGLEV_PD_RANDOM_NY 1           /* outputs */
+#define MAGLEV_PD_RANDOM_N 0            /* prediction horizon */
+#define MAGLEV_PD_RANDOM_NR 1           /* set points per step: r(t), ..., r(t+N), NY each */
+#define MAGLEV_PD_RANDOM_NMEAS 3        /* length of the measurement passed to maglev_pd_random_step */
 #define MAGLEV_PD_RANDOM_MEASURES_STATE 1   /* maglev_pd_random_step takes the state */
 
 typedef enum {
-    MAGLEV_PD_RANDOM_OK = 0,            /* the input was computed */
-    MAGLEV_PD_RANDOM_ERR_INPUT = 1      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
+    MAGLEV_PD_RANDOM_OK = 0,                /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    MAGLEV_PD_RANDOM_ERR_INPUT = 1
 } maglev_pd_random_status;
 
 typedef struct {
-    maglev_pd_random_real xhat[MAGLEV_PD_RANDOM_NX];     /* state estimate (Kalman predictor) or last state */
-    maglev_pd_random_real sigma[MAGLEV_PD_RANDOM_NY];    /* integrator state of the 2-DOF integrator */
-    maglev_pd_random_real x_prev[MAGLEV_PD_RANDOM_NX];   /* x(t-1) used by the integrator */
-    maglev_pd_random_real y_prev[MAGLEV_PD_RANDOM_NY];   /* y(t-1) */
-    maglev_pd_random_real r_prev[MAGLEV_PD_RANDOM_NY];   /* r(t-1) */
-    maglev_pd_random_real h_prev[MAGLEV_PD_RANDOM_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    maglev_pd_random_real u_last[MAGLEV_PD_RANDOM_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    maglev_pd_random_status status;             /* status of the last maglev_pd_random_step */
+    maglev_pd_random_real u_last[MAGLEV_PD_RANDOM_NU]; /* last valid input */
+    maglev_pd_random_status status;             /* status of the last step */
 } maglev_pd_random_workspace;
 
 /* sizeof(maglev_pd_random_workspace), for callers that allocate it by size. */
 size_t maglev_pd_random_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (maglev_pd_random_reset(ws, NULL)). */
 void maglev_pd_random_init(maglev_pd_random_workspace *ws);
 
-/* Reset to a known state estimate x0 (MAGLEV_PD_RANDOM_NX values; NULL for zeros) and clear the integrator. */
+/* Forget the last input; x0 is not used (static feedback keeps no state; pass NULL). */
 void maglev_pd_random_reset(maglev_pd_random_workspace *ws, const maglev_pd_random_real *x0);
 
-/* One sample: observer, integrator, law (exactly as mpcgen's Python step).
+/* One sample: u = Kr r(t) - K x (exactly as mpcgen's Python step).
  * meas: the state (MAGLEV_PD_RANDOM_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (MAGLEV_PD_RANDOM_NR values, NY per step); u: out, MAGLEV_PD_RANDOM_NU values. */
 maglev_pd_random_status maglev_pd_random_step(maglev_pd_random_workspace *ws, const maglev_pd_random_real *meas, const maglev_pd_random_real *r,

@@ -9,42 +9,36 @@
 #include <stddef.h>
 #include "msd_lqr_config.h"
 
-#define MSD_LQR_NX 2      /* plant states */
-#define MSD_LQR_NU 1      /* inputs */
-#define MSD_LQR_NY 1      /* outputs */
-#define MSD_LQR_N 0        /* prediction horizon */
-#define MSD_LQR_NR 1      /* set points per step: r(t), ..., r(t+N), NY each */
-#define MSD_LQR_NMEAS 2   /* length of the measurement passed to msd_lqr_step */
+#define MSD_LQR_NX 2                    /* plant states */
+#define MSD_LQR_NU 1                    /* inputs */
+#define MSD_LQR_NY 1                    /* outputs */
+#define MSD_LQR_N 0                     /* prediction horizon */
+#define MSD_LQR_NR 1                    /* set points per step: r(t), ..., r(t+N), NY each */
+#define MSD_LQR_NMEAS 2                 /* length of the measurement passed to msd_lqr_step */
 #define MSD_LQR_MEASURES_STATE 1   /* msd_lqr_step takes the state */
 
 typedef enum {
-    MSD_LQR_OK = 0,            /* the input was computed */
-    MSD_LQR_ERR_INPUT = 1      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
+    MSD_LQR_OK = 0,                         /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    MSD_LQR_ERR_INPUT = 1
 } msd_lqr_status;
 
 typedef struct {
-    msd_lqr_real xhat[MSD_LQR_NX];     /* state estimate (Kalman predictor) or last state */
-    msd_lqr_real sigma[MSD_LQR_NY];    /* integrator state of the 2-DOF integrator */
-    msd_lqr_real x_prev[MSD_LQR_NX];   /* x(t-1) used by the integrator */
-    msd_lqr_real y_prev[MSD_LQR_NY];   /* y(t-1) */
-    msd_lqr_real r_prev[MSD_LQR_NY];   /* r(t-1) */
-    msd_lqr_real h_prev[MSD_LQR_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    msd_lqr_real u_last[MSD_LQR_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    msd_lqr_status status;             /* status of the last msd_lqr_step */
+    msd_lqr_real u_last[MSD_LQR_NU];            /* last valid input */
+    msd_lqr_status status;                      /* status of the last step */
 } msd_lqr_workspace;
 
 /* sizeof(msd_lqr_workspace), for callers that allocate it by size. */
 size_t msd_lqr_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (msd_lqr_reset(ws, NULL)). */
 void msd_lqr_init(msd_lqr_workspace *ws);
 
-/* Reset to a known state estimate x0 (MSD_LQR_NX values; NULL for zeros) and clear the integrator. */
+/* Forget the last input; x0 is not used (static feedback keeps no state; pass NULL). */
 void msd_lqr_reset(msd_lqr_workspace *ws, const msd_lqr_real *x0);
 
-/* One sample: observer, integrator, law (exactly as mpcgen's Python step).
+/* One sample: u = Kr r(t) - K x (exactly as mpcgen's Python step).
  * meas: the state (MSD_LQR_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (MSD_LQR_NR values, NY per step); u: out, MSD_LQR_NU values. */
 msd_lqr_status msd_lqr_step(msd_lqr_workspace *ws, const msd_lqr_real *meas, const msd_lqr_real *r,

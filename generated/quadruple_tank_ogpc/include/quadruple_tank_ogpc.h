@@ -9,65 +9,75 @@
 #include <stddef.h>
 #include "quadruple_tank_ogpc_config.h"
 
-#define QUADRUPLE_TANK_OGPC_NX 4      /* plant states */
-#define QUADRUPLE_TANK_OGPC_NU 2      /* inputs */
-#define QUADRUPLE_TANK_OGPC_NY 2      /* outputs */
+#define QUADRUPLE_TANK_OGPC_NX 4        /* plant states */
+#define QUADRUPLE_TANK_OGPC_NU 2        /* inputs */
+#define QUADRUPLE_TANK_OGPC_NY 2        /* outputs */
 #define QUADRUPLE_TANK_OGPC_N 30        /* prediction horizon */
-#define QUADRUPLE_TANK_OGPC_NR 62      /* set points per step: r(t), ..., r(t+N), NY each */
-#define QUADRUPLE_TANK_OGPC_NMEAS 2   /* length of the measurement passed to quadruple_tank_ogpc_step */
-#define QUADRUPLE_TANK_OGPC_MEASURES_OUTPUT 1   /* quadruple_tank_ogpc_step takes the output */
-#define QUADRUPLE_TANK_OGPC_NZ 22      /* QP decision variables */
-#define QUADRUPLE_TANK_OGPC_NP 68      /* QP parameter p: x (4), R (60), u_prev (2), sigma (2) */
+#define QUADRUPLE_TANK_OGPC_NR 62       /* set points per step: r(t), ..., r(t+N), NY each */
+#define QUADRUPLE_TANK_OGPC_NMEAS 2     /* length of the measurement passed to quadruple_tank_ogpc_step */
+#define QUADRUPLE_TANK_OGPC_NZ 22       /* QP decision variables */
+#define QUADRUPLE_TANK_OGPC_NP 68       /* QP parameter p: x (4), R (60), u_prev (2), sigma (2) */
 #define QUADRUPLE_TANK_OGPC_NC 102      /* QP constraint rows */
+#define QUADRUPLE_TANK_OGPC_MEASURES_OUTPUT 1   /* quadruple_tank_ogpc_step takes the output */
 
 typedef enum {
-    QUADRUPLE_TANK_OGPC_OK = 0,            /* the input was computed */
-    QUADRUPLE_TANK_OGPC_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    QUADRUPLE_TANK_OGPC_ERR_QP_MAX_ITER = 2,   /* iteration cap reached: the unconstrained minimiser, clamped */
-    QUADRUPLE_TANK_OGPC_ERR_QP_INFEASIBLE = 3, /* the bounds admit no solution: the unconstrained minimiser, clamped */
-    QUADRUPLE_TANK_OGPC_ERR_BOUNDS = 4,        /* a bound setter got NaN, lo > hi or a bound the problem has no rows for;
-                                      nothing was changed */
-    QUADRUPLE_TANK_OGPC_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
+    QUADRUPLE_TANK_OGPC_OK = 0,             /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    QUADRUPLE_TANK_OGPC_ERR_INPUT = 1,
+    QUADRUPLE_TANK_OGPC_ERR_QP_MAX_ITER = 2, /* iteration cap reached: the unconstrained minimiser, clamped */
+    /* the bounds admit no solution: the unconstrained minimiser, clamped */
+    QUADRUPLE_TANK_OGPC_ERR_QP_INFEASIBLE = 3,
+    /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
+    QUADRUPLE_TANK_OGPC_ERR_BOUNDS = 4,
+    /* the data overflowed (huge inputs): the last valid input, clamped */
+    QUADRUPLE_TANK_OGPC_ERR_NUMERIC = 5
 } quadruple_tank_ogpc_status;
 
 typedef struct {
-    quadruple_tank_ogpc_real qp_x0[QUADRUPLE_TANK_OGPC_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
-    quadruple_tank_ogpc_real qp_real_work[1326];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
-    quadruple_tank_ogpc_real lo0[QUADRUPLE_TANK_OGPC_NC];      /* constant part of the row bounds (set by the setters) */
+    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    quadruple_tank_ogpc_real qp_x0[QUADRUPLE_TANK_OGPC_NZ];
+    /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
+    quadruple_tank_ogpc_real qp_real_work[1304];
+    /* constant part of the row bounds (set by the setters) */
+    quadruple_tank_ogpc_real lo0[QUADRUPLE_TANK_OGPC_NC];
     quadruple_tank_ogpc_real hi0[QUADRUPLE_TANK_OGPC_NC];
-    quadruple_tank_ogpc_real lo[QUADRUPLE_TANK_OGPC_NC];       /* bounds of the last QP */
+    quadruple_tank_ogpc_real lo[QUADRUPLE_TANK_OGPC_NC]; /* bounds of the last QP */
     quadruple_tank_ogpc_real hi[QUADRUPLE_TANK_OGPC_NC];
-    quadruple_tank_ogpc_real p[QUADRUPLE_TANK_OGPC_NP];        /* parameter of the last QP */
-    quadruple_tank_ogpc_real z[QUADRUPLE_TANK_OGPC_NZ];        /* solution of the last QP */
-    quadruple_tank_ogpc_real u_min[QUADRUPLE_TANK_OGPC_NU];    /* amplitude bounds of the applied input */
+    quadruple_tank_ogpc_real p[QUADRUPLE_TANK_OGPC_NP]; /* parameter of the last QP */
+    quadruple_tank_ogpc_real z[QUADRUPLE_TANK_OGPC_NZ]; /* solution of the last QP */
+    quadruple_tank_ogpc_real u_min[QUADRUPLE_TANK_OGPC_NU]; /* amplitude bounds of the applied input */
     quadruple_tank_ogpc_real u_max[QUADRUPLE_TANK_OGPC_NU];
-    quadruple_tank_ogpc_real u_prev[QUADRUPLE_TANK_OGPC_NU];   /* u(t-1) */
-    quadruple_tank_ogpc_real corr[QUADRUPLE_TANK_OGPC_NY];     /* E~ B (u - u_lin): what the constraints changed, into sigma */
-    quadruple_tank_ogpc_real xhat[QUADRUPLE_TANK_OGPC_NX];     /* state estimate (Kalman predictor) or last state */
-    quadruple_tank_ogpc_real sigma[QUADRUPLE_TANK_OGPC_NY];    /* integrator state of the 2-DOF integrator */
-    quadruple_tank_ogpc_real x_prev[QUADRUPLE_TANK_OGPC_NX];   /* x(t-1) used by the integrator */
-    quadruple_tank_ogpc_real y_prev[QUADRUPLE_TANK_OGPC_NY];   /* y(t-1) */
-    quadruple_tank_ogpc_real r_prev[QUADRUPLE_TANK_OGPC_NY];   /* r(t-1) */
-    quadruple_tank_ogpc_real h_prev[QUADRUPLE_TANK_OGPC_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    quadruple_tank_ogpc_real u_last[QUADRUPLE_TANK_OGPC_NU];   /* last valid input */
-    int qp_int_work[376];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int qp_iter;                       /* iterations of the last QP (0 without constraints) */
-    int qp_status;                     /* QUADRUPLE_TANK_OGPC_QP_* status of the last QP (0 without constraints) */
-    quadruple_tank_ogpc_status status;             /* status of the last quadruple_tank_ogpc_step */
+    quadruple_tank_ogpc_real u_prev[QUADRUPLE_TANK_OGPC_NU]; /* u(t-1) */
+    /* state estimate x^(t+1) of the Kalman predictor */
+    quadruple_tank_ogpc_real xhat[QUADRUPLE_TANK_OGPC_NX];
+    /* E~ B (u - u_lin): what the constraints changed, into sigma */
+    quadruple_tank_ogpc_real corr[QUADRUPLE_TANK_OGPC_NY];
+    quadruple_tank_ogpc_real sigma[QUADRUPLE_TANK_OGPC_NY]; /* integrator state of the 2-DOF integrator */
+    quadruple_tank_ogpc_real x_prev[QUADRUPLE_TANK_OGPC_NX]; /* x(t-1) used by the integrator */
+    quadruple_tank_ogpc_real y_prev[QUADRUPLE_TANK_OGPC_NY]; /* y(t-1) */
+    quadruple_tank_ogpc_real r_prev[QUADRUPLE_TANK_OGPC_NY]; /* r(t-1) */
+    quadruple_tank_ogpc_real h_prev[QUADRUPLE_TANK_OGPC_NY]; /* h(t-1) (Kobayashi et al. 1999, eq 35) */
+    quadruple_tank_ogpc_real u_last[QUADRUPLE_TANK_OGPC_NU]; /* last valid input */
+    int qp_int_work[376];                       /* the QP solver's active set and state (src/mpcgen_qp.h) */
+    int has_prev;                               /* whether x_prev ... h_prev hold a sample */
+    int qp_iter;                                /* iterations of the last QP (0 without constraints) */
+    /* MPCGEN_QP_* status of the last QP (0 without constraints) */
+    int qp_status;
+    quadruple_tank_ogpc_status status;          /* status of the last step */
 } quadruple_tank_ogpc_workspace;
 
 /* sizeof(quadruple_tank_ogpc_workspace), for callers that allocate it by size. */
 size_t quadruple_tank_ogpc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (quadruple_tank_ogpc_reset(ws, NULL)). */
 void quadruple_tank_ogpc_init(quadruple_tank_ogpc_workspace *ws);
 
-/* Reset to a known state estimate x0 (QUADRUPLE_TANK_OGPC_NX values; NULL for zeros) and clear the integrator. */
+/* Reset the Kalman predictor to a known state estimate x0 (QUADRUPLE_TANK_OGPC_NX values; NULL for zeros) and clear
+ * the integrator. */
 void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *x0);
 
-/* One sample: observer, integrator, QP, clamp (exactly as mpcgen's Python step).
+/* One sample: Kalman estimate, integrator, QP, clamp (exactly as mpcgen's Python step).
  * meas: the output (QUADRUPLE_TANK_OGPC_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (QUADRUPLE_TANK_OGPC_NR values, NY per step); u: out, QUADRUPLE_TANK_OGPC_NU values. */
 quadruple_tank_ogpc_status quadruple_tank_ogpc_step(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *meas, const quadruple_tank_ogpc_real *r,

@@ -22,10 +22,10 @@ extern "C" {
 #endif
 
 /* Lengths of the two work arrays of a problem with n variables and m rows: Jt and R (n x n),
- * x, d, z, r, u, w, tmp (n), the scaled bounds (m); the active set (3 n), the row flags (3 m)
+ * d, z, r, u, w, tmp (n), the scaled bounds (2 m); the active set (3 n), the row flags (3 m)
  * and the solver's state (MPCGEN_QP_STATE ints). */
 #define MPCGEN_QP_STATE 4
-#define MPCGEN_QP_REAL_WORK(n, m) (2 * (n) * (n) + 7 * (n) + 2 * (m))
+#define MPCGEN_QP_REAL_WORK(n, m) (2 * (n) * (n) + 6 * (n) + 2 * (m))
 #define MPCGEN_QP_INT_WORK(n, m) (3 * (n) + 3 * (m) + MPCGEN_QP_STATE)
 
 /* Exit status of mpcgen_qp_solve: the values of mpcgen.qp.QPStatus. */
@@ -43,6 +43,7 @@ extern "C" {
 typedef struct {
     int n;                          /* variables */
     int m;                          /* constraint rows */
+    int zero_rows;                  /* rows of A that are zero (their bounds are checked to admit 0) */
     const mpcgen_qp_real *J0;       /* L^-1 with H = L L', packed lower rows (n (n + 1) / 2) */
     const mpcgen_qp_real *H;        /* H, packed lower rows (n (n + 1) / 2) */
     const mpcgen_qp_real *As;       /* general rows of A divided by their norms (row major, n columns) */
@@ -61,7 +62,8 @@ typedef struct {
  * minimiser x0 (n values).  rwork and iwork hold MPCGEN_QP_REAL_WORK(n, m) and
  * MPCGEN_QP_INT_WORK(n, m) values and keep the active set and factors between calls;
  * keep = 1: hot start from those of the previous solve (closed loop), keep = 0: cold start.
- * Returns an MPCGEN_QP_* status; x (n values) receives the solution when it is MPCGEN_QP_SOLVED. */
+ * x (n values, not overlapping the other arguments) holds the iterate: the solution when the
+ * returned MPCGEN_QP_* status is MPCGEN_QP_SOLVED. */
 int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork, const mpcgen_qp_real *x0,
                     const mpcgen_qp_real *lo, const mpcgen_qp_real *hi, int max_iter, int keep, mpcgen_qp_real *x);
 

@@ -23,7 +23,7 @@ typedef char quadruple_tank_ogpc_check_qp_int_work[sizeof(((const quadruple_tank
 
 /* the QP's constant data (quadruple_tank_ogpc_data.c) */
 static const mpcgen_qp_data quadruple_tank_ogpc_qp = {
-    QUADRUPLE_TANK_OGPC_QP_N, QUADRUPLE_TANK_OGPC_QP_M, quadruple_tank_ogpc_qp_J0, quadruple_tank_ogpc_qp_H, quadruple_tank_ogpc_qp_As,
+    QUADRUPLE_TANK_OGPC_QP_N, QUADRUPLE_TANK_OGPC_QP_M, 0, quadruple_tank_ogpc_qp_J0, quadruple_tank_ogpc_qp_H, quadruple_tank_ogpc_qp_As,
     quadruple_tank_ogpc_qp_kind, quadruple_tank_ogpc_qp_ref, quadruple_tank_ogpc_qp_sign, quadruple_tank_ogpc_qp_norm
 };
 
@@ -31,7 +31,7 @@ static const mpcgen_qp_data quadruple_tank_ogpc_qp = {
 #define QUADRUPLE_TANK_OGPC_NRR 60
 #define QUADRUPLE_TANK_OGPC_ROFF 2
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int quadruple_tank_ogpc_all_finite(const quadruple_tank_ogpc_real *v, int n)
 {
     int i;
@@ -73,6 +73,8 @@ void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadrupl
     int i;
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NX; ++i) {
         ws->xhat[i] = x0 ? x0[i] : 0.0;
+    }
+    for (i = 0; i < QUADRUPLE_TANK_OGPC_NX; ++i) {
         ws->x_prev[i] = 0.0;
     }
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NY; ++i) {
@@ -82,6 +84,7 @@ void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadrupl
         ws->h_prev[i] = 0.0;
         ws->corr[i] = 0.0;
     }
+    ws->has_prev = 0;
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NU; ++i) {
         ws->u_prev[i] = 0.0;
         ws->u_last[i] = 0.0;
@@ -92,7 +95,6 @@ void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadrupl
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
     mpcgen_qp_forget(ws->qp_int_work);

@@ -9,36 +9,36 @@
 #include <stddef.h>
 #include "tank_clarke_config.h"
 
-#define TANK_CLARKE_NX 2      /* plant states */
-#define TANK_CLARKE_NU 1      /* inputs */
-#define TANK_CLARKE_NY 1      /* outputs */
-#define TANK_CLARKE_N 30        /* prediction horizon */
-#define TANK_CLARKE_NR 31      /* set points per step: r(t), ..., r(t+N), NY each */
-#define TANK_CLARKE_NMEAS 1   /* length of the measurement passed to tank_clarke_step */
+#define TANK_CLARKE_NX 2                /* plant states */
+#define TANK_CLARKE_NU 1                /* inputs */
+#define TANK_CLARKE_NY 1                /* outputs */
+#define TANK_CLARKE_N 30                /* prediction horizon */
+#define TANK_CLARKE_NR 31               /* set points per step: r(t), ..., r(t+N), NY each */
+#define TANK_CLARKE_NMEAS 1             /* length of the measurement passed to tank_clarke_step */
 #define TANK_CLARKE_MEASURES_OUTPUT 1   /* tank_clarke_step takes the output */
 
 typedef enum {
-    TANK_CLARKE_OK = 0,            /* the input was computed */
-    TANK_CLARKE_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    TANK_CLARKE_ERR_NUMERIC = 5        /* the numbers overflowed (huge inputs): the last valid input is returned,
-                                  the state is not updated */
+    TANK_CLARKE_OK = 0,                     /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    TANK_CLARKE_ERR_INPUT = 1,
+    /* the numbers overflowed (huge inputs): the last valid input is returned, the state is not updated */
+    TANK_CLARKE_ERR_NUMERIC = 5
 } tank_clarke_status;
 
 typedef struct {
-    tank_clarke_real yhist[3];      /* y(t), y(t-1), ... as the law sees it */
-    tank_clarke_real vhist[1];      /* du(t-1), du(t-2), ... */
-    tank_clarke_real whist[1];      /* rho(t) = sum_j k_j r(t+j), rho(t-1), ... */
-    tank_clarke_real u_prev[TANK_CLARKE_NU];   /* u(t-1) */
-    tank_clarke_real u_last[TANK_CLARKE_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    tank_clarke_status status;             /* status of the last tank_clarke_step */
+    tank_clarke_real yhist[3];                  /* y(t), y(t-1), ... as the law sees it */
+    tank_clarke_real vhist[1];                  /* du(t-1), du(t-2), ... */
+    tank_clarke_real whist[1];                  /* rho(t) = sum_j k_j r(t+j), rho(t-1), ... */
+    tank_clarke_real u_prev[TANK_CLARKE_NU];    /* u(t-1) */
+    tank_clarke_real u_last[TANK_CLARKE_NU];    /* last valid input */
+    tank_clarke_status status;                  /* status of the last step */
 } tank_clarke_workspace;
 
 /* sizeof(tank_clarke_workspace), for callers that allocate it by size. */
 size_t tank_clarke_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (tank_clarke_reset(ws, NULL)). */
 void tank_clarke_init(tank_clarke_workspace *ws);
 
 /* Zero the past signals; x0 is not used (pass NULL). */

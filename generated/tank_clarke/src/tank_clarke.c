@@ -88,7 +88,6 @@ void tank_clarke_reset(tank_clarke_workspace *ws, const tank_clarke_real *x0)
         ws->u_prev[i] = 0.0;
         ws->u_last[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->status = TANK_CLARKE_OK;
 }
 

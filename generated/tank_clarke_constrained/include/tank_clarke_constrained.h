@@ -9,57 +9,65 @@
 #include <stddef.h>
 #include "tank_clarke_constrained_config.h"
 
-#define TANK_CLARKE_CONSTRAINED_NX 2      /* plant states */
-#define TANK_CLARKE_CONSTRAINED_NU 1      /* inputs */
-#define TANK_CLARKE_CONSTRAINED_NY 1      /* outputs */
-#define TANK_CLARKE_CONSTRAINED_N 30        /* prediction horizon */
-#define TANK_CLARKE_CONSTRAINED_NR 31      /* set points per step: r(t), ..., r(t+N), NY each */
-#define TANK_CLARKE_CONSTRAINED_NMEAS 1   /* length of the measurement passed to tank_clarke_constrained_step */
+#define TANK_CLARKE_CONSTRAINED_NX 2    /* plant states */
+#define TANK_CLARKE_CONSTRAINED_NU 1    /* inputs */
+#define TANK_CLARKE_CONSTRAINED_NY 1    /* outputs */
+#define TANK_CLARKE_CONSTRAINED_N 30    /* prediction horizon */
+#define TANK_CLARKE_CONSTRAINED_NR 31   /* set points per step: r(t), ..., r(t+N), NY each */
+#define TANK_CLARKE_CONSTRAINED_NMEAS 1 /* length of the measurement passed to tank_clarke_constrained_step */
+#define TANK_CLARKE_CONSTRAINED_NZ 10   /* QP decision variables */
+#define TANK_CLARKE_CONSTRAINED_NP 35   /* QP parameter p: yhist (3), vhist (1), R (30), u_prev (1) */
+#define TANK_CLARKE_CONSTRAINED_NC 20   /* QP constraint rows */
 #define TANK_CLARKE_CONSTRAINED_MEASURES_OUTPUT 1   /* tank_clarke_constrained_step takes the output */
-#define TANK_CLARKE_CONSTRAINED_NZ 10      /* QP decision variables */
-#define TANK_CLARKE_CONSTRAINED_NP 35      /* QP parameter p: yhist (3), vhist (1), R (30), u_prev (1) */
-#define TANK_CLARKE_CONSTRAINED_NC 20      /* QP constraint rows */
 
 typedef enum {
-    TANK_CLARKE_CONSTRAINED_OK = 0,            /* the input was computed */
-    TANK_CLARKE_CONSTRAINED_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER = 2,   /* iteration cap reached: the unconstrained minimiser, clamped */
-    TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE = 3, /* the bounds admit no solution: the unconstrained minimiser, clamped */
-    TANK_CLARKE_CONSTRAINED_ERR_BOUNDS = 4,        /* a bound setter got NaN, lo > hi or a bound the problem has no rows for;
-                                      nothing was changed */
-    TANK_CLARKE_CONSTRAINED_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
+    TANK_CLARKE_CONSTRAINED_OK = 0,         /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    TANK_CLARKE_CONSTRAINED_ERR_INPUT = 1,
+    /* iteration cap reached: the unconstrained minimiser, clamped */
+    TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER = 2,
+    /* the bounds admit no solution: the unconstrained minimiser, clamped */
+    TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE = 3,
+    /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
+    TANK_CLARKE_CONSTRAINED_ERR_BOUNDS = 4,
+    /* the data overflowed (huge inputs): the last valid input, clamped */
+    TANK_CLARKE_CONSTRAINED_ERR_NUMERIC = 5
 } tank_clarke_constrained_status;
 
 typedef struct {
-    tank_clarke_constrained_real qp_x0[TANK_CLARKE_CONSTRAINED_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
-    tank_clarke_constrained_real qp_real_work[310];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
-    tank_clarke_constrained_real lo0[TANK_CLARKE_CONSTRAINED_NC];      /* constant part of the row bounds (set by the setters) */
+    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    tank_clarke_constrained_real qp_x0[TANK_CLARKE_CONSTRAINED_NZ];
+    /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
+    tank_clarke_constrained_real qp_real_work[300];
+    /* constant part of the row bounds (set by the setters) */
+    tank_clarke_constrained_real lo0[TANK_CLARKE_CONSTRAINED_NC];
     tank_clarke_constrained_real hi0[TANK_CLARKE_CONSTRAINED_NC];
-    tank_clarke_constrained_real lo[TANK_CLARKE_CONSTRAINED_NC];       /* bounds of the last QP */
+    tank_clarke_constrained_real lo[TANK_CLARKE_CONSTRAINED_NC]; /* bounds of the last QP */
     tank_clarke_constrained_real hi[TANK_CLARKE_CONSTRAINED_NC];
-    tank_clarke_constrained_real p[TANK_CLARKE_CONSTRAINED_NP];        /* parameter of the last QP */
-    tank_clarke_constrained_real z[TANK_CLARKE_CONSTRAINED_NZ];        /* solution of the last QP */
-    tank_clarke_constrained_real u_min[TANK_CLARKE_CONSTRAINED_NU];    /* amplitude bounds of the applied input */
+    tank_clarke_constrained_real p[TANK_CLARKE_CONSTRAINED_NP]; /* parameter of the last QP */
+    tank_clarke_constrained_real z[TANK_CLARKE_CONSTRAINED_NZ]; /* solution of the last QP */
+    /* amplitude bounds of the applied input */
+    tank_clarke_constrained_real u_min[TANK_CLARKE_CONSTRAINED_NU];
     tank_clarke_constrained_real u_max[TANK_CLARKE_CONSTRAINED_NU];
-    tank_clarke_constrained_real u_prev[TANK_CLARKE_CONSTRAINED_NU];   /* u(t-1) */
-    tank_clarke_constrained_real yhist[3];     /* y(t), y(t-1), ... */
-    tank_clarke_constrained_real vhist[1];     /* du(t-1), du(t-2), ... */
-    tank_clarke_constrained_real u_last[TANK_CLARKE_CONSTRAINED_NU];   /* last valid input */
-    int qp_int_work[94];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int qp_iter;                       /* iterations of the last QP (0 without constraints) */
-    int qp_status;                     /* TANK_CLARKE_CONSTRAINED_QP_* status of the last QP (0 without constraints) */
-    tank_clarke_constrained_status status;             /* status of the last tank_clarke_constrained_step */
+    tank_clarke_constrained_real u_prev[TANK_CLARKE_CONSTRAINED_NU]; /* u(t-1) */
+    tank_clarke_constrained_real yhist[3];      /* y(t), y(t-1), ... */
+    tank_clarke_constrained_real vhist[1];      /* du(t-1), du(t-2), ... */
+    tank_clarke_constrained_real u_last[TANK_CLARKE_CONSTRAINED_NU]; /* last valid input */
+    int qp_int_work[94];                        /* the QP solver's active set and state (src/mpcgen_qp.h) */
+    int qp_iter;                                /* iterations of the last QP (0 without constraints) */
+    /* MPCGEN_QP_* status of the last QP (0 without constraints) */
+    int qp_status;
+    tank_clarke_constrained_status status;      /* status of the last step */
 } tank_clarke_constrained_workspace;
 
 /* sizeof(tank_clarke_constrained_workspace), for callers that allocate it by size. */
 size_t tank_clarke_constrained_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (tank_clarke_constrained_reset(ws, NULL)). */
 void tank_clarke_constrained_init(tank_clarke_constrained_workspace *ws);
 
-/* Reset to a known state estimate x0 (TANK_CLARKE_CONSTRAINED_NX values; NULL for zeros) and clear the integrator. */
+/* Zero the past outputs, moves and input and the QP's kept active set; x0 is not used (pass NULL). */
 void tank_clarke_constrained_reset(tank_clarke_constrained_workspace *ws, const tank_clarke_constrained_real *x0);
 
 /* One sample: past outputs and moves, QP, clamp (exactly as mpcgen's Python step).

@@ -22,12 +22,11 @@ typedef char tank_clarke_constrained_check_qp_int_work[sizeof(((const tank_clark
 
 /* the QP's constant data (tank_clarke_constrained_data.c) */
 static const mpcgen_qp_data tank_clarke_constrained_qp = {
-    TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M, tank_clarke_constrained_qp_J0, tank_clarke_constrained_qp_H, tank_clarke_constrained_qp_As,
+    TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M, 0, tank_clarke_constrained_qp_J0, tank_clarke_constrained_qp_H, tank_clarke_constrained_qp_As,
     tank_clarke_constrained_qp_kind, tank_clarke_constrained_qp_ref, tank_clarke_constrained_qp_sign, tank_clarke_constrained_qp_norm
 };
 
-
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int tank_clarke_constrained_all_finite(const tank_clarke_constrained_real *v, int n)
 {
     int i;
@@ -84,7 +83,6 @@ void tank_clarke_constrained_reset(tank_clarke_constrained_workspace *ws, const 
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
     mpcgen_qp_forget(ws->qp_int_work);
@@ -242,22 +240,24 @@ tank_clarke_constrained_status tank_clarke_constrained_step(tank_clarke_constrai
     }
     ws->p[34] = ws->u_prev[0];
     st = tank_clarke_constrained_solve_qp(ws, ws->p, ws->z);
-    un = ws->u_prev[0] + ws->z[0];
-    if (st != TANK_CLARKE_CONSTRAINED_OK) {   /* no QP solution: the rate bounds, then the amplitude bounds */
-        un = tank_clarke_constrained_clamp(un, ws->u_prev[0] + ws->lo0[tank_clarke_constrained_du0_row[0]], ws->u_prev[0] + ws->hi0[tank_clarke_constrained_du0_row[0]]);
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
+        un = ws->u_prev[i] + ws->z[i];
+        if (st != TANK_CLARKE_CONSTRAINED_OK) {   /* no QP solution: the first move's rate bounds, then the amplitude bounds */
+            const int rr = tank_clarke_constrained_du0_row[i];
+            un = tank_clarke_constrained_clamp(un, ws->u_prev[i] + ws->lo0[rr], ws->u_prev[i] + ws->hi0[rr]);
+        }
+        u[i] = tank_clarke_constrained_clamp(un, ws->u_min[i], ws->u_max[i]);
     }
-    un = tank_clarke_constrained_clamp(un, ws->u_min[0], ws->u_max[0]);
-    if (!tank_clarke_constrained_all_finite(&un, 1)) {
+    if (!tank_clarke_constrained_all_finite(u, TANK_CLARKE_CONSTRAINED_NU)) {
         tank_clarke_constrained_safe_output(ws, u);
         ws->status = TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
         return TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
     }
-    du = un - ws->u_prev[0];
+    du = u[0] - ws->u_prev[0];
     for (i = 1 - 1; i > 0; --i) {
         ws->vhist[i] = ws->vhist[i - 1];
     }
     ws->vhist[0] = du;
-    u[0] = un;
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
         ws->u_prev[i] = u[i];
         ws->u_last[i] = u[i];

@@ -9,42 +9,44 @@
 #include <stddef.h>
 #include "tank_ogpc_config.h"
 
-#define TANK_OGPC_NX 2      /* plant states */
-#define TANK_OGPC_NU 1      /* inputs */
-#define TANK_OGPC_NY 1      /* outputs */
-#define TANK_OGPC_N 30        /* prediction horizon */
-#define TANK_OGPC_NR 31      /* set points per step: r(t), ..., r(t+N), NY each */
-#define TANK_OGPC_NMEAS 1   /* length of the measurement passed to tank_ogpc_step */
+#define TANK_OGPC_NX 2                  /* plant states */
+#define TANK_OGPC_NU 1                  /* inputs */
+#define TANK_OGPC_NY 1                  /* outputs */
+#define TANK_OGPC_N 30                  /* prediction horizon */
+#define TANK_OGPC_NR 31                 /* set points per step: r(t), ..., r(t+N), NY each */
+#define TANK_OGPC_NMEAS 1               /* length of the measurement passed to tank_ogpc_step */
 #define TANK_OGPC_MEASURES_OUTPUT 1   /* tank_ogpc_step takes the output */
 
 typedef enum {
-    TANK_OGPC_OK = 0,            /* the input was computed */
-    TANK_OGPC_ERR_INPUT = 1      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
+    TANK_OGPC_OK = 0,                       /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    TANK_OGPC_ERR_INPUT = 1
 } tank_ogpc_status;
 
 typedef struct {
-    tank_ogpc_real xhat[TANK_OGPC_NX];     /* state estimate (Kalman predictor) or last state */
-    tank_ogpc_real sigma[TANK_OGPC_NY];    /* integrator state of the 2-DOF integrator */
-    tank_ogpc_real x_prev[TANK_OGPC_NX];   /* x(t-1) used by the integrator */
-    tank_ogpc_real y_prev[TANK_OGPC_NY];   /* y(t-1) */
-    tank_ogpc_real r_prev[TANK_OGPC_NY];   /* r(t-1) */
-    tank_ogpc_real h_prev[TANK_OGPC_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    tank_ogpc_real u_last[TANK_OGPC_NU];   /* last valid input */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    tank_ogpc_status status;             /* status of the last tank_ogpc_step */
+    tank_ogpc_real xhat[TANK_OGPC_NX];          /* state estimate x^(t+1) of the Kalman predictor */
+    tank_ogpc_real sigma[TANK_OGPC_NY];         /* integrator state of the 2-DOF integrator */
+    tank_ogpc_real x_prev[TANK_OGPC_NX];        /* x(t-1) used by the integrator */
+    tank_ogpc_real y_prev[TANK_OGPC_NY];        /* y(t-1) */
+    tank_ogpc_real r_prev[TANK_OGPC_NY];        /* r(t-1) */
+    tank_ogpc_real h_prev[TANK_OGPC_NY];        /* h(t-1) (Kobayashi et al. 1999, eq 35) */
+    tank_ogpc_real u_last[TANK_OGPC_NU];        /* last valid input */
+    int has_prev;                               /* whether x_prev ... h_prev hold a sample */
+    tank_ogpc_status status;                    /* status of the last step */
 } tank_ogpc_workspace;
 
 /* sizeof(tank_ogpc_workspace), for callers that allocate it by size. */
 size_t tank_ogpc_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (tank_ogpc_reset(ws, NULL)). */
 void tank_ogpc_init(tank_ogpc_workspace *ws);
 
-/* Reset to a known state estimate x0 (TANK_OGPC_NX values; NULL for zeros) and clear the integrator. */
+/* Reset the Kalman predictor to a known state estimate x0 (TANK_OGPC_NX values; NULL for zeros) and clear
+ * the integrator. */
 void tank_ogpc_reset(tank_ogpc_workspace *ws, const tank_ogpc_real *x0);
 
-/* One sample: observer, integrator, law (exactly as mpcgen's Python step).
+/* One sample: Kalman estimate, integrator, law (exactly as mpcgen's Python step).
  * meas: the output (TANK_OGPC_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (TANK_OGPC_NR values, NY per step); u: out, TANK_OGPC_NU values. */
 tank_ogpc_status tank_ogpc_step(tank_ogpc_workspace *ws, const tank_ogpc_real *meas, const tank_ogpc_real *r,

@@ -12,62 +12,70 @@
 #define TANK_OGPC_CONSTRAINED_NX 2      /* plant states */
 #define TANK_OGPC_CONSTRAINED_NU 1      /* inputs */
 #define TANK_OGPC_CONSTRAINED_NY 1      /* outputs */
-#define TANK_OGPC_CONSTRAINED_N 30        /* prediction horizon */
-#define TANK_OGPC_CONSTRAINED_NR 31      /* set points per step: r(t), ..., r(t+N), NY each */
+#define TANK_OGPC_CONSTRAINED_N 30      /* prediction horizon */
+#define TANK_OGPC_CONSTRAINED_NR 31     /* set points per step: r(t), ..., r(t+N), NY each */
 #define TANK_OGPC_CONSTRAINED_NMEAS 2   /* length of the measurement passed to tank_ogpc_constrained_step */
+#define TANK_OGPC_CONSTRAINED_NZ 30     /* QP decision variables */
+#define TANK_OGPC_CONSTRAINED_NP 33     /* QP parameter p: x (2), R (30), sigma (1) */
+#define TANK_OGPC_CONSTRAINED_NC 30     /* QP constraint rows */
 #define TANK_OGPC_CONSTRAINED_MEASURES_STATE 1   /* tank_ogpc_constrained_step takes the state */
-#define TANK_OGPC_CONSTRAINED_NZ 30      /* QP decision variables */
-#define TANK_OGPC_CONSTRAINED_NP 33      /* QP parameter p: x (2), R (30), sigma (1) */
-#define TANK_OGPC_CONSTRAINED_NC 30      /* QP constraint rows */
 
 typedef enum {
-    TANK_OGPC_CONSTRAINED_OK = 0,            /* the input was computed */
-    TANK_OGPC_CONSTRAINED_ERR_INPUT = 1,      /* NaN or Inf in the measurement or set points: the last valid input
-                                  (clamped to the bounds) is returned, the state is not updated */
-    TANK_OGPC_CONSTRAINED_ERR_QP_MAX_ITER = 2,   /* iteration cap reached: the unconstrained minimiser, clamped */
-    TANK_OGPC_CONSTRAINED_ERR_QP_INFEASIBLE = 3, /* the bounds admit no solution: the unconstrained minimiser, clamped */
-    TANK_OGPC_CONSTRAINED_ERR_BOUNDS = 4,        /* a bound setter got NaN, lo > hi or a bound the problem has no rows for;
-                                      nothing was changed */
-    TANK_OGPC_CONSTRAINED_ERR_NUMERIC = 5        /* the data overflowed (huge inputs): the last valid input, clamped */
+    TANK_OGPC_CONSTRAINED_OK = 0,           /* the input was computed */
+    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
+     * updated */
+    TANK_OGPC_CONSTRAINED_ERR_INPUT = 1,
+    /* iteration cap reached: the unconstrained minimiser, clamped */
+    TANK_OGPC_CONSTRAINED_ERR_QP_MAX_ITER = 2,
+    /* the bounds admit no solution: the unconstrained minimiser, clamped */
+    TANK_OGPC_CONSTRAINED_ERR_QP_INFEASIBLE = 3,
+    /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
+    TANK_OGPC_CONSTRAINED_ERR_BOUNDS = 4,
+    /* the data overflowed (huge inputs): the last valid input, clamped */
+    TANK_OGPC_CONSTRAINED_ERR_NUMERIC = 5
 } tank_ogpc_constrained_status;
 
 typedef struct {
-    tank_ogpc_constrained_real qp_x0[TANK_OGPC_CONSTRAINED_NZ];    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
-    tank_ogpc_constrained_real qp_real_work[2070];   /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
-    tank_ogpc_constrained_real lo0[TANK_OGPC_CONSTRAINED_NC];      /* constant part of the row bounds (set by the setters) */
+    /* the unconstrained minimiser -(H^-1 F p + H^-1 f0) */
+    tank_ogpc_constrained_real qp_x0[TANK_OGPC_CONSTRAINED_NZ];
+    /* the QP solver's work arrays and kept factors (src/mpcgen_qp.h) */
+    tank_ogpc_constrained_real qp_real_work[2040];
+    /* constant part of the row bounds (set by the setters) */
+    tank_ogpc_constrained_real lo0[TANK_OGPC_CONSTRAINED_NC];
     tank_ogpc_constrained_real hi0[TANK_OGPC_CONSTRAINED_NC];
-    tank_ogpc_constrained_real lo[TANK_OGPC_CONSTRAINED_NC];       /* bounds of the last QP */
+    tank_ogpc_constrained_real lo[TANK_OGPC_CONSTRAINED_NC]; /* bounds of the last QP */
     tank_ogpc_constrained_real hi[TANK_OGPC_CONSTRAINED_NC];
-    tank_ogpc_constrained_real p[TANK_OGPC_CONSTRAINED_NP];        /* parameter of the last QP */
-    tank_ogpc_constrained_real z[TANK_OGPC_CONSTRAINED_NZ];        /* solution of the last QP */
-    tank_ogpc_constrained_real u_min[TANK_OGPC_CONSTRAINED_NU];    /* amplitude bounds of the applied input */
+    tank_ogpc_constrained_real p[TANK_OGPC_CONSTRAINED_NP]; /* parameter of the last QP */
+    tank_ogpc_constrained_real z[TANK_OGPC_CONSTRAINED_NZ]; /* solution of the last QP */
+    tank_ogpc_constrained_real u_min[TANK_OGPC_CONSTRAINED_NU]; /* amplitude bounds of the applied input */
     tank_ogpc_constrained_real u_max[TANK_OGPC_CONSTRAINED_NU];
-    tank_ogpc_constrained_real u_prev[TANK_OGPC_CONSTRAINED_NU];   /* u(t-1) */
-    tank_ogpc_constrained_real corr[TANK_OGPC_CONSTRAINED_NY];     /* E~ B (u - u_lin): what the constraints changed, into sigma */
-    tank_ogpc_constrained_real xhat[TANK_OGPC_CONSTRAINED_NX];     /* state estimate (Kalman predictor) or last state */
-    tank_ogpc_constrained_real sigma[TANK_OGPC_CONSTRAINED_NY];    /* integrator state of the 2-DOF integrator */
-    tank_ogpc_constrained_real x_prev[TANK_OGPC_CONSTRAINED_NX];   /* x(t-1) used by the integrator */
-    tank_ogpc_constrained_real y_prev[TANK_OGPC_CONSTRAINED_NY];   /* y(t-1) */
-    tank_ogpc_constrained_real r_prev[TANK_OGPC_CONSTRAINED_NY];   /* r(t-1) */
-    tank_ogpc_constrained_real h_prev[TANK_OGPC_CONSTRAINED_NY];   /* h(t-1) (Kobayashi et al. 1999, eq 35) */
-    tank_ogpc_constrained_real u_last[TANK_OGPC_CONSTRAINED_NU];   /* last valid input */
-    int qp_int_work[184];     /* the QP solver's active set and state (src/mpcgen_qp.h) */
-    int has_prev;                      /* whether x_prev ... h_prev hold a sample */
-    int qp_iter;                       /* iterations of the last QP (0 without constraints) */
-    int qp_status;                     /* TANK_OGPC_CONSTRAINED_QP_* status of the last QP (0 without constraints) */
-    tank_ogpc_constrained_status status;             /* status of the last tank_ogpc_constrained_step */
+    tank_ogpc_constrained_real u_prev[TANK_OGPC_CONSTRAINED_NU]; /* u(t-1) */
+    /* E~ B (u - u_lin): what the constraints changed, into sigma */
+    tank_ogpc_constrained_real corr[TANK_OGPC_CONSTRAINED_NY];
+    tank_ogpc_constrained_real sigma[TANK_OGPC_CONSTRAINED_NY]; /* integrator state of the 2-DOF integrator */
+    tank_ogpc_constrained_real x_prev[TANK_OGPC_CONSTRAINED_NX]; /* x(t-1) used by the integrator */
+    tank_ogpc_constrained_real y_prev[TANK_OGPC_CONSTRAINED_NY]; /* y(t-1) */
+    tank_ogpc_constrained_real r_prev[TANK_OGPC_CONSTRAINED_NY]; /* r(t-1) */
+    tank_ogpc_constrained_real h_prev[TANK_OGPC_CONSTRAINED_NY]; /* h(t-1) (Kobayashi et al. 1999, eq 35) */
+    tank_ogpc_constrained_real u_last[TANK_OGPC_CONSTRAINED_NU]; /* last valid input */
+    int qp_int_work[184];                       /* the QP solver's active set and state (src/mpcgen_qp.h) */
+    int has_prev;                               /* whether x_prev ... h_prev hold a sample */
+    int qp_iter;                                /* iterations of the last QP (0 without constraints) */
+    /* MPCGEN_QP_* status of the last QP (0 without constraints) */
+    int qp_status;
+    tank_ogpc_constrained_status status;        /* status of the last step */
 } tank_ogpc_constrained_workspace;
 
 /* sizeof(tank_ogpc_constrained_workspace), for callers that allocate it by size. */
 size_t tank_ogpc_constrained_workspace_size(void);
 
-/* Zero the workspace (estimate, integrator, past). */
+/* Zero the workspace and reset it (tank_ogpc_constrained_reset(ws, NULL)). */
 void tank_ogpc_constrained_init(tank_ogpc_constrained_workspace *ws);
 
-/* Reset to a known state estimate x0 (TANK_OGPC_CONSTRAINED_NX values; NULL for zeros) and clear the integrator. */
+/* Reset the integrator and the past; x0 is not used (the state is measured; pass NULL). */
 void tank_ogpc_constrained_reset(tank_ogpc_constrained_workspace *ws, const tank_ogpc_constrained_real *x0);
 
-/* One sample: observer, integrator, QP, clamp (exactly as mpcgen's Python step).
+/* One sample: integrator, QP, clamp (exactly as mpcgen's Python step).
  * meas: the state (TANK_OGPC_CONSTRAINED_NMEAS values, deviations from the operating point);
  * r: r(t), ..., r(t+N) (TANK_OGPC_CONSTRAINED_NR values, NY per step); u: out, TANK_OGPC_CONSTRAINED_NU values. */
 tank_ogpc_constrained_status tank_ogpc_constrained_step(tank_ogpc_constrained_workspace *ws, const tank_ogpc_constrained_real *meas, const tank_ogpc_constrained_real *r,

@@ -37,7 +37,7 @@ typedef struct {
     const real *x0;      /* unconstrained minimiser -H^-1 f (the caller's) */
     real *Jt;            /* J' with J' N_act = [R; 0], reset from J0 cold */
     real *R;             /* upper-triangular factor of the active normals */
-    real *x;             /* iterate */
+    real *x;             /* iterate (the caller's x: the solution after SOLVED) */
     real *d;
     real *z;
     real *r;
@@ -58,18 +58,18 @@ typedef struct {
     int iter;
 } workspace;
 
-static real absr(real v)
+static inline real absr(real v)
 {
     return v < ZERO ? -v : v;
 }
 
-static int is_finite(real v)
+static inline int is_finite(real v)
 {
     real d = v - v;
     return d == d;
 }
 
-static real row_value(const workspace *ws, int i, const real *x)
+static inline real row_value(const workspace *ws, int i, const real *x)
 {
     int k;
     real s = ZERO;
@@ -87,7 +87,7 @@ static real row_value(const workspace *ws, int i, const real *x)
     return s;
 }
 
-static real side_bound(const workspace *ws, int i, int sigma)
+static inline real side_bound(const workspace *ws, int i, int sigma)
 {
     return sigma > 0 ? ws->lo_s[i] : ws->hi_s[i];
 }
@@ -95,8 +95,9 @@ static real side_bound(const workspace *ws, int i, int sigma)
 static real xscale(const workspace *ws)
 {
     int k;
+    const int n = ws->n;
     real xs = ONE;
-    for (k = 0; k < ws->n; ++k) {
+    for (k = 0; k < n; ++k) {
         if (absr(ws->x[k]) > xs) {
             xs = absr(ws->x[k]);
         }
@@ -133,6 +134,22 @@ static real compute_d(workspace *ws, int i, int sigma)
     return dn2;
 }
 
+/* y += a x over n entries (two per pass: each entry is computed on its own, so the pairs only let
+ * the compiler use vector registers), the numpy axpy ``y += a * x`` of the reference */
+static inline void axpy(real *restrict y, real a, const real *restrict x, int n)
+{
+    int j;
+    for (j = 0; j + 1 < n; j += 2) {
+        const real y0 = y[j] + a * x[j];
+        const real y1 = y[j + 1] + a * x[j + 1];
+        y[j] = y0;
+        y[j + 1] = y1;
+    }
+    for (; j < n; ++j) {
+        y[j] += a * x[j];
+    }
+}
+
 /* z = sum_{k >= q} d[k] Jt[k] */
 static void compute_z(workspace *ws)
 {
@@ -144,9 +161,7 @@ static void compute_z(workspace *ws)
     for (k = ws->q; k < n; ++k) {
         const real dk = ws->d[k];
         if (dk != ZERO) {
-            for (j = 0; j < n; ++j) {
-                ws->z[j] += dk * ws->Jt[k * n + j];
-            }
+            axpy(ws->z, dk, &ws->Jt[k * n], n);
         }
     }
 }
@@ -204,15 +219,26 @@ static void givens(real a, real b, real *c, real *s, real *h)
     *s = b / *h;
 }
 
-/* rows i and k of an n-column matrix, columns start..stop-1 */
-static void rotate_rows(real *M, int n, int i, int k, real c, real s, int start, int stop)
+/* rows i and k of an n-column matrix, columns start..stop-1 (two columns per pass: each is
+ * computed on its own, so the pairs only let the compiler use vector registers) */
+static inline void rotate_rows(real *M, int n, int i, int k, real c, real s, int start, int stop)
 {
     int col;
-    for (col = start; col < stop; ++col) {
-        const real a = M[i * n + col];
-        const real b = M[k * n + col];
-        M[i * n + col] = c * a + s * b;
-        M[k * n + col] = c * b - s * a;
+    real *restrict mi = &M[i * n];
+    real *restrict mk = &M[k * n];
+    for (col = start; col + 1 < stop; col += 2) {
+        const real a0 = mi[col], a1 = mi[col + 1];
+        const real b0 = mk[col], b1 = mk[col + 1];
+        mi[col] = c * a0 + s * b0;
+        mi[col + 1] = c * a1 + s * b1;
+        mk[col] = c * b0 - s * a0;
+        mk[col + 1] = c * b1 - s * a1;
+    }
+    for (; col < stop; ++col) {
+        const real a = mi[col];
+        const real b = mk[col];
+        mi[col] = c * a + s * b;
+        mk[col] = c * b - s * a;
     }
 }
 
@@ -335,10 +361,7 @@ static void eqp_primal(workspace *ws)
         ws->x[i] = ws->x0[i];
     }
     for (j = 0; j < ws->q; ++j) {
-        const real wj = ws->w[j];
-        for (i = 0; i < n; ++i) {
-            ws->x[i] += wj * ws->Jt[j * n + i];
-        }
+        axpy(ws->x, ws->w[j], &ws->Jt[j * n], n);
     }
 }
 
@@ -402,10 +425,7 @@ static void kkt_correction(workspace *ws)
         ws->u[i] += ws->w[i];
     }
     for (k = 0; k < n; ++k) {
-        const real c = k < q ? v1[k] : sv[k];
-        for (i = 0; i < n; ++i) {
-            ws->x[i] += c * ws->Jt[k * n + i];
-        }
+        axpy(ws->x, k < q ? v1[k] : sv[k], &ws->Jt[k * n], n);
     }
 }
 
@@ -446,12 +466,12 @@ static int refine(workspace *ws)
 /* most violated side of a non-active row: returns the row (or -1), its side in *sigma */
 static int most_violated(const workspace *ws, int it, int *sigma)
 {
-    int i, p = -1;
+    int i, p = -1, side = 0;
+    const int m = ws->m;
     /* TOL max(xs, |b|) < v  <=>  TOL xs < v and TOL |b| < v (rounding is monotonic) */
     const real txs = TOL * xscale(ws);
     real best = ZERO;
-    *sigma = 0;
-    for (i = 0; i < ws->m; ++i) {
+    for (i = 0; i < m; ++i) {
         real v, lo, hi, viol;
         if (ws->act_pos[i] >= 0 || ws->kind[i] == MPCGEN_QP_ROW_ZERO || ws->ign[i] == it) {
             continue;
@@ -464,7 +484,7 @@ static int most_violated(const workspace *ws, int it, int *sigma)
             if (viol > txs && viol > TOL * absr(lo) && viol > best * (ONE + TIE)) {
                 best = viol;
                 p = i;
-                *sigma = 1;
+                side = 1;
             }
         }
         if (hi < (real)INFINITY) {
@@ -472,10 +492,11 @@ static int most_violated(const workspace *ws, int it, int *sigma)
             if (viol > txs && viol > TOL * absr(hi) && viol > best * (ONE + TIE)) {
                 best = viol;
                 p = i;
-                *sigma = -1;
+                side = -1;
             }
         }
     }
+    *sigma = side;
     return p;
 }
 
@@ -497,14 +518,15 @@ static void reset_jt(workspace *ws)
 static void empty_active_set(workspace *ws)
 {
     int i;
-    for (i = 0; i < ws->n; ++i) {
+    const int n = ws->n, m = ws->m;
+    for (i = 0; i < n; ++i) {
         ws->u[i] = ZERO;
         ws->act_row[i] = -1;
         ws->act_sigma[i] = 0;
         ws->act_eq[i] = 0;
         ws->x[i] = ws->x0[i];
     }
-    for (i = 0; i < ws->m; ++i) {
+    for (i = 0; i < m; ++i) {
         ws->act_pos[i] = -1;
         ws->ign[i] = -1;
     }
@@ -516,11 +538,12 @@ static void empty_active_set(workspace *ws)
 static int hot_start(workspace *ws, int max_iter)
 {
     int it = 0, j, k, guard;
-    for (j = 0; j < ws->m; ++j) {
+    const int n = ws->n, m = ws->m;
+    for (j = 0; j < m; ++j) {
         ws->ign[j] = -1;
     }
     j = 0;
-    for (guard = 0; guard < ws->n && j < ws->q; ++guard) {
+    for (guard = 0; guard < n && j < ws->q; ++guard) {
         const int row = ws->act_row[j];
         ws->act_eq[j] = ws->eq[row];
         if (!ws->eq[row] && !is_finite(side_bound(ws, row, ws->act_sigma[j]))) {
@@ -534,7 +557,7 @@ static int hot_start(workspace *ws, int max_iter)
         }
         ++j;
     }
-    for (guard = 0; guard < ws->n && ws->q > 0; ++guard) {
+    for (guard = 0; guard < n && ws->q > 0; ++guard) {
         eqp_multipliers(ws);
         k = most_negative_multiplier(ws, ZERO);
         if (k < 0) {
@@ -550,9 +573,13 @@ static int hot_start(workspace *ws, int max_iter)
     if (ws->q > 0) {
         eqp_primal(ws);
     } else {
-        for (j = 0; j < ws->n; ++j) {
-            ws->u[j] = ZERO;
-            ws->x[j] = ws->x0[j];
+        real *restrict u = ws->u, *restrict x = ws->x;
+        const real *restrict x0 = ws->x0;
+        for (j = 0; j < n; ++j) {
+            u[j] = ZERO;
+        }
+        for (j = 0; j < n; ++j) {
+            x[j] = x0[j];
         }
     }
     return it;
@@ -561,7 +588,7 @@ static int hot_start(workspace *ws, int max_iter)
 /* mpcgen.qp.solver.solve on the workspace (the caller stores the state and the solution) */
 static int solve(workspace *ws, const mpcgen_qp_data *qp, const real *lo, const real *hi, int max_iter, int keep)
 {
-    int i, j, it = 0, dirty, pass, hot, restarted, zero_infeasible = 0;  /* hot: started from the kept factors */
+    int i, j, it = 0, dirty, pass, hot, restarted;  /* hot: started from the kept factors */
     const int n = ws->n, m = ws->m;
     const int pass_cap = (max_iter + 2) * (m + 2);   /* each pass adds, drops, or marks one row as implied */
 
@@ -571,25 +598,30 @@ static int solve(workspace *ws, const mpcgen_qp_data *qp, const real *lo, const 
             return MPCGEN_QP_INVALID;
         }
     }
-    for (i = 0; i < m; ++i) {   /* check and scale the bounds in one pass (lo_s, hi_s are per call) */
-        const real l = lo[i], h = hi[i];
-        if (!(l <= h) || l == (real)INFINITY || h == -(real)INFINITY) {   /* NaN fails l <= h too */
-            ws->iter = 0;
-            return MPCGEN_QP_INVALID;
-        }
-        ws->lo_s[i] = l / qp->norm[i];
-        ws->hi_s[i] = h / qp->norm[i];
-        ws->eq[i] = l == h;
-        if (ws->kind[i] == MPCGEN_QP_ROW_ZERO
-            && (l > TOL * (absr(l) > ONE ? absr(l) : ONE) || h < -TOL * (absr(h) > ONE ? absr(h) : ONE))) {
-            zero_infeasible = 1;   /* 0 <= ... <= 0 out of its bounds: reported after the check */
+    {   /* check and scale the bounds in one pass (lo_s, hi_s are per call) */
+        const real *restrict norm = qp->norm;
+        real *restrict lo_s = ws->lo_s, *restrict hi_s = ws->hi_s;
+        int *restrict eq = ws->eq;
+        for (i = 0; i < m; ++i) {
+            const real l = lo[i], h = hi[i];
+            if (!(l <= h) || l == (real)INFINITY || h == -(real)INFINITY) {   /* NaN fails l <= h too */
+                ws->iter = 0;
+                return MPCGEN_QP_INVALID;
+            }
+            lo_s[i] = l / norm[i];
+            hi_s[i] = h / norm[i];
+            eq[i] = l == h;
         }
     }
-    if (zero_infeasible) {
-        empty_active_set(ws);
-        ws->kept = 1;
-        ws->iter = 0;
-        return MPCGEN_QP_INFEASIBLE;
+    for (i = 0; i < m && qp->zero_rows > 0; ++i) {   /* a zero row's bounds must admit 0 */
+        const real l = lo[i], h = hi[i];
+        if (ws->kind[i] == MPCGEN_QP_ROW_ZERO
+            && (l > TOL * (absr(l) > ONE ? absr(l) : ONE) || h < -TOL * (absr(h) > ONE ? absr(h) : ONE))) {
+            empty_active_set(ws);
+            ws->kept = 1;
+            ws->iter = 0;
+            return MPCGEN_QP_INFEASIBLE;
+        }
     }
     hot = keep && ws->kept;
     if (hot) {
@@ -703,7 +735,7 @@ int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork,
                     const mpcgen_qp_real *lo, const mpcgen_qp_real *hi, int max_iter, int keep, mpcgen_qp_real *x)
 {
     workspace ws;
-    int i, status;
+    int status;
     const int n = qp->n, m = qp->m;
     ws.n = n;
     ws.m = m;
@@ -714,10 +746,10 @@ int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork,
     ws.J0 = qp->J0;
     ws.H = qp->H;
     ws.x0 = x0;
+    ws.x = x;
     ws.Jt = rwork;
     ws.R = ws.Jt + n * n;
-    ws.x = ws.R + n * n;
-    ws.d = ws.x + n;
+    ws.d = ws.R + n * n;
     ws.z = ws.d + n;
     ws.r = ws.z + n;
     ws.u = ws.r + n;
@@ -740,11 +772,6 @@ int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork,
     iwork[STATE_KEPT] = ws.kept;
     iwork[STATE_JT_READY] = ws.jt_ready;
     iwork[STATE_ITER] = ws.iter;
-    if (status == MPCGEN_QP_SOLVED) {
-        for (i = 0; i < n; ++i) {
-            x[i] = ws.x[i];
-        }
-    }
     return status;
 }
 
