@@ -25,7 +25,7 @@ from .. import __version__
 from ..names import C_KEYWORDS
 from ..errors import CodegenError
 from .ir import SizeMacro, workspace_bytes
-from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, solver_config
+from .qp_data import ROW_GROUPS, SOLVER_CONFIG, SOLVER_SOURCES, solver_config
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix",
            "size_macros", "workspace_decls", "workspace_bytes", "solver_files"]
@@ -142,7 +142,7 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "data_bytes": data_bytes, "ws_bytes": workspace_bytes(ir, real), "sources": sources,
         "has_solver": has_solver, "uses_sqrt": has_solver or ir.uses_sqrt,
         "uses_math": has_solver or ir.uses_sqrt, "data_uses_math": any(a.may_hold_inf for a in ir.arrays),
-        "bound_rows": _bound_rows(q, real) if has_solver else [],
+        "row_groups": ROW_GROUPS,
         "problem_comment": problem_comment, "description": description, "problem_file": problem_file,
         "options": options, "demo_steps": demo_steps,
         "plant_A": c_array_body(model.A, real), "plant_B": c_array_body(model.B, real),
@@ -173,22 +173,6 @@ def solver_files(real):
     files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(
         real=real, qp_config=solver_config(real, c_number))
     return files
-
-
-def _bound_rows(q, real):
-    """Per constraint row, the C expressions of ``L p`` and ``U p`` (the sparsity is known offline).
-
-    Each is a sum of ``value * p[col]`` terms in column order (what the
-    compressed-row loop would compute), or ``None`` for an empty row.
-    """
-    rows = []
-    for i in range(q.nc):
-        exprs = []
-        for M in (q.L, q.U):
-            terms = [f"{c_number(M.val[k], real)} * p[{int(M.col[k])}]" for k in range(M.ptr[i], M.ptr[i + 1])]
-            exprs.append(" + ".join(terms) if terms else None)
-        rows.append({"i": i, "lo": exprs[0], "hi": exprs[1]})
-    return rows
 
 
 def _pad(text, width):

@@ -258,6 +258,10 @@ class QPData:
         ``H⁻¹F`` and ``H⁻¹f0``: the unconstrained minimiser is ``-(K p + k0)``.
     L, U : SparseRows
         The parametric parts of the bounds.
+    shifts : SparseRows
+        The distinct nonzero rows of L and U (each computed once per sample).
+    lo_shift, hi_shift : ndarray of int
+        Each row's row of ``shifts`` in its lower and upper bound, -1 for none (a constant bound).
     l0, u0 : ndarray
         The constant parts (+-inf for one-sided rows).
     group, channel : ndarray of int
@@ -292,6 +296,9 @@ class QPData:
     k0: np.ndarray
     L: SparseRows
     U: SparseRows
+    shifts: SparseRows
+    lo_shift: np.ndarray
+    hi_shift: np.ndarray
     l0: np.ndarray
     u0: np.ndarray
     group: np.ndarray

@@ -45,7 +45,18 @@ def qp_arrays(q):
             ConstArray(name="qp_norm", values=q.norm, doc="Euclidean norm of each constraint row"),
             ConstArray(name="l0", values=q.l0, doc="constant part of the lower bounds (the problem file's bounds)",
                        may_hold_inf=True),
-            ConstArray(name="u0", values=q.u0, doc="constant part of the upper bounds", may_hold_inf=True),
+            ConstArray(name="u0", values=q.u0, doc="constant part of the upper bounds", may_hold_inf=True)]
+    if q.shifts.nnz:
+        out += [ConstArray(name="shift_ptr", values=q.shifts.ptr, ctype="int",
+                           doc="the distinct nonzero rows S of L and U as compressed rows: row k holds "
+                               "shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...]"),
+                ConstArray(name="shift_col", values=q.shifts.col, ctype="int", doc="the column of each value of S"),
+                ConstArray(name="shift_val", values=q.shifts.val, doc="the values of S"),
+                ConstArray(name="lo_shift", values=q.lo_shift, ctype="int",
+                           doc="the row of S in each row's lower bound L p (-1: a constant bound)"),
+                ConstArray(name="hi_shift", values=q.hi_shift, ctype="int",
+                           doc="the row of S in each row's upper bound U p (-1: a constant bound)")]
+    out += [
             ConstArray(name="row_group", values=q.group, ctype="unsigned char",
                        doc="row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack"),
             ConstArray(name="row_channel", values=q.channel, ctype="int",
@@ -60,6 +71,18 @@ def qp_arrays(q):
     return out
 
 
+def _y_bound_arrays(q, ny):
+    """Which outputs have soft upper and lower bound rows (the y setter accepts bounds for those only)."""
+    if not q.has_y:
+        return []
+    has_max = [1 if j in q.y_max_channels else 0 for j in range(ny)]
+    has_min = [1 if j in q.y_min_channels else 0 for j in range(ny)]
+    return [ConstArray(name="has_y_max", values=has_max, ctype="unsigned char",
+                       doc="1 for the outputs with soft upper bound rows"),
+            ConstArray(name="has_y_min", values=has_min, ctype="unsigned char",
+                       doc="1 for the outputs with soft lower bound rows")]
+
+
 def _qp_fields_head(q):
     """The QP's fields of the workspace before the kind's own (reals)."""
     out = []
@@ -71,6 +94,9 @@ def _qp_fields_head(q):
                 real_field("hi0", q.nc, "", "NC"),
                 real_field("lo", q.nc, "bounds of the last QP", "NC"),
                 real_field("hi", q.nc, "", "NC")]
+        if q.shifts.nnz:
+            out.append(real_field("shift", q.shifts.ptr.size - 1, "S p: the distinct parametric parts of the bounds "
+                                                                   "of the last QP"))
     return out + [real_field("p", q.np, "parameter of the last QP", "NP"),
                   real_field("z", q.nz, "solution of the last QP", "NZ"),
                   real_field("u_min", None, "amplitude bounds of the applied input", "NU"),
@@ -90,17 +116,31 @@ def _qp_fields_tail(q, ints=()):
                   status_field()]
 
 
+#: What each segment of p holds (:class:`mpcgen.qp.dense.Segment`).
+_SEGMENT_DOCS = {"x": "the state or its estimate x(t)", "R": "the future set points", "r0": "the set point r(t)",
+                 "u_prev": "the previous input u(t-1)", "sigma": "the integrator state sigma(t)",
+                 "yhist": "the past outputs y(t), y(t-1), ...", "vhist": "the past moves du(t-1), du(t-2), ..."}
+
+
 def _qp_sizes(q):
+    """NZ, NP, NC and the offset and length of each segment of p (``NAME_P_X``, ``NAME_P_X_LEN``, ...)."""
     params = ", ".join(f"{s.name} ({s.size})" for s in q.layout)
-    return (SizeMacro(name="NZ", value=q.nz, doc="QP decision variables", json="nz"),
-            SizeMacro(name="NP", value=q.np, doc=f"QP parameter p: {params}", json="np"),
-            SizeMacro(name="NC", value=q.nc, doc="QP constraint rows", json="nc"))
+    rows = f" ({q.m - q.ng} box rows, {q.ng} general)" if q.nc else ""
+    out = [SizeMacro(name="NZ", value=q.nz, doc="QP decision variables", json="nz"),
+           SizeMacro(name="NP", value=q.np, doc=f"QP parameter p: {params}", json="np"),
+           SizeMacro(name="NC", value=q.nc, doc=f"QP constraint rows{rows}", json="nc")]
+    for seg in q.layout:
+        what = _SEGMENT_DOCS.get(seg.name, seg.name)
+        out += [SizeMacro(name=f"P_{seg.name.upper()}", value=seg.offset, doc=f"offset in p of {seg.name}: {what}"),
+                SizeMacro(name=f"P_{seg.name.upper()}_LEN", value=seg.size, doc=f"length of {seg.name} in p")]
+    return tuple(out)
 
 
 def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), settings=None, ints=()):
     all_fields = _qp_fields_head(q) + list(fields) + _qp_fields_tail(q, ints)
     return ControllerIR(kind=kind, comment=comment, dims=dims, measures=measures, model=model_context(sysd),
-                        arrays=tuple(arrays) + tuple(qp_arrays(q)), workspace=sized_fields(all_fields, dims),
+                        arrays=tuple(arrays) + tuple(qp_arrays(q)) + tuple(_y_bound_arrays(q, dims.ny)),
+                        workspace=sized_fields(all_fields, dims),
                         statuses=common_statuses() + QP_STATUSES, sizes=_qp_sizes(q), qp=q, settings=settings)
 
 

@@ -11,9 +11,10 @@ computed once here:
   sign and norm;
 * ``K = H⁻¹F`` and ``k0 = H⁻¹f0``, so that the unconstrained minimiser is
   ``x0 = -(K p + k0)`` on line (no triangular solves, ``f`` is never formed);
-* ``L`` and ``U`` as compressed rows (they are mostly zero), the constant
-  bounds ``l0``, ``u0`` and, for the bound setters, each row's group
-  (amplitude, rate, soft output max/min, slack) and channel;
+* ``L`` and ``U`` as compressed rows (they are mostly zero), and their
+  distinct rows (:func:`bound_shifts`: each product with p is computed once),
+  the constant bounds ``l0``, ``u0`` and, for the bound setters, each row's
+  group (amplitude, rate, soft output max/min, slack) and channel;
 * the (rate row, amplitude row) pairs of the first move, relaxed on line as
   :meth:`mpcgen.qp.dense.DenseQP.bounds_at` does.
 """
@@ -30,7 +31,7 @@ from ..qp.dense import RowKind
 from ..qp.solver import DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
 from .ir import ParamSegment, QPData, SparseRows
 
-__all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
+__all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
            "FLOAT_TOLERANCES"]
 
 #: The fixed C sources of the solver, shipped in the package and copied unchanged into ``src/``.
@@ -41,6 +42,11 @@ SOLVER_CONFIG = "mpcgen_qp_config.h"
 #: The solver's tolerances in float (eps 1.2e-7 leaves no room for those of double): primal
 #: feasibility, linear dependence (squared), ratio test, ties, dual feasibility of a hot start.
 FLOAT_TOLERANCES = {"tol": 1e-6, "dep_tol2": 1e-10, "r_tol": 1e-6, "tie": 1e-5, "dual_tol": 1e-3}
+
+#: The setter groups of the constraint rows (:attr:`mpcgen.qp.dense.RowKind.group`): (C name, code).
+ROW_GROUPS = tuple((name, code) for code, name in sorted({
+    RowKind.AMPLITUDE.group: "AMPLITUDE", RowKind.RATE.group: "RATE", RowKind.Y_MAX.group: "Y_MAX",
+    RowKind.Y_MIN.group: "Y_MIN", RowKind.SLACK.group: "SLACK"}.items()))
 
 #: One macro of ``mpcgen_qp_config.h``.
 ConfigMacro = namedtuple("ConfigMacro", "name value doc")
@@ -118,6 +124,42 @@ def row_groups(qp, nu, ny):
     return np.array(groups, dtype=int), np.array(channels, dtype=int)
 
 
+def bound_shifts(L, U):
+    """The distinct nonzero rows of L and U, and which of them each row's bounds add.
+
+    ``L p`` and ``U p`` are mostly zero and repeat (the input bounds all move
+    with the same integrator state), so the C computes each distinct row's
+    product with p once; each is the same sum in column order as the row's own.
+
+    Returns
+    -------
+    shifts : SparseRows
+    lo_shift, hi_shift : ndarray of int
+        The row of ``shifts`` of each row of L and of U, -1 for an empty row.
+    """
+    table, dense = {}, []
+    index = []
+    for M in (L, U):
+        idx = np.full(M.ptr.size - 1, -1, dtype=int)
+        for i in range(M.ptr.size - 1):
+            a, b = int(M.ptr[i]), int(M.ptr[i + 1])
+            if b == a:
+                continue
+            key = (tuple(int(c) for c in M.col[a:b]), tuple(float(v) for v in M.val[a:b]))
+            if key not in table:
+                table[key] = len(dense)
+                dense.append(key)
+            idx[i] = table[key]
+        index.append(idx)
+    ptr, col, val = [0], [], []
+    for cols, vals in dense:
+        col.extend(cols)
+        val.extend(vals)
+        ptr.append(len(col))
+    shifts = SparseRows(ptr=np.array(ptr, dtype=int), col=np.array(col, dtype=int), val=np.array(val, dtype=float))
+    return shifts, index[0], index[1]
+
+
 def qp_solver_data(qp, solver_ws, nu, ny):
     """Everything the C needs for a QP controller.
 
@@ -150,6 +192,8 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         if kind is RowKind.RATE_FIRST:
             du0_row[int(channel[i])] = i
     cons = qp.constraints
+    L, U = SparseRows.from_dense(qp.L), SparseRows.from_dense(qp.U)
+    shifts, lo_shift, hi_shift = bound_shifts(L, U)
     layout, off = [], 0
     for seg in qp.layout:
         layout.append(ParamSegment(name=seg.name, offset=off, size=seg.size))
@@ -158,7 +202,7 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         n=ws.n, m=ws.m, ng=len(general), max_iter=ws.max_iter_default, nz=qp.nz, np=qp.np, nc=qp.nc,
         J0=_packed_lower(ws.J0), H=_packed_lower(ws.H), As=ws.As[general] if general else np.zeros((0, ws.n)),
         norm=ws.row_norm.copy(), sign=sign, kind=ws.kind.astype(int), ref=ref, K=K, k0=k0,
-        L=SparseRows.from_dense(qp.L), U=SparseRows.from_dense(qp.U), l0=qp.l0.copy(), u0=qp.u0.copy(),
+        L=L, U=U, shifts=shifts, lo_shift=lo_shift, hi_shift=hi_shift, l0=qp.l0.copy(), u0=qp.u0.copy(),
         group=group, channel=channel, du0_row=du0_row, rate_row=np.array([a for a, _ in pairs], dtype=int),
         amp_row=np.array([b for _, b in pairs], dtype=int),
         u_min=cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),

@@ -17,7 +17,15 @@
 #define CSTR_OGPC_NMEAS 1               /* length of the measurement passed to cstr_ogpc_step */
 #define CSTR_OGPC_NZ 41                 /* QP decision variables */
 #define CSTR_OGPC_NP 44                 /* QP parameter p: x (2), R (40), u_prev (1), sigma (1) */
-#define CSTR_OGPC_NC 121                /* QP constraint rows */
+#define CSTR_OGPC_NC 121                /* QP constraint rows (42 box rows, 79 general) */
+#define CSTR_OGPC_P_X 0                 /* offset in p of x: the state or its estimate x(t) */
+#define CSTR_OGPC_P_X_LEN 2             /* length of x in p */
+#define CSTR_OGPC_P_R 2                 /* offset in p of R: the future set points */
+#define CSTR_OGPC_P_R_LEN 40            /* length of R in p */
+#define CSTR_OGPC_P_U_PREV 42           /* offset in p of u_prev: the previous input u(t-1) */
+#define CSTR_OGPC_P_U_PREV_LEN 1        /* length of u_prev in p */
+#define CSTR_OGPC_P_SIGMA 43            /* offset in p of sigma: the integrator state sigma(t) */
+#define CSTR_OGPC_P_SIGMA_LEN 1         /* length of sigma in p */
 #define CSTR_OGPC_MEASURES_OUTPUT 1   /* cstr_ogpc_step takes the output */
 
 typedef enum {
@@ -42,6 +50,8 @@ typedef struct {
     cstr_ogpc_real hi0[CSTR_OGPC_NC];
     cstr_ogpc_real lo[CSTR_OGPC_NC];            /* bounds of the last QP */
     cstr_ogpc_real hi[CSTR_OGPC_NC];
+    /* S p: the distinct parametric parts of the bounds of the last QP */
+    cstr_ogpc_real shift[42];
     cstr_ogpc_real p[CSTR_OGPC_NP];             /* parameter of the last QP */
     cstr_ogpc_real z[CSTR_OGPC_NZ];             /* solution of the last QP */
     cstr_ogpc_real u_min[CSTR_OGPC_NU];         /* amplitude bounds of the applied input */

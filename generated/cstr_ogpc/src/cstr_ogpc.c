@@ -8,8 +8,17 @@
 #include "cstr_ogpc_data.h"
 #include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (cstr_ogpc_row_group, mpcgen.qp.dense.RowKind.group) */
+#define CSTR_OGPC_ROW_AMPLITUDE 0
+#define CSTR_OGPC_ROW_RATE 1
+#define CSTR_OGPC_ROW_Y_MAX 2
+#define CSTR_OGPC_ROW_Y_MIN 3
+#define CSTR_OGPC_ROW_SLACK 4
+
 #define CSTR_OGPC_QP_N 41           /* decision variables */
 #define CSTR_OGPC_QP_M 121           /* constraint rows */
+#define CSTR_OGPC_NSHIFT 42          /* distinct nonzero rows of L and U */
+#define CSTR_OGPC_NPAIRS 1          /* (rate, amplitude) row pairs of the first move */
 #ifndef CSTR_OGPC_QP_MAX_ITER
 #define CSTR_OGPC_QP_MAX_ITER 1670  /* iteration cap: 10 (n + m) + 50 (-DCSTR_OGPC_QP_MAX_ITER=k lowers it) */
 #endif
@@ -119,7 +128,7 @@ cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_rea
     x0 = ws->qp_x0;
     if (!cstr_ogpc_all_finite(p, CSTR_OGPC_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return CSTR_OGPC_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -143,258 +152,29 @@ cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_rea
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    for (i = 40; i < CSTR_OGPC_NZ; ++i) {
+    for (i = CSTR_OGPC_NZ - CSTR_OGPC_NZ % 4; i < CSTR_OGPC_NZ; ++i) {   /* the last NZ % 4 entries */
         cstr_ogpc_real a0 = -cstr_ogpc_Hif0[i];
         for (j = 0; j < CSTR_OGPC_NP; ++j) {
             a0 -= cstr_ogpc_HiFt[j * CSTR_OGPC_NZ + i] * p[j];
         }
         x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = (-1.2002239295397932 * p[43]) + ws->lo0[0];
-    ws->hi[0] = (-1.2002239295397932 * p[43]) + ws->hi0[0];
-    ws->lo[1] = (-1.2002239295397932 * p[43]) + ws->lo0[1];
-    ws->hi[1] = (-1.2002239295397932 * p[43]) + ws->hi0[1];
-    ws->lo[2] = (-1.2002239295397932 * p[43]) + ws->lo0[2];
-    ws->hi[2] = (-1.2002239295397932 * p[43]) + ws->hi0[2];
-    ws->lo[3] = (-1.2002239295397932 * p[43]) + ws->lo0[3];
-    ws->hi[3] = (-1.2002239295397932 * p[43]) + ws->hi0[3];
-    ws->lo[4] = (-1.2002239295397932 * p[43]) + ws->lo0[4];
-    ws->hi[4] = (-1.2002239295397932 * p[43]) + ws->hi0[4];
-    ws->lo[5] = (-1.2002239295397932 * p[43]) + ws->lo0[5];
-    ws->hi[5] = (-1.2002239295397932 * p[43]) + ws->hi0[5];
-    ws->lo[6] = (-1.2002239295397932 * p[43]) + ws->lo0[6];
-    ws->hi[6] = (-1.2002239295397932 * p[43]) + ws->hi0[6];
-    ws->lo[7] = (-1.2002239295397932 * p[43]) + ws->lo0[7];
-    ws->hi[7] = (-1.2002239295397932 * p[43]) + ws->hi0[7];
-    ws->lo[8] = (-1.2002239295397932 * p[43]) + ws->lo0[8];
-    ws->hi[8] = (-1.2002239295397932 * p[43]) + ws->hi0[8];
-    ws->lo[9] = (-1.2002239295397932 * p[43]) + ws->lo0[9];
-    ws->hi[9] = (-1.2002239295397932 * p[43]) + ws->hi0[9];
-    ws->lo[10] = (-1.2002239295397932 * p[43]) + ws->lo0[10];
-    ws->hi[10] = (-1.2002239295397932 * p[43]) + ws->hi0[10];
-    ws->lo[11] = (-1.2002239295397932 * p[43]) + ws->lo0[11];
-    ws->hi[11] = (-1.2002239295397932 * p[43]) + ws->hi0[11];
-    ws->lo[12] = (-1.2002239295397932 * p[43]) + ws->lo0[12];
-    ws->hi[12] = (-1.2002239295397932 * p[43]) + ws->hi0[12];
-    ws->lo[13] = (-1.2002239295397932 * p[43]) + ws->lo0[13];
-    ws->hi[13] = (-1.2002239295397932 * p[43]) + ws->hi0[13];
-    ws->lo[14] = (-1.2002239295397932 * p[43]) + ws->lo0[14];
-    ws->hi[14] = (-1.2002239295397932 * p[43]) + ws->hi0[14];
-    ws->lo[15] = (-1.2002239295397932 * p[43]) + ws->lo0[15];
-    ws->hi[15] = (-1.2002239295397932 * p[43]) + ws->hi0[15];
-    ws->lo[16] = (-1.2002239295397932 * p[43]) + ws->lo0[16];
-    ws->hi[16] = (-1.2002239295397932 * p[43]) + ws->hi0[16];
-    ws->lo[17] = (-1.2002239295397932 * p[43]) + ws->lo0[17];
-    ws->hi[17] = (-1.2002239295397932 * p[43]) + ws->hi0[17];
-    ws->lo[18] = (-1.2002239295397932 * p[43]) + ws->lo0[18];
-    ws->hi[18] = (-1.2002239295397932 * p[43]) + ws->hi0[18];
-    ws->lo[19] = (-1.2002239295397932 * p[43]) + ws->lo0[19];
-    ws->hi[19] = (-1.2002239295397932 * p[43]) + ws->hi0[19];
-    ws->lo[20] = (-1.2002239295397932 * p[43]) + ws->lo0[20];
-    ws->hi[20] = (-1.2002239295397932 * p[43]) + ws->hi0[20];
-    ws->lo[21] = (-1.2002239295397932 * p[43]) + ws->lo0[21];
-    ws->hi[21] = (-1.2002239295397932 * p[43]) + ws->hi0[21];
-    ws->lo[22] = (-1.2002239295397932 * p[43]) + ws->lo0[22];
-    ws->hi[22] = (-1.2002239295397932 * p[43]) + ws->hi0[22];
-    ws->lo[23] = (-1.2002239295397932 * p[43]) + ws->lo0[23];
-    ws->hi[23] = (-1.2002239295397932 * p[43]) + ws->hi0[23];
-    ws->lo[24] = (-1.2002239295397932 * p[43]) + ws->lo0[24];
-    ws->hi[24] = (-1.2002239295397932 * p[43]) + ws->hi0[24];
-    ws->lo[25] = (-1.2002239295397932 * p[43]) + ws->lo0[25];
-    ws->hi[25] = (-1.2002239295397932 * p[43]) + ws->hi0[25];
-    ws->lo[26] = (-1.2002239295397932 * p[43]) + ws->lo0[26];
-    ws->hi[26] = (-1.2002239295397932 * p[43]) + ws->hi0[26];
-    ws->lo[27] = (-1.2002239295397932 * p[43]) + ws->lo0[27];
-    ws->hi[27] = (-1.2002239295397932 * p[43]) + ws->hi0[27];
-    ws->lo[28] = (-1.2002239295397932 * p[43]) + ws->lo0[28];
-    ws->hi[28] = (-1.2002239295397932 * p[43]) + ws->hi0[28];
-    ws->lo[29] = (-1.2002239295397932 * p[43]) + ws->lo0[29];
-    ws->hi[29] = (-1.2002239295397932 * p[43]) + ws->hi0[29];
-    ws->lo[30] = (-1.2002239295397932 * p[43]) + ws->lo0[30];
-    ws->hi[30] = (-1.2002239295397932 * p[43]) + ws->hi0[30];
-    ws->lo[31] = (-1.2002239295397932 * p[43]) + ws->lo0[31];
-    ws->hi[31] = (-1.2002239295397932 * p[43]) + ws->hi0[31];
-    ws->lo[32] = (-1.2002239295397932 * p[43]) + ws->lo0[32];
-    ws->hi[32] = (-1.2002239295397932 * p[43]) + ws->hi0[32];
-    ws->lo[33] = (-1.2002239295397932 * p[43]) + ws->lo0[33];
-    ws->hi[33] = (-1.2002239295397932 * p[43]) + ws->hi0[33];
-    ws->lo[34] = (-1.2002239295397932 * p[43]) + ws->lo0[34];
-    ws->hi[34] = (-1.2002239295397932 * p[43]) + ws->hi0[34];
-    ws->lo[35] = (-1.2002239295397932 * p[43]) + ws->lo0[35];
-    ws->hi[35] = (-1.2002239295397932 * p[43]) + ws->hi0[35];
-    ws->lo[36] = (-1.2002239295397932 * p[43]) + ws->lo0[36];
-    ws->hi[36] = (-1.2002239295397932 * p[43]) + ws->hi0[36];
-    ws->lo[37] = (-1.2002239295397932 * p[43]) + ws->lo0[37];
-    ws->hi[37] = (-1.2002239295397932 * p[43]) + ws->hi0[37];
-    ws->lo[38] = (-1.2002239295397932 * p[43]) + ws->lo0[38];
-    ws->hi[38] = (-1.2002239295397932 * p[43]) + ws->hi0[38];
-    ws->lo[39] = (-1.2002239295397932 * p[43]) + ws->lo0[39];
-    ws->hi[39] = (-1.2002239295397932 * p[43]) + ws->hi0[39];
-    ws->lo[40] = (1.0 * p[42] + -1.2002239295397932 * p[43]) + ws->lo0[40];
-    ws->hi[40] = (1.0 * p[42] + -1.2002239295397932 * p[43]) + ws->hi0[40];
-    ws->lo[41] = ws->lo0[41];
-    ws->hi[41] = ws->hi0[41];
-    ws->lo[42] = ws->lo0[42];
-    ws->hi[42] = ws->hi0[42];
-    ws->lo[43] = ws->lo0[43];
-    ws->hi[43] = ws->hi0[43];
-    ws->lo[44] = ws->lo0[44];
-    ws->hi[44] = ws->hi0[44];
-    ws->lo[45] = ws->lo0[45];
-    ws->hi[45] = ws->hi0[45];
-    ws->lo[46] = ws->lo0[46];
-    ws->hi[46] = ws->hi0[46];
-    ws->lo[47] = ws->lo0[47];
-    ws->hi[47] = ws->hi0[47];
-    ws->lo[48] = ws->lo0[48];
-    ws->hi[48] = ws->hi0[48];
-    ws->lo[49] = ws->lo0[49];
-    ws->hi[49] = ws->hi0[49];
-    ws->lo[50] = ws->lo0[50];
-    ws->hi[50] = ws->hi0[50];
-    ws->lo[51] = ws->lo0[51];
-    ws->hi[51] = ws->hi0[51];
-    ws->lo[52] = ws->lo0[52];
-    ws->hi[52] = ws->hi0[52];
-    ws->lo[53] = ws->lo0[53];
-    ws->hi[53] = ws->hi0[53];
-    ws->lo[54] = ws->lo0[54];
-    ws->hi[54] = ws->hi0[54];
-    ws->lo[55] = ws->lo0[55];
-    ws->hi[55] = ws->hi0[55];
-    ws->lo[56] = ws->lo0[56];
-    ws->hi[56] = ws->hi0[56];
-    ws->lo[57] = ws->lo0[57];
-    ws->hi[57] = ws->hi0[57];
-    ws->lo[58] = ws->lo0[58];
-    ws->hi[58] = ws->hi0[58];
-    ws->lo[59] = ws->lo0[59];
-    ws->hi[59] = ws->hi0[59];
-    ws->lo[60] = ws->lo0[60];
-    ws->hi[60] = ws->hi0[60];
-    ws->lo[61] = ws->lo0[61];
-    ws->hi[61] = ws->hi0[61];
-    ws->lo[62] = ws->lo0[62];
-    ws->hi[62] = ws->hi0[62];
-    ws->lo[63] = ws->lo0[63];
-    ws->hi[63] = ws->hi0[63];
-    ws->lo[64] = ws->lo0[64];
-    ws->hi[64] = ws->hi0[64];
-    ws->lo[65] = ws->lo0[65];
-    ws->hi[65] = ws->hi0[65];
-    ws->lo[66] = ws->lo0[66];
-    ws->hi[66] = ws->hi0[66];
-    ws->lo[67] = ws->lo0[67];
-    ws->hi[67] = ws->hi0[67];
-    ws->lo[68] = ws->lo0[68];
-    ws->hi[68] = ws->hi0[68];
-    ws->lo[69] = ws->lo0[69];
-    ws->hi[69] = ws->hi0[69];
-    ws->lo[70] = ws->lo0[70];
-    ws->hi[70] = ws->hi0[70];
-    ws->lo[71] = ws->lo0[71];
-    ws->hi[71] = ws->hi0[71];
-    ws->lo[72] = ws->lo0[72];
-    ws->hi[72] = ws->hi0[72];
-    ws->lo[73] = ws->lo0[73];
-    ws->hi[73] = ws->hi0[73];
-    ws->lo[74] = ws->lo0[74];
-    ws->hi[74] = ws->hi0[74];
-    ws->lo[75] = ws->lo0[75];
-    ws->hi[75] = ws->hi0[75];
-    ws->lo[76] = ws->lo0[76];
-    ws->hi[76] = ws->hi0[76];
-    ws->lo[77] = ws->lo0[77];
-    ws->hi[77] = ws->hi0[77];
-    ws->lo[78] = ws->lo0[78];
-    ws->hi[78] = ws->hi0[78];
-    ws->lo[79] = ws->lo0[79];
-    ws->hi[79] = ws->hi0[79];
-    ws->lo[80] = ws->lo0[80];
-    ws->hi[80] = (-11.113100334209063 * p[0] + -1.2343226906080655 * p[1]) + ws->hi0[80];
-    ws->lo[81] = ws->lo0[81];
-    ws->hi[81] = (-23.66816303567332 * p[0] + -1.5024684024148134 * p[1]) + ws->hi0[81];
-    ws->lo[82] = ws->lo0[82];
-    ws->hi[82] = (-37.890281726663751 * p[0] + -1.8096269031662531 * p[1]) + ws->hi0[82];
-    ws->lo[83] = ws->lo0[83];
-    ws->hi[83] = (-54.038686554962389 * p[0] + -2.161776986682856 * p[1]) + ws->hi0[83];
-    ws->lo[84] = ws->lo0[84];
-    ws->hi[84] = (-72.411943086967398 * p[0] + -2.5658065947479973 * p[1]) + ws->hi0[84];
-    ws->lo[85] = ws->lo0[85];
-    ws->hi[85] = (-93.353942482745808 * p[0] + -3.0296512227869714 * p[1]) + ws->hi0[85];
-    ws->lo[86] = ws->lo0[86];
-    ws->hi[86] = (-117.2608033988282 * p[0] + -3.5624533924001045 * p[1]) + ws->hi0[86];
-    ws->lo[87] = ws->lo0[87];
-    ws->hi[87] = (-144.58882439806985 * p[0] + -4.1747463974350998 * p[1]) + ws->hi0[87];
-    ws->lo[88] = ws->lo0[88];
-    ws->hi[88] = (-175.86364677005929 * p[0] + -4.8786660183866131 * p[1]) + ws->hi0[88];
-    ws->lo[89] = ws->lo0[89];
-    ws->hi[89] = (-211.69081200510851 * p[0] + -5.6881944623101148 * p[1]) + ws->hi0[89];
-    ws->lo[90] = ws->lo0[90];
-    ws->hi[90] = (-252.76792620923902 * p[0] + -6.6194414334412777 * p[1]) + ws->hi0[90];
-    ws->lo[91] = ws->lo0[91];
-    ws->hi[91] = (-299.89867606071351 * p[0] + -7.6909679863518248 * p[1]) + ws->hi0[91];
-    ws->lo[92] = ws->lo0[92];
-    ws->hi[92] = (-354.00897814031589 * p[0] + -8.9241596737615687 * p[1]) + ws->hi0[92];
-    ws->lo[93] = ws->lo0[93];
-    ws->hi[93] = (-416.16558636642509 * p[0] + -10.343656492363458 * p[1]) + ws->hi0[93];
-    ws->lo[94] = ws->lo0[94];
-    ws->hi[94] = (-487.59753169458463 * p[0] + -11.977848272135837 * p[1]) + ws->hi0[94];
-    ws->lo[95] = ws->lo0[95];
-    ws->hi[95] = (-569.72082519367029 * p[0] + -13.8594454705801 * p[1]) + ws->hi0[95];
-    ws->lo[96] = ws->lo0[96];
-    ws->hi[96] = (-664.16692123212806 * p[0] + -16.026136849594284 * p[1]) + ws->hi0[96];
-    ws->lo[97] = ws->lo0[97];
-    ws->hi[97] = (-772.81551311762712 * p[0] + -18.521347259763754 * p[1]) + ws->hi0[97];
-    ws->lo[98] = ws->lo0[98];
-    ws->hi[98] = (-897.83232065224468 * p[0] + -21.39511076984974 * p[1]) + ws->hi0[98];
-    ws->lo[99] = ws->lo0[99];
-    ws->hi[99] = (-1041.7126294447921 * p[0] + -24.70507669866328 * p[1]) + ws->hi0[99];
-    ws->lo[100] = ws->lo0[100];
-    ws->hi[100] = (-1207.3314574805636 * p[0] + -28.517668778965604 * p[1]) + ws->hi0[100];
-    ws->lo[101] = ws->lo0[101];
-    ws->hi[101] = (-1398.0013577123652 * p[0] + -32.909420762274898 * p[1]) + ws->hi0[101];
-    ws->lo[102] = ws->lo0[102];
-    ws->hi[102] = (-1617.5390189848642 * p[0] + -37.968515321402336 * p[1]) + ws->hi0[102];
-    ws->lo[103] = ws->lo0[103];
-    ws->hi[103] = (-1870.342004524699 * p[0] + -43.79655719553044 * p[1]) + ws->hi0[103];
-    ws->lo[104] = ws->lo0[104];
-    ws->hi[104] = (-2161.4771710789964 * p[0] + -50.510616232887436 * p[1]) + ws->hi0[104];
-    ws->lo[105] = ws->lo0[105];
-    ws->hi[105] = (-2496.782546664052 * p[0] + -58.245581413277463 * p[1]) + ws->hi0[105];
-    ws->lo[106] = ws->lo0[106];
-    ws->hi[106] = (-2882.9847155169609 * p[0] + -67.156873186030353 * p[1]) + ws->hi0[106];
-    ws->lo[107] = ws->lo0[107];
-    ws->hi[107] = (-3327.8340706679505 * p[0] + -77.423568664080975 * p[1]) + ws->hi0[107];
-    ws->lo[108] = ws->lo0[108];
-    ws->hi[108] = (-3840.2606538402742 * p[0] + -89.252002516759561 * p[1]) + ws->hi0[108];
-    ws->lo[109] = ws->lo0[109];
-    ws->hi[109] = (-4430.5537163625995 * p[0] + -102.87991596940905 * p[1]) + ws->hi0[109];
-    ws->lo[110] = ws->lo0[110];
-    ws->hi[110] = (-5110.5686117701907 * p[0] + -118.58123733949051 * p[1]) + ws->hi0[110];
-    ws->lo[111] = ws->lo0[111];
-    ws->hi[111] = (-5893.9651803674997 * p[0] + -136.67159023801847 * p[1]) + ws->hi0[111];
-    ws->lo[112] = ws->lo0[112];
-    ws->hi[112] = (-6796.4824192773776 * p[0] + -157.51464019734544 * p[1]) + ws->hi0[112];
-    ws->lo[113] = ws->lo0[113];
-    ws->hi[113] = (-7836.2549611448576 * p[0] + -181.52940734571627 * p[1]) + ws->hi0[113];
-    ws->lo[114] = ws->lo0[114];
-    ws->hi[114] = (-9034.1777253681339 * p[0] + -209.19869217465683 * p[1]) + ws->hi0[114];
-    ws->lo[115] = ws->lo0[115];
-    ws->hi[115] = (-10414.326074401291 * p[0] + -241.07878382776408 * p[1]) + ws->hi0[115];
-    ws->lo[116] = ws->lo0[116];
-    ws->hi[116] = (-12004.439923790893 * p[0] + -277.81064612890094 * p[1]) + ws->hi0[116];
-    ws->lo[117] = ws->lo0[117];
-    ws->hi[117] = (-13836.481540615046 * p[0] + -320.13280628275777 * p[1]) + ws->hi0[117];
-    ws->lo[118] = ws->lo0[118];
-    ws->hi[118] = (-15947.278246748607 * p[0] + -368.89620541873654 * p[1]) + ws->hi0[118];
-    ws->lo[119] = ws->lo0[119];
-    ws->hi[119] = (-18379.262950677305 * p[0] + -425.08130959862109 * p[1]) + ws->hi0[119];
-    ws->lo[120] = ws->lo0[120];
-    ws->hi[120] = ws->hi0[120];
+    /* bounds lo = L p + lo0, hi = U p + hi0: the distinct rows S of L and U times p, each once
+     * (the sum of row k's values in column order), then each bound adds its row of S p */
+    for (i = 0; i < CSTR_OGPC_NSHIFT; ++i) {
+        cstr_ogpc_real s = 0.0;
+        for (j = cstr_ogpc_shift_ptr[i]; j < cstr_ogpc_shift_ptr[i + 1]; ++j) {
+            s += cstr_ogpc_shift_val[j] * p[cstr_ogpc_shift_col[j]];
+        }
+        ws->shift[i] = s;
+    }
+    for (i = 0; i < CSTR_OGPC_NC; ++i) {
+        const int lk = cstr_ogpc_lo_shift[i], hk = cstr_ogpc_hi_shift[i];
+        ws->lo[i] = lk < 0 ? ws->lo0[i] : ws->shift[lk] + ws->lo0[i];
+        ws->hi[i] = hk < 0 ? ws->hi0[i] : ws->shift[hk] + ws->hi0[i];
+    }
     /* amplitude bounds win over the first move's rate bounds */
-    for (i = 0; i < 1; ++i) {
+    for (i = 0; i < CSTR_OGPC_NPAIRS; ++i) {
         const int ri = cstr_ogpc_rate_row[i], ai = cstr_ogpc_amp_row[i];
         if (ws->lo[ri] > ws->hi[ai]) {
             ws->lo[ri] = ws->hi[ai];
@@ -575,7 +355,7 @@ cstr_ogpc_status cstr_ogpc_set_u_bounds(cstr_ogpc_workspace *ws, const cstr_ogpc
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < CSTR_OGPC_NC; ++i) {
-        if (cstr_ogpc_row_group[i] == 0) {
+        if (cstr_ogpc_row_group[i] == CSTR_OGPC_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[cstr_ogpc_row_channel[i]];
             ws->hi0[i] = u_max[cstr_ogpc_row_channel[i]];
         }
@@ -592,7 +372,7 @@ cstr_ogpc_status cstr_ogpc_set_du_bounds(cstr_ogpc_workspace *ws, const cstr_ogp
         }
     }
     for (i = 0; i < CSTR_OGPC_NC; ++i) {
-        if (cstr_ogpc_row_group[i] == 1) {
+        if (cstr_ogpc_row_group[i] == CSTR_OGPC_ROW_RATE) {
             ws->lo0[i] = du_min[cstr_ogpc_row_channel[i]];
             ws->hi0[i] = du_max[cstr_ogpc_row_channel[i]];
         }
@@ -603,20 +383,18 @@ cstr_ogpc_status cstr_ogpc_set_du_bounds(cstr_ogpc_workspace *ws, const cstr_ogp
 cstr_ogpc_status cstr_ogpc_set_y_bounds(cstr_ogpc_workspace *ws, const cstr_ogpc_real *y_min, const cstr_ogpc_real *y_max)
 {
     int i;
-    static const unsigned char has_max[CSTR_OGPC_NY] = { 1 };
-    static const unsigned char has_min[CSTR_OGPC_NY] = { 0 };
     for (i = 0; i < CSTR_OGPC_NY; ++i) {
         if (y_min[i] != y_min[i] || y_max[i] != y_max[i] || y_min[i] > y_max[i]
             || y_min[i] == ((cstr_ogpc_real)INFINITY) || y_max[i] == -((cstr_ogpc_real)INFINITY)
-            || (!has_max[i] && y_max[i] != ((cstr_ogpc_real)INFINITY))
-            || (!has_min[i] && y_min[i] != -((cstr_ogpc_real)INFINITY))) {
+            || (!cstr_ogpc_has_y_max[i] && y_max[i] != ((cstr_ogpc_real)INFINITY))
+            || (!cstr_ogpc_has_y_min[i] && y_min[i] != -((cstr_ogpc_real)INFINITY))) {
             return CSTR_OGPC_ERR_BOUNDS;
         }
     }
     for (i = 0; i < CSTR_OGPC_NC; ++i) {
-        if (cstr_ogpc_row_group[i] == 2) {
+        if (cstr_ogpc_row_group[i] == CSTR_OGPC_ROW_Y_MAX) {
             ws->hi0[i] = y_max[cstr_ogpc_row_channel[i]];
-        } else if (cstr_ogpc_row_group[i] == 3) {
+        } else if (cstr_ogpc_row_group[i] == CSTR_OGPC_ROW_Y_MIN) {
             ws->lo0[i] = y_min[cstr_ogpc_row_channel[i]];
         }
     }

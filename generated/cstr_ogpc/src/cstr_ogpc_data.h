@@ -28,10 +28,17 @@ extern const cstr_ogpc_real cstr_ogpc_qp_sign[121];   /* box row: the sign of it
 extern const cstr_ogpc_real cstr_ogpc_qp_norm[121];   /* Euclidean norm of each constraint row */
 extern const cstr_ogpc_real cstr_ogpc_l0[121];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const cstr_ogpc_real cstr_ogpc_u0[121];   /* constant part of the upper bounds */
+extern const int cstr_ogpc_shift_ptr[43];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int cstr_ogpc_shift_col[83];   /* the column of each value of S */
+extern const cstr_ogpc_real cstr_ogpc_shift_val[83];   /* the values of S */
+extern const int cstr_ogpc_lo_shift[121];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
+extern const int cstr_ogpc_hi_shift[121];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char cstr_ogpc_row_group[121];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
 extern const int cstr_ogpc_row_channel[121];   /* input channel (groups 0, 1) or output channel (groups 2-4) of each row */
 extern const int cstr_ogpc_du0_row[1];   /* the first move's rate row of each input (its bounds clamp the input when the QP fails) */
 extern const int cstr_ogpc_rate_row[1];   /* first-move rate rows whose amplitude row wins on a conflict */
 extern const int cstr_ogpc_amp_row[1];   /* the amplitude row of each rate_row */
+extern const unsigned char cstr_ogpc_has_y_max[1];   /* 1 for the outputs with soft upper bound rows */
+extern const unsigned char cstr_ogpc_has_y_min[1];   /* 1 for the outputs with soft lower bound rows */
 
 #endif /* CSTR_OGPC_DATA_H */

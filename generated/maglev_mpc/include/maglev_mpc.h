@@ -17,7 +17,13 @@
 #define MAGLEV_MPC_NMEAS 3              /* length of the measurement passed to maglev_mpc_step */
 #define MAGLEV_MPC_NZ 20                /* QP decision variables */
 #define MAGLEV_MPC_NP 5                 /* QP parameter p: x (3), r0 (1), u_prev (1) */
-#define MAGLEV_MPC_NC 20                /* QP constraint rows */
+#define MAGLEV_MPC_NC 20                /* QP constraint rows (20 box rows, 0 general) */
+#define MAGLEV_MPC_P_X 0                /* offset in p of x: the state or its estimate x(t) */
+#define MAGLEV_MPC_P_X_LEN 3            /* length of x in p */
+#define MAGLEV_MPC_P_R0 3               /* offset in p of r0: the set point r(t) */
+#define MAGLEV_MPC_P_R0_LEN 1           /* length of r0 in p */
+#define MAGLEV_MPC_P_U_PREV 4           /* offset in p of u_prev: the previous input u(t-1) */
+#define MAGLEV_MPC_P_U_PREV_LEN 1       /* length of u_prev in p */
 #define MAGLEV_MPC_MEASURES_STATE 1   /* maglev_mpc_step takes the state */
 
 typedef enum {

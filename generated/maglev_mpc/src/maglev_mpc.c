@@ -6,6 +6,13 @@
 #include "maglev_mpc_data.h"
 #include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (maglev_mpc_row_group, mpcgen.qp.dense.RowKind.group) */
+#define MAGLEV_MPC_ROW_AMPLITUDE 0
+#define MAGLEV_MPC_ROW_RATE 1
+#define MAGLEV_MPC_ROW_Y_MAX 2
+#define MAGLEV_MPC_ROW_Y_MIN 3
+#define MAGLEV_MPC_ROW_SLACK 4
+
 #define MAGLEV_MPC_QP_N 20           /* decision variables */
 #define MAGLEV_MPC_QP_M 20           /* constraint rows */
 #ifndef MAGLEV_MPC_QP_MAX_ITER
@@ -100,7 +107,7 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
     x0 = ws->qp_x0;
     if (!maglev_mpc_all_finite(p, MAGLEV_MPC_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return MAGLEV_MPC_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -124,47 +131,11 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = ws->lo0[0];
-    ws->hi[0] = ws->hi0[0];
-    ws->lo[1] = ws->lo0[1];
-    ws->hi[1] = ws->hi0[1];
-    ws->lo[2] = ws->lo0[2];
-    ws->hi[2] = ws->hi0[2];
-    ws->lo[3] = ws->lo0[3];
-    ws->hi[3] = ws->hi0[3];
-    ws->lo[4] = ws->lo0[4];
-    ws->hi[4] = ws->hi0[4];
-    ws->lo[5] = ws->lo0[5];
-    ws->hi[5] = ws->hi0[5];
-    ws->lo[6] = ws->lo0[6];
-    ws->hi[6] = ws->hi0[6];
-    ws->lo[7] = ws->lo0[7];
-    ws->hi[7] = ws->hi0[7];
-    ws->lo[8] = ws->lo0[8];
-    ws->hi[8] = ws->hi0[8];
-    ws->lo[9] = ws->lo0[9];
-    ws->hi[9] = ws->hi0[9];
-    ws->lo[10] = ws->lo0[10];
-    ws->hi[10] = ws->hi0[10];
-    ws->lo[11] = ws->lo0[11];
-    ws->hi[11] = ws->hi0[11];
-    ws->lo[12] = ws->lo0[12];
-    ws->hi[12] = ws->hi0[12];
-    ws->lo[13] = ws->lo0[13];
-    ws->hi[13] = ws->hi0[13];
-    ws->lo[14] = ws->lo0[14];
-    ws->hi[14] = ws->hi0[14];
-    ws->lo[15] = ws->lo0[15];
-    ws->hi[15] = ws->hi0[15];
-    ws->lo[16] = ws->lo0[16];
-    ws->hi[16] = ws->hi0[16];
-    ws->lo[17] = ws->lo0[17];
-    ws->hi[17] = ws->hi0[17];
-    ws->lo[18] = ws->lo0[18];
-    ws->hi[18] = ws->hi0[18];
-    ws->lo[19] = ws->lo0[19];
-    ws->hi[19] = ws->hi0[19];
+    /* bounds lo = lo0, hi = hi0 (L = U = 0: they do not depend on p) */
+    for (i = 0; i < MAGLEV_MPC_NC; ++i) {
+        ws->lo[i] = ws->lo0[i];
+        ws->hi[i] = ws->hi0[i];
+    }
     st = mpcgen_qp_solve(&maglev_mpc_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
                          MAGLEV_MPC_QP_MAX_ITER, 1, z);
     ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
@@ -241,7 +212,7 @@ maglev_mpc_status maglev_mpc_set_u_bounds(maglev_mpc_workspace *ws, const maglev
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < MAGLEV_MPC_NC; ++i) {
-        if (maglev_mpc_row_group[i] == 0) {
+        if (maglev_mpc_row_group[i] == MAGLEV_MPC_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[maglev_mpc_row_channel[i]];
             ws->hi0[i] = u_max[maglev_mpc_row_channel[i]];
         }

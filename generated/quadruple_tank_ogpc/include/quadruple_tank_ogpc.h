@@ -17,7 +17,15 @@
 #define QUADRUPLE_TANK_OGPC_NMEAS 2     /* length of the measurement passed to quadruple_tank_ogpc_step */
 #define QUADRUPLE_TANK_OGPC_NZ 22       /* QP decision variables */
 #define QUADRUPLE_TANK_OGPC_NP 68       /* QP parameter p: x (4), R (60), u_prev (2), sigma (2) */
-#define QUADRUPLE_TANK_OGPC_NC 102      /* QP constraint rows */
+#define QUADRUPLE_TANK_OGPC_NC 102      /* QP constraint rows (24 box rows, 78 general) */
+#define QUADRUPLE_TANK_OGPC_P_X 0       /* offset in p of x: the state or its estimate x(t) */
+#define QUADRUPLE_TANK_OGPC_P_X_LEN 4   /* length of x in p */
+#define QUADRUPLE_TANK_OGPC_P_R 4       /* offset in p of R: the future set points */
+#define QUADRUPLE_TANK_OGPC_P_R_LEN 60  /* length of R in p */
+#define QUADRUPLE_TANK_OGPC_P_U_PREV 64 /* offset in p of u_prev: the previous input u(t-1) */
+#define QUADRUPLE_TANK_OGPC_P_U_PREV_LEN 2 /* length of u_prev in p */
+#define QUADRUPLE_TANK_OGPC_P_SIGMA 66  /* offset in p of sigma: the integrator state sigma(t) */
+#define QUADRUPLE_TANK_OGPC_P_SIGMA_LEN 2 /* length of sigma in p */
 #define QUADRUPLE_TANK_OGPC_MEASURES_OUTPUT 1   /* quadruple_tank_ogpc_step takes the output */
 
 typedef enum {
@@ -44,6 +52,8 @@ typedef struct {
     quadruple_tank_ogpc_real hi0[QUADRUPLE_TANK_OGPC_NC];
     quadruple_tank_ogpc_real lo[QUADRUPLE_TANK_OGPC_NC]; /* bounds of the last QP */
     quadruple_tank_ogpc_real hi[QUADRUPLE_TANK_OGPC_NC];
+    /* S p: the distinct parametric parts of the bounds of the last QP */
+    quadruple_tank_ogpc_real shift[64];
     quadruple_tank_ogpc_real p[QUADRUPLE_TANK_OGPC_NP]; /* parameter of the last QP */
     quadruple_tank_ogpc_real z[QUADRUPLE_TANK_OGPC_NZ]; /* solution of the last QP */
     quadruple_tank_ogpc_real u_min[QUADRUPLE_TANK_OGPC_NU]; /* amplitude bounds of the applied input */

@@ -8,8 +8,17 @@
 #include "quadruple_tank_ogpc_data.h"
 #include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (quadruple_tank_ogpc_row_group, mpcgen.qp.dense.RowKind.group) */
+#define QUADRUPLE_TANK_OGPC_ROW_AMPLITUDE 0
+#define QUADRUPLE_TANK_OGPC_ROW_RATE 1
+#define QUADRUPLE_TANK_OGPC_ROW_Y_MAX 2
+#define QUADRUPLE_TANK_OGPC_ROW_Y_MIN 3
+#define QUADRUPLE_TANK_OGPC_ROW_SLACK 4
+
 #define QUADRUPLE_TANK_OGPC_QP_N 22           /* decision variables */
 #define QUADRUPLE_TANK_OGPC_QP_M 102           /* constraint rows */
+#define QUADRUPLE_TANK_OGPC_NSHIFT 64          /* distinct nonzero rows of L and U */
+#define QUADRUPLE_TANK_OGPC_NPAIRS 2          /* (rate, amplitude) row pairs of the first move */
 #ifndef QUADRUPLE_TANK_OGPC_QP_MAX_ITER
 #define QUADRUPLE_TANK_OGPC_QP_MAX_ITER 1290  /* iteration cap: 10 (n + m) + 50 (-DQUADRUPLE_TANK_OGPC_QP_MAX_ITER=k lowers it) */
 #endif
@@ -119,7 +128,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_work
     x0 = ws->qp_x0;
     if (!quadruple_tank_ogpc_all_finite(p, QUADRUPLE_TANK_OGPC_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return QUADRUPLE_TANK_OGPC_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -143,220 +152,29 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_work
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    for (i = 20; i < QUADRUPLE_TANK_OGPC_NZ; ++i) {
+    for (i = QUADRUPLE_TANK_OGPC_NZ - QUADRUPLE_TANK_OGPC_NZ % 4; i < QUADRUPLE_TANK_OGPC_NZ; ++i) {   /* the last NZ % 4 entries */
         quadruple_tank_ogpc_real a0 = -quadruple_tank_ogpc_Hif0[i];
         for (j = 0; j < QUADRUPLE_TANK_OGPC_NP; ++j) {
             a0 -= quadruple_tank_ogpc_HiFt[j * QUADRUPLE_TANK_OGPC_NZ + i] * p[j];
         }
         x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[0];
-    ws->hi[0] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[0];
-    ws->lo[1] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[1];
-    ws->hi[1] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[1];
-    ws->lo[2] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[2];
-    ws->hi[2] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[2];
-    ws->lo[3] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[3];
-    ws->hi[3] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[3];
-    ws->lo[4] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[4];
-    ws->hi[4] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[4];
-    ws->lo[5] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[5];
-    ws->hi[5] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[5];
-    ws->lo[6] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[6];
-    ws->hi[6] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[6];
-    ws->lo[7] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[7];
-    ws->hi[7] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[7];
-    ws->lo[8] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[8];
-    ws->hi[8] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[8];
-    ws->lo[9] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[9];
-    ws->hi[9] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[9];
-    ws->lo[10] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[10];
-    ws->hi[10] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[10];
-    ws->lo[11] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[11];
-    ws->hi[11] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[11];
-    ws->lo[12] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[12];
-    ws->hi[12] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[12];
-    ws->lo[13] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[13];
-    ws->hi[13] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[13];
-    ws->lo[14] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[14];
-    ws->hi[14] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[14];
-    ws->lo[15] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[15];
-    ws->hi[15] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[15];
-    ws->lo[16] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[16];
-    ws->hi[16] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[16];
-    ws->lo[17] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[17];
-    ws->hi[17] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[17];
-    ws->lo[18] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[18];
-    ws->hi[18] = (-2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[18];
-    ws->lo[19] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[19];
-    ws->hi[19] = (0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[19];
-    ws->lo[20] = (1.0 * p[64] + -2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->lo0[20];
-    ws->hi[20] = (1.0 * p[64] + -2.1026479833314431 * p[66] + 0.15300957654662722 * p[67]) + ws->hi0[20];
-    ws->lo[21] = (1.0 * p[65] + 0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->lo0[21];
-    ws->hi[21] = (1.0 * p[65] + 0.072242728926817115 * p[66] + -2.5081766743839564 * p[67]) + ws->hi0[21];
-    ws->lo[22] = ws->lo0[22];
-    ws->hi[22] = ws->hi0[22];
-    ws->lo[23] = ws->lo0[23];
-    ws->hi[23] = ws->hi0[23];
-    ws->lo[24] = ws->lo0[24];
-    ws->hi[24] = ws->hi0[24];
-    ws->lo[25] = ws->lo0[25];
-    ws->hi[25] = ws->hi0[25];
-    ws->lo[26] = ws->lo0[26];
-    ws->hi[26] = ws->hi0[26];
-    ws->lo[27] = ws->lo0[27];
-    ws->hi[27] = ws->hi0[27];
-    ws->lo[28] = ws->lo0[28];
-    ws->hi[28] = ws->hi0[28];
-    ws->lo[29] = ws->lo0[29];
-    ws->hi[29] = ws->hi0[29];
-    ws->lo[30] = ws->lo0[30];
-    ws->hi[30] = ws->hi0[30];
-    ws->lo[31] = ws->lo0[31];
-    ws->hi[31] = ws->hi0[31];
-    ws->lo[32] = ws->lo0[32];
-    ws->hi[32] = ws->hi0[32];
-    ws->lo[33] = ws->lo0[33];
-    ws->hi[33] = ws->hi0[33];
-    ws->lo[34] = ws->lo0[34];
-    ws->hi[34] = ws->hi0[34];
-    ws->lo[35] = ws->lo0[35];
-    ws->hi[35] = ws->hi0[35];
-    ws->lo[36] = ws->lo0[36];
-    ws->hi[36] = ws->hi0[36];
-    ws->lo[37] = ws->lo0[37];
-    ws->hi[37] = ws->hi0[37];
-    ws->lo[38] = ws->lo0[38];
-    ws->hi[38] = ws->hi0[38];
-    ws->lo[39] = ws->lo0[39];
-    ws->hi[39] = ws->hi0[39];
-    ws->lo[40] = ws->lo0[40];
-    ws->hi[40] = (-0.46147288612225024 * p[0] + -0.094619556126844417 * p[2]) + ws->hi0[40];
-    ws->lo[41] = ws->lo0[41];
-    ws->hi[41] = (-0.4731625912996264 * p[1] + -0.074418658172260205 * p[3]) + ws->hi0[41];
-    ws->lo[42] = ws->lo0[42];
-    ws->hi[42] = (-0.42591444925199867 * p[0] + -0.163287720484946 * p[2]) + ws->hi0[42];
-    ws->lo[43] = ws->lo0[43];
-    ws->hi[43] = (-0.44776567561075459 * p[1] + -0.13344959412984939 * p[3]) + ws->hi0[43];
-    ws->lo[44] = ws->lo0[44];
-    ws->hi[44] = (-0.39309594027497702 * p[0] + -0.21168433026168615 * p[2]) + ws->hi0[44];
-    ws->lo[45] = ws->lo0[45];
-    ws->hi[45] = (-0.42373193473402515 * p[1] + -0.17966302957566016 * p[3]) + ws->hi0[45];
-    ws->lo[46] = ws->lo0[46];
-    ws->hi[46] = (-0.36280623616326668 * p[0] + -0.24432577571898664 * p[2]) + ws->hi0[46];
-    ws->lo[47] = ws->lo0[47];
-    ws->hi[47] = (-0.40098820051031103 * p[1] + -0.21522418373066154 * p[3]) + ws->hi0[47];
-    ws->lo[48] = ws->lo0[48];
-    ws->hi[48] = (-0.33485048181082677 * p[0] + -0.26479778688092387 * p[2]) + ws->hi0[48];
-    ws->lo[49] = ws->lo0[49];
-    ws->hi[49] = (-0.37946523206806587 * p[1] + -0.24195589590294231 * p[3]) + ws->hi0[49];
-    ws->lo[50] = ws->lo0[50];
-    ws->hi[50] = (-0.30904883652133658 * p[0] + -0.2759420537852873 * p[2]) + ws->hi0[50];
-    ws->lo[51] = ws->lo0[51];
-    ws->hi[51] = (-0.35909750502688031 * p[1] + -0.26139162754087991 * p[3]) + ws->hi0[51];
-    ws->lo[52] = ws->lo0[52];
-    ws->hi[52] = (-0.28523531708444938 * p[0] + -0.28000580489474625 * p[2]) + ws->hi0[52];
-    ws->lo[53] = ws->lo0[53];
-    ws->hi[53] = (-0.33982301201549864 * p[1] + -0.27482031842738658 * p[3]) + ws->hi0[53];
-    ws->lo[54] = ws->lo0[54];
-    ws->hi[54] = (-0.26325672999791205 * p[0] + -0.27876166721479856 * p[2]) + ws->hi0[54];
-    ws->lo[55] = ws->lo0[55];
-    ws->hi[55] = (-0.32158307389699481 * p[1] + -0.28332434581029908 * p[3]) + ws->hi0[55];
-    ws->lo[56] = ws->lo0[56];
-    ws->hi[56] = (-0.24297168596648488 * p[0] + -0.27360368593157813 * p[2]) + ws->hi0[56];
-    ws->lo[57] = ws->lo0[57];
-    ws->hi[57] = (-0.30432216112640265 * p[1] + -0.28781164398612413 * p[3]) + ws->hi0[57];
-    ws->lo[58] = ws->lo0[58];
-    ws->hi[58] = (-0.22424969033788567 * p[0] + -0.26562422087990856 * p[2]) + ws->hi0[58];
-    ws->lo[59] = ws->lo0[59];
-    ws->hi[59] = (-0.28798772469694217 * p[1] + -0.28904287986551719 * p[3]) + ws->hi0[59];
-    ws->lo[60] = ws->lo0[60];
-    ws->hi[60] = (-0.20697030362448998 * p[0] + -0.25567550561995073 * p[2]) + ws->hi0[60];
-    ws->lo[61] = ws->lo0[61];
-    ws->hi[61] = (-0.27253003616017718 * p[1] + -0.28765444286472575 * p[3]) + ws->hi0[61];
-    ws->lo[62] = ws->lo0[62];
-    ws->hi[62] = (-0.19102236671038361 * p[0] + -0.24441890717486059 * p[2]) + ws->hi0[62];
-    ws->lo[63] = ws->lo0[63];
-    ws->hi[63] = (-0.25790203623306063 * p[1] + -0.28417789128998039 * p[3]) + ws->hi0[63];
-    ws->lo[64] = ws->lo0[64];
-    ws->hi[64] = (-0.17630328575948717 * p[0] + -0.23236432430528464 * p[2]) + ws->hi0[64];
-    ws->lo[65] = ws->lo0[65];
-    ws->hi[65] = (-0.24405919153097022 * p[1] + -0.27905639899513651 * p[3]) + ws->hi0[65];
-    ws->lo[66] = ws->lo0[66];
-    ws->hi[66] = (-0.16271837222453273 * p[0] + -0.21990168046351918 * p[2]) + ws->hi0[66];
-    ws->lo[67] = ws->lo0[67];
-    ws->hi[67] = (-0.23095935899057143 * p[1] + -0.2726586627728354 * p[3]) + ws->hi0[67];
-    ws->lo[68] = ws->lo0[68];
-    ws->hi[68] = (-0.15018023371113945 * p[0] + -0.20732608091561883 * p[2]) + ws->hi0[68];
-    ws->lo[69] = ws->lo0[69];
-    ws->hi[69] = (-0.2185626575697589 * p[1] + -0.26529066037919879 * p[3]) + ws->hi0[69];
-    ws->lo[70] = ws->lo0[70];
-    ws->hi[70] = (-0.13860821177838714 * p[0] + -0.19485789318700486 * p[2]) + ws->hi0[70];
-    ws->lo[71] = ws->lo0[71];
-    ws->hi[71] = (-0.20683134683408005 * p[1] + -0.25720558933789955 * p[3]) + ws->hi0[71];
-    ws->lo[72] = ws->lo0[72];
-    ws->hi[72] = (-0.12792786305923279 * p[0] + -0.182658760919091 * p[2]) + ws->hi0[72];
-    ws->lo[73] = ws->lo0[73];
-    ws->hi[73] = (-0.19572971206001019 * p[1] + -0.24861226606679762 * p[3]) + ws->hi0[73];
-    ws->lo[74] = ws->lo0[74];
-    ws->hi[74] = (-0.11807048036279232 * p[0] + -0.17084436133392272 * p[2]) + ws->hi0[74];
-    ws->lo[75] = ws->lo0[75];
-    ws->hi[75] = (-0.18522395550528833 * p[1] + -0.23968222201793493 * p[3]) + ws->hi0[75];
-    ws->lo[76] = ws->lo0[76];
-    ws->hi[76] = (-0.10897265067771647 * p[0] + -0.15949455608778662 * p[2]) + ws->hi0[76];
-    ws->lo[77] = ws->lo0[77];
-    ws->hi[77] = (-0.17528209351529786 * p[1] + -0.23055569723284403 * p[3]) + ws->hi0[77];
-    ws->lo[78] = ws->lo0[78];
-    ws->hi[78] = (-0.10057584723327521 * p[0] + -0.14866145656409993 * p[2]) + ws->hi0[78];
-    ws->lo[79] = ws->lo0[79];
-    ws->hi[79] = (-0.16587385915224356 * p[1] + -0.22134670098480552 * p[3]) + ws->hi0[79];
-    ws->lo[80] = ws->lo0[80];
-    ws->hi[80] = (-0.092826052993860098 * p[0] + -0.13837582135799559 * p[2]) + ws->hi0[80];
-    ws->lo[81] = ws->lo0[81];
-    ws->hi[81] = (-0.15697061005068963 * p[1] + -0.21214728315675696 * p[3]) + ws->hi0[81];
-    ws->lo[82] = ws->lo0[82];
-    ws->hi[82] = (-0.085673413164827128 * p[0] + -0.128652120820657 * p[2]) + ws->hi0[82];
-    ws->lo[83] = ws->lo0[83];
-    ws->hi[83] = (-0.14854524121893498 * p[1] + -0.20303113796716926 * p[3]) + ws->hi0[83];
-    ws->lo[84] = ws->lo0[84];
-    ws->hi[84] = (-0.079071914474233534 * p[0] + -0.1194925370315352 * p[2]) + ws->hi0[84];
-    ws->lo[85] = ws->lo0[85];
-    ws->hi[85] = (-0.14057210252075872 * p[1] + -0.19405664299590716 * p[3]) + ws->hi0[85];
-    ws->lo[86] = ws->lo0[86];
-    ws->hi[86] = (-0.072979089167272554 * p[0] + -0.11089011421687713 * p[2]) + ws->hi0[86];
-    ws->lo[87] = ws->lo0[87];
-    ws->hi[87] = (-0.13302692058631785 * p[1] + -0.18526942066087698 * p[3]) + ws->hi0[87];
-    ws->lo[88] = ws->lo0[88];
-    ws->hi[88] = (-0.06735574180918863 * p[0] + -0.10283123183733307 * p[2]) + ws->hi0[88];
-    ws->lo[89] = ws->lo0[89];
-    ws->hi[89] = (-0.12588672491446357 * p[1] + -0.17670449591630008 * p[3]) + ws->hi0[89];
-    ws->lo[90] = ws->lo0[90];
-    ws->hi[90] = (-0.062165697139182789 * p[0] + -0.09529753824185766 * p[2]) + ws->hi0[90];
-    ws->lo[91] = ws->lo0[91];
-    ws->hi[91] = (-0.11912977794150162 * p[1] + -0.16838811261393113 * p[3]) + ws->hi0[91];
-    ws->lo[92] = ws->lo0[92];
-    ws->hi[92] = (-0.057375567353240793 * p[0] + -0.088267455256900315 * p[2]) + ws->hi0[92];
-    ws->lo[93] = ws->lo0[93];
-    ws->hi[93] = (-0.11273550886349996 * p[1] + -0.16033926137544449 * p[3]) + ws->hi0[93];
-    ws->lo[94] = ws->lo0[94];
-    ws->hi[94] = (-0.05295453731880316 * p[0] + -0.081717342006316696 * p[2]) + ws->hi0[94];
-    ws->lo[95] = ws->lo0[95];
-    ws->hi[95] = (-0.10668445101067128 * p[1] + -0.15257096370158893 * p[3]) + ws->hi0[95];
-    ws->lo[96] = ws->lo0[96];
-    ws->hi[96] = (-0.048874166339553007 * p[0] + -0.075622388560792994 * p[2]) + ws->hi0[96];
-    ws->lo[97] = ws->lo0[97];
-    ws->hi[97] = (-0.10095818258317454 * p[1] + -0.145091350166347 * p[3]) + ws->hi0[97];
-    ws->lo[98] = ws->lo0[98];
-    ws->hi[98] = (-0.045108205195064921 * p[0] + -0.069957295830840024 * p[2]) + ws->hi0[98];
-    ws->lo[99] = ws->lo0[99];
-    ws->hi[99] = (-0.095539270567911366 * p[1] + -0.13790456472148444 * p[3]) + ws->hi0[99];
-    ws->lo[100] = ws->lo0[100];
-    ws->hi[100] = ws->hi0[100];
-    ws->lo[101] = ws->lo0[101];
-    ws->hi[101] = ws->hi0[101];
+    /* bounds lo = L p + lo0, hi = U p + hi0: the distinct rows S of L and U times p, each once
+     * (the sum of row k's values in column order), then each bound adds its row of S p */
+    for (i = 0; i < QUADRUPLE_TANK_OGPC_NSHIFT; ++i) {
+        quadruple_tank_ogpc_real s = 0.0;
+        for (j = quadruple_tank_ogpc_shift_ptr[i]; j < quadruple_tank_ogpc_shift_ptr[i + 1]; ++j) {
+            s += quadruple_tank_ogpc_shift_val[j] * p[quadruple_tank_ogpc_shift_col[j]];
+        }
+        ws->shift[i] = s;
+    }
+    for (i = 0; i < QUADRUPLE_TANK_OGPC_NC; ++i) {
+        const int lk = quadruple_tank_ogpc_lo_shift[i], hk = quadruple_tank_ogpc_hi_shift[i];
+        ws->lo[i] = lk < 0 ? ws->lo0[i] : ws->shift[lk] + ws->lo0[i];
+        ws->hi[i] = hk < 0 ? ws->hi0[i] : ws->shift[hk] + ws->hi0[i];
+    }
     /* amplitude bounds win over the first move's rate bounds */
-    for (i = 0; i < 2; ++i) {
+    for (i = 0; i < QUADRUPLE_TANK_OGPC_NPAIRS; ++i) {
         const int ri = quadruple_tank_ogpc_rate_row[i], ai = quadruple_tank_ogpc_amp_row[i];
         if (ws->lo[ri] > ws->hi[ai]) {
             ws->lo[ri] = ws->hi[ai];
@@ -537,7 +355,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_u_bounds(quadruple_tank_ogpc_
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NC; ++i) {
-        if (quadruple_tank_ogpc_row_group[i] == 0) {
+        if (quadruple_tank_ogpc_row_group[i] == QUADRUPLE_TANK_OGPC_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[quadruple_tank_ogpc_row_channel[i]];
             ws->hi0[i] = u_max[quadruple_tank_ogpc_row_channel[i]];
         }
@@ -554,7 +372,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_du_bounds(quadruple_tank_ogpc
         }
     }
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NC; ++i) {
-        if (quadruple_tank_ogpc_row_group[i] == 1) {
+        if (quadruple_tank_ogpc_row_group[i] == QUADRUPLE_TANK_OGPC_ROW_RATE) {
             ws->lo0[i] = du_min[quadruple_tank_ogpc_row_channel[i]];
             ws->hi0[i] = du_max[quadruple_tank_ogpc_row_channel[i]];
         }
@@ -565,20 +383,18 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_du_bounds(quadruple_tank_ogpc
 quadruple_tank_ogpc_status quadruple_tank_ogpc_set_y_bounds(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *y_min, const quadruple_tank_ogpc_real *y_max)
 {
     int i;
-    static const unsigned char has_max[QUADRUPLE_TANK_OGPC_NY] = { 1, 1 };
-    static const unsigned char has_min[QUADRUPLE_TANK_OGPC_NY] = { 0, 0 };
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NY; ++i) {
         if (y_min[i] != y_min[i] || y_max[i] != y_max[i] || y_min[i] > y_max[i]
             || y_min[i] == ((quadruple_tank_ogpc_real)INFINITY) || y_max[i] == -((quadruple_tank_ogpc_real)INFINITY)
-            || (!has_max[i] && y_max[i] != ((quadruple_tank_ogpc_real)INFINITY))
-            || (!has_min[i] && y_min[i] != -((quadruple_tank_ogpc_real)INFINITY))) {
+            || (!quadruple_tank_ogpc_has_y_max[i] && y_max[i] != ((quadruple_tank_ogpc_real)INFINITY))
+            || (!quadruple_tank_ogpc_has_y_min[i] && y_min[i] != -((quadruple_tank_ogpc_real)INFINITY))) {
             return QUADRUPLE_TANK_OGPC_ERR_BOUNDS;
         }
     }
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NC; ++i) {
-        if (quadruple_tank_ogpc_row_group[i] == 2) {
+        if (quadruple_tank_ogpc_row_group[i] == QUADRUPLE_TANK_OGPC_ROW_Y_MAX) {
             ws->hi0[i] = y_max[quadruple_tank_ogpc_row_channel[i]];
-        } else if (quadruple_tank_ogpc_row_group[i] == 3) {
+        } else if (quadruple_tank_ogpc_row_group[i] == QUADRUPLE_TANK_OGPC_ROW_Y_MIN) {
             ws->lo0[i] = y_min[quadruple_tank_ogpc_row_channel[i]];
         }
     }

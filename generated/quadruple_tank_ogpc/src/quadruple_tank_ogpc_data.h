@@ -28,10 +28,17 @@ extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_qp_sign[102];   /* box
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_qp_norm[102];   /* Euclidean norm of each constraint row */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_l0[102];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_u0[102];   /* constant part of the upper bounds */
+extern const int quadruple_tank_ogpc_shift_ptr[65];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int quadruple_tank_ogpc_shift_col[130];   /* the column of each value of S */
+extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_shift_val[130];   /* the values of S */
+extern const int quadruple_tank_ogpc_lo_shift[102];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
+extern const int quadruple_tank_ogpc_hi_shift[102];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char quadruple_tank_ogpc_row_group[102];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
 extern const int quadruple_tank_ogpc_row_channel[102];   /* input channel (groups 0, 1) or output channel (groups 2-4) of each row */
 extern const int quadruple_tank_ogpc_du0_row[2];   /* the first move's rate row of each input (its bounds clamp the input when the QP fails) */
 extern const int quadruple_tank_ogpc_rate_row[2];   /* first-move rate rows whose amplitude row wins on a conflict */
 extern const int quadruple_tank_ogpc_amp_row[2];   /* the amplitude row of each rate_row */
+extern const unsigned char quadruple_tank_ogpc_has_y_max[2];   /* 1 for the outputs with soft upper bound rows */
+extern const unsigned char quadruple_tank_ogpc_has_y_min[2];   /* 1 for the outputs with soft lower bound rows */
 
 #endif /* QUADRUPLE_TANK_OGPC_DATA_H */

@@ -17,7 +17,15 @@
 #define TANK_CLARKE_CONSTRAINED_NMEAS 1 /* length of the measurement passed to tank_clarke_constrained_step */
 #define TANK_CLARKE_CONSTRAINED_NZ 10   /* QP decision variables */
 #define TANK_CLARKE_CONSTRAINED_NP 35   /* QP parameter p: yhist (3), vhist (1), R (30), u_prev (1) */
-#define TANK_CLARKE_CONSTRAINED_NC 20   /* QP constraint rows */
+#define TANK_CLARKE_CONSTRAINED_NC 20   /* QP constraint rows (11 box rows, 9 general) */
+#define TANK_CLARKE_CONSTRAINED_P_YHIST 0 /* offset in p of yhist: the past outputs y(t), y(t-1), ... */
+#define TANK_CLARKE_CONSTRAINED_P_YHIST_LEN 3 /* length of yhist in p */
+#define TANK_CLARKE_CONSTRAINED_P_VHIST 3 /* offset in p of vhist: the past moves du(t-1), du(t-2), ... */
+#define TANK_CLARKE_CONSTRAINED_P_VHIST_LEN 1 /* length of vhist in p */
+#define TANK_CLARKE_CONSTRAINED_P_R 4   /* offset in p of R: the future set points */
+#define TANK_CLARKE_CONSTRAINED_P_R_LEN 30 /* length of R in p */
+#define TANK_CLARKE_CONSTRAINED_P_U_PREV 34 /* offset in p of u_prev: the previous input u(t-1) */
+#define TANK_CLARKE_CONSTRAINED_P_U_PREV_LEN 1 /* length of u_prev in p */
 #define TANK_CLARKE_CONSTRAINED_MEASURES_OUTPUT 1   /* tank_clarke_constrained_step takes the output */
 
 typedef enum {
@@ -45,6 +53,8 @@ typedef struct {
     tank_clarke_constrained_real hi0[TANK_CLARKE_CONSTRAINED_NC];
     tank_clarke_constrained_real lo[TANK_CLARKE_CONSTRAINED_NC]; /* bounds of the last QP */
     tank_clarke_constrained_real hi[TANK_CLARKE_CONSTRAINED_NC];
+    /* S p: the distinct parametric parts of the bounds of the last QP */
+    tank_clarke_constrained_real shift[1];
     tank_clarke_constrained_real p[TANK_CLARKE_CONSTRAINED_NP]; /* parameter of the last QP */
     tank_clarke_constrained_real z[TANK_CLARKE_CONSTRAINED_NZ]; /* solution of the last QP */
     /* amplitude bounds of the applied input */

@@ -7,8 +7,17 @@
 #include "tank_clarke_constrained_data.h"
 #include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (tank_clarke_constrained_row_group, mpcgen.qp.dense.RowKind.group) */
+#define TANK_CLARKE_CONSTRAINED_ROW_AMPLITUDE 0
+#define TANK_CLARKE_CONSTRAINED_ROW_RATE 1
+#define TANK_CLARKE_CONSTRAINED_ROW_Y_MAX 2
+#define TANK_CLARKE_CONSTRAINED_ROW_Y_MIN 3
+#define TANK_CLARKE_CONSTRAINED_ROW_SLACK 4
+
 #define TANK_CLARKE_CONSTRAINED_QP_N 10           /* decision variables */
 #define TANK_CLARKE_CONSTRAINED_QP_M 20           /* constraint rows */
+#define TANK_CLARKE_CONSTRAINED_NSHIFT 1          /* distinct nonzero rows of L and U */
+#define TANK_CLARKE_CONSTRAINED_NPAIRS 1          /* (rate, amplitude) row pairs of the first move */
 #ifndef TANK_CLARKE_CONSTRAINED_QP_MAX_ITER
 #define TANK_CLARKE_CONSTRAINED_QP_MAX_ITER 350  /* iteration cap: 10 (n + m) + 50 (-DTANK_CLARKE_CONSTRAINED_QP_MAX_ITER=k lowers it) */
 #endif
@@ -107,7 +116,7 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
     x0 = ws->qp_x0;
     if (!tank_clarke_constrained_all_finite(p, TANK_CLARKE_CONSTRAINED_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return TANK_CLARKE_CONSTRAINED_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -131,56 +140,29 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    for (i = 8; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
+    for (i = TANK_CLARKE_CONSTRAINED_NZ - TANK_CLARKE_CONSTRAINED_NZ % 4; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {   /* the last NZ % 4 entries */
         tank_clarke_constrained_real a0 = -tank_clarke_constrained_Hif0[i];
         for (j = 0; j < TANK_CLARKE_CONSTRAINED_NP; ++j) {
             a0 -= tank_clarke_constrained_HiFt[j * TANK_CLARKE_CONSTRAINED_NZ + i] * p[j];
         }
         x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = ws->lo0[0];
-    ws->hi[0] = ws->hi0[0];
-    ws->lo[1] = ws->lo0[1];
-    ws->hi[1] = ws->hi0[1];
-    ws->lo[2] = ws->lo0[2];
-    ws->hi[2] = ws->hi0[2];
-    ws->lo[3] = ws->lo0[3];
-    ws->hi[3] = ws->hi0[3];
-    ws->lo[4] = ws->lo0[4];
-    ws->hi[4] = ws->hi0[4];
-    ws->lo[5] = ws->lo0[5];
-    ws->hi[5] = ws->hi0[5];
-    ws->lo[6] = ws->lo0[6];
-    ws->hi[6] = ws->hi0[6];
-    ws->lo[7] = ws->lo0[7];
-    ws->hi[7] = ws->hi0[7];
-    ws->lo[8] = ws->lo0[8];
-    ws->hi[8] = ws->hi0[8];
-    ws->lo[9] = ws->lo0[9];
-    ws->hi[9] = ws->hi0[9];
-    ws->lo[10] = (-1.0 * p[34]) + ws->lo0[10];
-    ws->hi[10] = (-1.0 * p[34]) + ws->hi0[10];
-    ws->lo[11] = (-1.0 * p[34]) + ws->lo0[11];
-    ws->hi[11] = (-1.0 * p[34]) + ws->hi0[11];
-    ws->lo[12] = (-1.0 * p[34]) + ws->lo0[12];
-    ws->hi[12] = (-1.0 * p[34]) + ws->hi0[12];
-    ws->lo[13] = (-1.0 * p[34]) + ws->lo0[13];
-    ws->hi[13] = (-1.0 * p[34]) + ws->hi0[13];
-    ws->lo[14] = (-1.0 * p[34]) + ws->lo0[14];
-    ws->hi[14] = (-1.0 * p[34]) + ws->hi0[14];
-    ws->lo[15] = (-1.0 * p[34]) + ws->lo0[15];
-    ws->hi[15] = (-1.0 * p[34]) + ws->hi0[15];
-    ws->lo[16] = (-1.0 * p[34]) + ws->lo0[16];
-    ws->hi[16] = (-1.0 * p[34]) + ws->hi0[16];
-    ws->lo[17] = (-1.0 * p[34]) + ws->lo0[17];
-    ws->hi[17] = (-1.0 * p[34]) + ws->hi0[17];
-    ws->lo[18] = (-1.0 * p[34]) + ws->lo0[18];
-    ws->hi[18] = (-1.0 * p[34]) + ws->hi0[18];
-    ws->lo[19] = (-1.0 * p[34]) + ws->lo0[19];
-    ws->hi[19] = (-1.0 * p[34]) + ws->hi0[19];
+    /* bounds lo = L p + lo0, hi = U p + hi0: the distinct rows S of L and U times p, each once
+     * (the sum of row k's values in column order), then each bound adds its row of S p */
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NSHIFT; ++i) {
+        tank_clarke_constrained_real s = 0.0;
+        for (j = tank_clarke_constrained_shift_ptr[i]; j < tank_clarke_constrained_shift_ptr[i + 1]; ++j) {
+            s += tank_clarke_constrained_shift_val[j] * p[tank_clarke_constrained_shift_col[j]];
+        }
+        ws->shift[i] = s;
+    }
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
+        const int lk = tank_clarke_constrained_lo_shift[i], hk = tank_clarke_constrained_hi_shift[i];
+        ws->lo[i] = lk < 0 ? ws->lo0[i] : ws->shift[lk] + ws->lo0[i];
+        ws->hi[i] = hk < 0 ? ws->hi0[i] : ws->shift[hk] + ws->hi0[i];
+    }
     /* amplitude bounds win over the first move's rate bounds */
-    for (i = 0; i < 1; ++i) {
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NPAIRS; ++i) {
         const int ri = tank_clarke_constrained_rate_row[i], ai = tank_clarke_constrained_amp_row[i];
         if (ws->lo[ri] > ws->hi[ai]) {
             ws->lo[ri] = ws->hi[ai];
@@ -280,7 +262,7 @@ tank_clarke_constrained_status tank_clarke_constrained_set_u_bounds(tank_clarke_
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
-        if (tank_clarke_constrained_row_group[i] == 0) {
+        if (tank_clarke_constrained_row_group[i] == TANK_CLARKE_CONSTRAINED_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[tank_clarke_constrained_row_channel[i]];
             ws->hi0[i] = u_max[tank_clarke_constrained_row_channel[i]];
         }
@@ -297,7 +279,7 @@ tank_clarke_constrained_status tank_clarke_constrained_set_du_bounds(tank_clarke
         }
     }
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
-        if (tank_clarke_constrained_row_group[i] == 1) {
+        if (tank_clarke_constrained_row_group[i] == TANK_CLARKE_CONSTRAINED_ROW_RATE) {
             ws->lo0[i] = du_min[tank_clarke_constrained_row_channel[i]];
             ws->hi0[i] = du_max[tank_clarke_constrained_row_channel[i]];
         }

@@ -210,6 +210,28 @@ const tank_clarke_constrained_real tank_clarke_constrained_u0[20] = {
     0.80000000000000004, 0.80000000000000004, 0.80000000000000004, 0.80000000000000004,
     0.80000000000000004, 0.80000000000000004, 0.80000000000000004, 0.80000000000000004
 };
+/* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] (2) */
+const int tank_clarke_constrained_shift_ptr[2] = {
+    0, 1
+};
+/* the column of each value of S (1) */
+const int tank_clarke_constrained_shift_col[1] = {
+    34
+};
+/* the values of S (1) */
+const tank_clarke_constrained_real tank_clarke_constrained_shift_val[1] = {
+    -1.0
+};
+/* the row of S in each row's lower bound L p (-1: a constant bound) (20) */
+const int tank_clarke_constrained_lo_shift[20] = {
+    -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0
+};
+/* the row of S in each row's upper bound U p (-1: a constant bound) (20) */
+const int tank_clarke_constrained_hi_shift[20] = {
+    -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0
+};
 /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack (20) */
 const unsigned char tank_clarke_constrained_row_group[20] = {
     1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0,

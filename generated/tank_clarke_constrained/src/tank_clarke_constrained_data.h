@@ -18,6 +18,11 @@ extern const tank_clarke_constrained_real tank_clarke_constrained_qp_sign[20];  
 extern const tank_clarke_constrained_real tank_clarke_constrained_qp_norm[20];   /* Euclidean norm of each constraint row */
 extern const tank_clarke_constrained_real tank_clarke_constrained_l0[20];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const tank_clarke_constrained_real tank_clarke_constrained_u0[20];   /* constant part of the upper bounds */
+extern const int tank_clarke_constrained_shift_ptr[2];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int tank_clarke_constrained_shift_col[1];   /* the column of each value of S */
+extern const tank_clarke_constrained_real tank_clarke_constrained_shift_val[1];   /* the values of S */
+extern const int tank_clarke_constrained_lo_shift[20];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
+extern const int tank_clarke_constrained_hi_shift[20];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char tank_clarke_constrained_row_group[20];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
 extern const int tank_clarke_constrained_row_channel[20];   /* input channel (groups 0, 1) or output channel (groups 2-4) of each row */
 extern const int tank_clarke_constrained_du0_row[1];   /* the first move's rate row of each input (its bounds clamp the input when the QP fails) */

@@ -17,7 +17,13 @@
 #define TANK_OGPC_CONSTRAINED_NMEAS 2   /* length of the measurement passed to tank_ogpc_constrained_step */
 #define TANK_OGPC_CONSTRAINED_NZ 30     /* QP decision variables */
 #define TANK_OGPC_CONSTRAINED_NP 33     /* QP parameter p: x (2), R (30), sigma (1) */
-#define TANK_OGPC_CONSTRAINED_NC 30     /* QP constraint rows */
+#define TANK_OGPC_CONSTRAINED_NC 30     /* QP constraint rows (30 box rows, 0 general) */
+#define TANK_OGPC_CONSTRAINED_P_X 0     /* offset in p of x: the state or its estimate x(t) */
+#define TANK_OGPC_CONSTRAINED_P_X_LEN 2 /* length of x in p */
+#define TANK_OGPC_CONSTRAINED_P_R 2     /* offset in p of R: the future set points */
+#define TANK_OGPC_CONSTRAINED_P_R_LEN 30 /* length of R in p */
+#define TANK_OGPC_CONSTRAINED_P_SIGMA 32 /* offset in p of sigma: the integrator state sigma(t) */
+#define TANK_OGPC_CONSTRAINED_P_SIGMA_LEN 1 /* length of sigma in p */
 #define TANK_OGPC_CONSTRAINED_MEASURES_STATE 1   /* tank_ogpc_constrained_step takes the state */
 
 typedef enum {
@@ -45,6 +51,8 @@ typedef struct {
     tank_ogpc_constrained_real hi0[TANK_OGPC_CONSTRAINED_NC];
     tank_ogpc_constrained_real lo[TANK_OGPC_CONSTRAINED_NC]; /* bounds of the last QP */
     tank_ogpc_constrained_real hi[TANK_OGPC_CONSTRAINED_NC];
+    /* S p: the distinct parametric parts of the bounds of the last QP */
+    tank_ogpc_constrained_real shift[1];
     tank_ogpc_constrained_real p[TANK_OGPC_CONSTRAINED_NP]; /* parameter of the last QP */
     tank_ogpc_constrained_real z[TANK_OGPC_CONSTRAINED_NZ]; /* solution of the last QP */
     tank_ogpc_constrained_real u_min[TANK_OGPC_CONSTRAINED_NU]; /* amplitude bounds of the applied input */

@@ -8,8 +8,16 @@
 #include "tank_ogpc_constrained_data.h"
 #include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (tank_ogpc_constrained_row_group, mpcgen.qp.dense.RowKind.group) */
+#define TANK_OGPC_CONSTRAINED_ROW_AMPLITUDE 0
+#define TANK_OGPC_CONSTRAINED_ROW_RATE 1
+#define TANK_OGPC_CONSTRAINED_ROW_Y_MAX 2
+#define TANK_OGPC_CONSTRAINED_ROW_Y_MIN 3
+#define TANK_OGPC_CONSTRAINED_ROW_SLACK 4
+
 #define TANK_OGPC_CONSTRAINED_QP_N 30           /* decision variables */
 #define TANK_OGPC_CONSTRAINED_QP_M 30           /* constraint rows */
+#define TANK_OGPC_CONSTRAINED_NSHIFT 1          /* distinct nonzero rows of L and U */
 #ifndef TANK_OGPC_CONSTRAINED_QP_MAX_ITER
 #define TANK_OGPC_CONSTRAINED_QP_MAX_ITER 650  /* iteration cap: 10 (n + m) + 50 (-DTANK_OGPC_CONSTRAINED_QP_MAX_ITER=k lowers it) */
 #endif
@@ -117,7 +125,7 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
     x0 = ws->qp_x0;
     if (!tank_ogpc_constrained_all_finite(p, TANK_OGPC_CONSTRAINED_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return TANK_OGPC_CONSTRAINED_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -141,74 +149,27 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    for (i = 28; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {
+    for (i = TANK_OGPC_CONSTRAINED_NZ - TANK_OGPC_CONSTRAINED_NZ % 4; i < TANK_OGPC_CONSTRAINED_NZ; ++i) {   /* the last NZ % 4 entries */
         tank_ogpc_constrained_real a0 = -tank_ogpc_constrained_Hif0[i];
         for (j = 0; j < TANK_OGPC_CONSTRAINED_NP; ++j) {
             a0 -= tank_ogpc_constrained_HiFt[j * TANK_OGPC_CONSTRAINED_NZ + i] * p[j];
         }
         x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = (-1.5412617740177861 * p[32]) + ws->lo0[0];
-    ws->hi[0] = (-1.5412617740177861 * p[32]) + ws->hi0[0];
-    ws->lo[1] = (-1.5412617740177861 * p[32]) + ws->lo0[1];
-    ws->hi[1] = (-1.5412617740177861 * p[32]) + ws->hi0[1];
-    ws->lo[2] = (-1.5412617740177861 * p[32]) + ws->lo0[2];
-    ws->hi[2] = (-1.5412617740177861 * p[32]) + ws->hi0[2];
-    ws->lo[3] = (-1.5412617740177861 * p[32]) + ws->lo0[3];
-    ws->hi[3] = (-1.5412617740177861 * p[32]) + ws->hi0[3];
-    ws->lo[4] = (-1.5412617740177861 * p[32]) + ws->lo0[4];
-    ws->hi[4] = (-1.5412617740177861 * p[32]) + ws->hi0[4];
-    ws->lo[5] = (-1.5412617740177861 * p[32]) + ws->lo0[5];
-    ws->hi[5] = (-1.5412617740177861 * p[32]) + ws->hi0[5];
-    ws->lo[6] = (-1.5412617740177861 * p[32]) + ws->lo0[6];
-    ws->hi[6] = (-1.5412617740177861 * p[32]) + ws->hi0[6];
-    ws->lo[7] = (-1.5412617740177861 * p[32]) + ws->lo0[7];
-    ws->hi[7] = (-1.5412617740177861 * p[32]) + ws->hi0[7];
-    ws->lo[8] = (-1.5412617740177861 * p[32]) + ws->lo0[8];
-    ws->hi[8] = (-1.5412617740177861 * p[32]) + ws->hi0[8];
-    ws->lo[9] = (-1.5412617740177861 * p[32]) + ws->lo0[9];
-    ws->hi[9] = (-1.5412617740177861 * p[32]) + ws->hi0[9];
-    ws->lo[10] = (-1.5412617740177861 * p[32]) + ws->lo0[10];
-    ws->hi[10] = (-1.5412617740177861 * p[32]) + ws->hi0[10];
-    ws->lo[11] = (-1.5412617740177861 * p[32]) + ws->lo0[11];
-    ws->hi[11] = (-1.5412617740177861 * p[32]) + ws->hi0[11];
-    ws->lo[12] = (-1.5412617740177861 * p[32]) + ws->lo0[12];
-    ws->hi[12] = (-1.5412617740177861 * p[32]) + ws->hi0[12];
-    ws->lo[13] = (-1.5412617740177861 * p[32]) + ws->lo0[13];
-    ws->hi[13] = (-1.5412617740177861 * p[32]) + ws->hi0[13];
-    ws->lo[14] = (-1.5412617740177861 * p[32]) + ws->lo0[14];
-    ws->hi[14] = (-1.5412617740177861 * p[32]) + ws->hi0[14];
-    ws->lo[15] = (-1.5412617740177861 * p[32]) + ws->lo0[15];
-    ws->hi[15] = (-1.5412617740177861 * p[32]) + ws->hi0[15];
-    ws->lo[16] = (-1.5412617740177861 * p[32]) + ws->lo0[16];
-    ws->hi[16] = (-1.5412617740177861 * p[32]) + ws->hi0[16];
-    ws->lo[17] = (-1.5412617740177861 * p[32]) + ws->lo0[17];
-    ws->hi[17] = (-1.5412617740177861 * p[32]) + ws->hi0[17];
-    ws->lo[18] = (-1.5412617740177861 * p[32]) + ws->lo0[18];
-    ws->hi[18] = (-1.5412617740177861 * p[32]) + ws->hi0[18];
-    ws->lo[19] = (-1.5412617740177861 * p[32]) + ws->lo0[19];
-    ws->hi[19] = (-1.5412617740177861 * p[32]) + ws->hi0[19];
-    ws->lo[20] = (-1.5412617740177861 * p[32]) + ws->lo0[20];
-    ws->hi[20] = (-1.5412617740177861 * p[32]) + ws->hi0[20];
-    ws->lo[21] = (-1.5412617740177861 * p[32]) + ws->lo0[21];
-    ws->hi[21] = (-1.5412617740177861 * p[32]) + ws->hi0[21];
-    ws->lo[22] = (-1.5412617740177861 * p[32]) + ws->lo0[22];
-    ws->hi[22] = (-1.5412617740177861 * p[32]) + ws->hi0[22];
-    ws->lo[23] = (-1.5412617740177861 * p[32]) + ws->lo0[23];
-    ws->hi[23] = (-1.5412617740177861 * p[32]) + ws->hi0[23];
-    ws->lo[24] = (-1.5412617740177861 * p[32]) + ws->lo0[24];
-    ws->hi[24] = (-1.5412617740177861 * p[32]) + ws->hi0[24];
-    ws->lo[25] = (-1.5412617740177861 * p[32]) + ws->lo0[25];
-    ws->hi[25] = (-1.5412617740177861 * p[32]) + ws->hi0[25];
-    ws->lo[26] = (-1.5412617740177861 * p[32]) + ws->lo0[26];
-    ws->hi[26] = (-1.5412617740177861 * p[32]) + ws->hi0[26];
-    ws->lo[27] = (-1.5412617740177861 * p[32]) + ws->lo0[27];
-    ws->hi[27] = (-1.5412617740177861 * p[32]) + ws->hi0[27];
-    ws->lo[28] = (-1.5412617740177861 * p[32]) + ws->lo0[28];
-    ws->hi[28] = (-1.5412617740177861 * p[32]) + ws->hi0[28];
-    ws->lo[29] = (-1.5412617740177861 * p[32]) + ws->lo0[29];
-    ws->hi[29] = (-1.5412617740177861 * p[32]) + ws->hi0[29];
+    /* bounds lo = L p + lo0, hi = U p + hi0: the distinct rows S of L and U times p, each once
+     * (the sum of row k's values in column order), then each bound adds its row of S p */
+    for (i = 0; i < TANK_OGPC_CONSTRAINED_NSHIFT; ++i) {
+        tank_ogpc_constrained_real s = 0.0;
+        for (j = tank_ogpc_constrained_shift_ptr[i]; j < tank_ogpc_constrained_shift_ptr[i + 1]; ++j) {
+            s += tank_ogpc_constrained_shift_val[j] * p[tank_ogpc_constrained_shift_col[j]];
+        }
+        ws->shift[i] = s;
+    }
+    for (i = 0; i < TANK_OGPC_CONSTRAINED_NC; ++i) {
+        const int lk = tank_ogpc_constrained_lo_shift[i], hk = tank_ogpc_constrained_hi_shift[i];
+        ws->lo[i] = lk < 0 ? ws->lo0[i] : ws->shift[lk] + ws->lo0[i];
+        ws->hi[i] = hk < 0 ? ws->hi0[i] : ws->shift[hk] + ws->hi0[i];
+    }
     st = mpcgen_qp_solve(&tank_ogpc_constrained_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
                          TANK_OGPC_CONSTRAINED_QP_MAX_ITER, 1, z);
     ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
@@ -354,7 +315,7 @@ tank_ogpc_constrained_status tank_ogpc_constrained_set_u_bounds(tank_ogpc_constr
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < TANK_OGPC_CONSTRAINED_NC; ++i) {
-        if (tank_ogpc_constrained_row_group[i] == 0) {
+        if (tank_ogpc_constrained_row_group[i] == TANK_OGPC_CONSTRAINED_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[tank_ogpc_constrained_row_channel[i]];
             ws->hi0[i] = u_max[tank_ogpc_constrained_row_channel[i]];
         }

@@ -24,6 +24,11 @@ extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_sign[30];   /* 
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_norm[30];   /* Euclidean norm of each constraint row */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_l0[30];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u0[30];   /* constant part of the upper bounds */
+extern const int tank_ogpc_constrained_shift_ptr[2];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int tank_ogpc_constrained_shift_col[1];   /* the column of each value of S */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_shift_val[1];   /* the values of S */
+extern const int tank_ogpc_constrained_lo_shift[30];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
+extern const int tank_ogpc_constrained_hi_shift[30];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char tank_ogpc_constrained_row_group[30];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
 extern const int tank_ogpc_constrained_row_channel[30];   /* input channel (groups 0, 1) or output channel (groups 2-4) of each row */
 
