@@ -79,8 +79,11 @@ def _warn(message):
 
 
 def _quiet():
+    """No progress display: --quiet, or stderr is not a terminal (a log file, a pipe, a test)."""
     ctx = click.get_current_context(silent=True)
-    return bool(ctx is not None and (ctx.find_root().obj or {}).get("quiet"))
+    if ctx is not None and (ctx.find_root().obj or {}).get("quiet"):
+        return True
+    return not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
 
 
 def _format_matrix(M, rows, cols):
@@ -438,6 +441,7 @@ def check(path, as_json):
         model = load_model(path)
         op = model.equilibrium(exact=False)
         info = {"kind": "model", "name": model.name, "time": model.time, "Ts": model.Ts,
+                "time_unit": model.time_unit,
                 "states": model.state_names, "inputs": model.input_names,
                 "disturbances": model.disturbance_names, "outputs": model.output_names,
                 "signals": model.signal_names,
@@ -445,7 +449,7 @@ def check(path, as_json):
                 "equilibrium": op.as_dict()}
     elif Path(text).suffix == ".toml" and _is_study_file(text):
         from .app.problem import build
-        from .app.study import expand_runs, load_study, run_problem_of
+        from .app.study import expand_runs, load_study, run_problem_of, setting_names
 
         st, spath, base_data, base_path = load_study(path)
         runs = expand_runs(st)
@@ -453,7 +457,7 @@ def check(path, as_json):
             build(run_problem_of(base_data, run["overrides"], run["seed"], str(spath)), base_path)
         info = {"kind": "study", "name": st.name, "base": str(base_path), "mode": st.sweep.mode,
                 "fields": {k: len(v) for k, v in st.sweep.fields.items()}, "seeds": st.monte_carlo.seeds,
-                "runs": len(runs), "settings": sorted({r["setting"] for r in runs}),
+                "runs": len(runs), "settings": setting_names(runs),
                 "metrics": list(st.report.metrics), "extra_figures": list(st.report.extra)}
     elif Path(text).suffix == ".toml":
         from .app.problem import build, load_problem
@@ -542,11 +546,14 @@ def verify(folder, problem_path, samples, seed, as_json):
 @click.argument("study_path", metavar="STUDY.toml")
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Output folder (default: ./generated/studies/NAME in the current folder).")
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Local worker processes.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes (default and at most: the CPU count and the number of runs).")
 @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Run on an existing Dask cluster.")
+@click.option("--connect-timeout", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True,
+              metavar="SECONDS", help="How long to wait for the --scheduler.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @json_option("Print the runs' metrics (aggregates, every output and input) as JSON.")
-def study(study_path, out, workers, scheduler, quiet, as_json):
+def study(study_path, out, workers, scheduler, connect_timeout, quiet, as_json):
     """Run a sweep of a problem (grid or list, Monte Carlo seeds) and write tables, plots and a report."""
     from pathlib import Path
 
@@ -555,11 +562,11 @@ def study(study_path, out, workers, scheduler, quiet, as_json):
     st, path, _, _ = load_study(study_path)
     out = Path(out) if out else Path("generated") / "studies" / st.name
     if quiet or as_json or _quiet():
-        st, runs = run_study(study_path, workers=workers, scheduler=scheduler)
+        st, runs = run_study(study_path, workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
     else:
         with _progress(transient=True) as bar:
             task = bar.add_task(f"study {st.name}", total=None)
-            st, runs = run_study(study_path, workers=workers, scheduler=scheduler,
+            st, runs = run_study(study_path, workers=workers, scheduler=scheduler, connect_timeout=connect_timeout,
                                  progress=lambda d, n: bar.update(task, completed=d, total=n))
     write_study_outputs(st, runs, out)
     if as_json:

@@ -25,6 +25,7 @@ __all__ = [
     "BuildError",
     "BenchError",
     "NoQPError",
+    "FolderError",
 ]
 
 
@@ -102,3 +103,7 @@ class BenchError(MpcgenError, RuntimeError):
 
 class NoQPError(MpcgenError, ValueError):
     """The problem's controller solves no QP, so there is nothing to benchmark."""
+
+
+class FolderError(MpcgenError, RuntimeError):
+    """An output folder that mpcgen did not write, or that cannot be written."""

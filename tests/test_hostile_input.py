@@ -219,3 +219,59 @@ def test_the_largest_soft_weight_keeps_the_c_equal_to_the_reference(tmp_path):
     res = cli("verify", tmp_path / "out", "--problem", path, "--samples", "300")
     assert res.returncode == 0, res.stdout + res.stderr
     assert "QP iteration counts differ in 0 samples: ok" in res.stdout
+
+
+STUDY = ROOT / "problems" / "studies" / "tank_constrained.toml"
+
+
+def test_absurd_worker_counts_are_refused_and_others_capped():
+    from mpcgen.app.study.runner import local_workers
+
+    assert local_workers(None, n_runs=3, cpus=8) == 3
+    assert local_workers(None, n_runs=50, cpus=8) == 8
+    assert local_workers(30, n_runs=50, cpus=8) == 8
+    with pytest.raises(StudyError, match=r"--workers 100000: more than four processes per CPU \(8 CPUs"):
+        local_workers(100000, n_runs=50, cpus=8)
+    line = one_line_error(cli("study", STUDY, "--workers", "100000", "--out", "unused"))
+    assert "--workers 100000" in line
+
+
+def test_an_unreachable_scheduler_is_one_line_within_the_timeout(tmp_path):
+    import time
+
+    pytest.importorskip("distributed")
+    t0 = time.monotonic()
+    line = one_line_error(cli("study", STUDY, "--scheduler", "tcp://127.0.0.1:1", "--connect-timeout", "1",
+                              "--out", tmp_path / "s"))
+    assert "--scheduler tcp://127.0.0.1:1: no scheduler answered within 1 s" in line
+    assert time.monotonic() - t0 < 25
+    line = one_line_error(cli("study", STUDY, "--scheduler", "garbage", "--out", tmp_path / "s"))
+    assert "--scheduler garbage: not a scheduler address" in line
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("fields,fragment", [
+    ('{"controller.lam" = []}', "sweep.fields: controller.lam: an empty list"),
+    ("{}", "sweep.fields: no field to sweep"),
+])
+def test_an_empty_sweep_is_refused_and_writes_nothing(tmp_path, fields, fragment):
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nbase = "{ROOT / "problems" / "tank_ogpc.toml"}"\n[sweep]\nfields = {fields}\n')
+    for command in (("check", path), ("study", path, "--out", tmp_path / "out")):
+        line = one_line_error(cli(*command))
+        assert fragment in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_study_folder_keeps_the_users_files_and_refuses_a_foreign_one(tmp_path):
+    from mpcgen.app.study import load_study, write_study_outputs
+    from mpcgen.errors import FolderError
+
+    study, *_ = load_study(STUDY)
+    runs = [{"index": 0}]               # never written: the foreign folder is refused first
+    foreign = tmp_path / "theirs"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("years of work")
+    with pytest.raises(FolderError, match="was not made by mpcgen"):
+        write_study_outputs(study, runs, foreign)
+    assert (foreign / "thesis.tex").read_text() == "years of work"

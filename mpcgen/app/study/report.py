@@ -353,6 +353,8 @@ def _frame_sentence(runs):
 def write_study_outputs(study, runs, out):
     """Write runs.csv, the plots and report.md (and figures.json with ``report.extra``) into ``out``.
 
+    The folder is written whole or not at all (:func:`mpcgen.folders.install_folder`): files
+    the user added to an earlier report stay, a folder mpcgen did not write is refused.
     The figures of ``report.extra`` rebuild the settings' problems from the
     study file (``study.source``, set by :func:`load_study`).
 
@@ -366,12 +368,23 @@ def write_study_outputs(study, runs, out):
     StudyError
         A figure of ``report.extra`` that none of the settings can give (it
         names the study file, the key and the figure).
+    mpcgen.folders.FolderError
+        ``out`` is not an mpcgen folder, or cannot be written.
     """
+    from ...folders import install_folder
+
+    return install_folder(out, lambda tmp: _write_into(study, runs, tmp), "study", legacy=_legacy_study_folder)
+
+
+def _legacy_study_folder(path):
+    """A study folder written before manifests: its report and its table."""
+    return (path / "report.md").is_file() and (path / "runs.csv").is_file()
+
+
+def _write_into(study, runs, out):
     from ..scenario import AGGREGATES
     from .figures import extra_sections
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     extras = extra_sections(study, runs, out)        # first: a study that cannot give them writes nothing
     atomic_write_text(out / "runs.csv", _csv(study, runs))
     pics = _plots(study, runs, out)

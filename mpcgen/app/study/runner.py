@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
+from ...errors import StudyError
 from .schema import expand_runs, load_study, run_problem_of
 
-__all__ = ["run_one", "run_study"]
+__all__ = ["run_one", "run_study", "local_workers"]
 
 
 def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
@@ -59,7 +61,44 @@ def _run_tuple(args):
     return run_one(*args)
 
 
-def run_study(study_path, workers=None, scheduler=None, client=None, progress=None):
+def local_workers(requested, n_runs, cpus=None):
+    """How many local worker processes a study uses.
+
+    At most the number of runs and the CPU count (default: both); a request
+    beyond four times the CPU count is refused rather than silently cut.
+
+    Raises
+    ------
+    StudyError
+        ``requested`` below 1 or beyond four processes per CPU.
+    """
+    cpus = cpus or os.cpu_count() or 1
+    if requested is not None:
+        requested = int(requested)
+        if requested < 1:
+            raise StudyError(f"--workers {requested}: expected at least 1")
+        if requested > 4 * cpus:
+            raise StudyError(f"--workers {requested}: more than four processes per CPU ({cpus} CPUs here); "
+                             f"the runs are CPU bound, so at most {cpus} run at once (limit {4 * cpus})")
+    return max(1, min(requested or cpus, cpus, n_runs))
+
+
+def _dask_client(scheduler, timeout):
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StudyError(f"--scheduler {scheduler}: not a scheduler address ({reason}); expected tcp://HOST:PORT"
+                         ) from None
+    except (OSError, TimeoutError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {timeout:g} s ({reason}); is one "
+                         "running there (dask scheduler)? --connect-timeout waits longer") from None
+
+
+def run_study(study_path, workers=None, scheduler=None, client=None, progress=None, connect_timeout=10.0):
     """Run every run of a study, locally or on a Dask cluster.
 
     Parameters
@@ -67,27 +106,41 @@ def run_study(study_path, workers=None, scheduler=None, client=None, progress=No
     study_path : str or Path
     workers : int, optional
         Local worker processes (default: the CPU count); 1 runs in this process.
+        Capped at the number of runs and the CPU count (:func:`local_workers`).
     scheduler : str, optional
         Address of an existing Dask distributed scheduler (``tcp://HOST:PORT``).
     client : distributed.Client, optional
         An existing client (used by the tests with a LocalCluster).
     progress : callable, optional
         Called with (done, total) after each run.
+    connect_timeout : float, optional
+        Seconds to wait for the scheduler before giving up (10 by default).
 
     Returns
     -------
     (StudyFile, list of dict)
         The study and the runs with their results, ordered by index.
+
+    Raises
+    ------
+    StudyError
+        The study file, a run, an absurd worker count or an unreachable scheduler.
     """
     study, path, base_data, base_path = load_study(study_path)
     runs = expand_runs(study)
+    if not runs:
+        raise StudyError(f"{path}: the sweep defines no run")
+    if scheduler is None and client is None:
+        workers = local_workers(workers, len(runs))
     args = [(base_data, str(base_path), r["overrides"], r["seed"], study.steps, str(path)) for r in runs]
     results = [None] * len(runs)
     if scheduler is not None or client is not None:
-        from distributed import Client, as_completed
+        if not (isinstance(connect_timeout, (int, float)) and connect_timeout > 0):
+            raise StudyError(f"--connect-timeout {connect_timeout!r}: expected a positive number of seconds")
+        from distributed import as_completed
 
         own = client is None
-        client = client or Client(scheduler)
+        client = client or _dask_client(scheduler, connect_timeout)
         try:
             futures = {client.submit(_run_tuple, a, pure=False): i for i, a in enumerate(args)}
             for done, fut in enumerate(as_completed(futures), 1):
@@ -97,7 +150,7 @@ def run_study(study_path, workers=None, scheduler=None, client=None, progress=No
         finally:
             if own:
                 client.close()
-    elif workers == 1 or len(runs) == 1:
+    elif workers == 1:
         for i, a in enumerate(args):
             results[i] = _run_tuple(a)
             if progress:

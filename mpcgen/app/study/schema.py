@@ -45,6 +45,16 @@ class SweepSection(_Strict):
     fields: Dict[str, List[Any]]
     labels: Dict[str, List[str]] = Field(default_factory=dict)
 
+    @field_validator("fields")
+    @classmethod
+    def _some_values(cls, fields):
+        if not fields:
+            raise ValueError("no field to sweep; give at least one dotted key with a list of values")
+        for key, values in fields.items():
+            if not values:
+                raise ValueError(f"{key}: an empty list; give at least one value to sweep")
+        return fields
+
 
 class MonteCarloSection(_Strict):
     """``[monte_carlo]``: how many seeds per setting (sets ``simulation.seed``)."""
