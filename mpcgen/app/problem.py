@@ -25,7 +25,10 @@ and a simulation scenario::
     [simulation]
     steps = 200
     plant = "linear"                    # or "nonlinear": the CasADi model between samples
-    setpoint = { type = "step", value = 1.0 }
+    setpoint = { type = "step", value = 1.0 }   # or one per output: { y1 = {...}, y2 = {...} }
+
+Bounds, set points, disturbances and ``x0`` are deviations from the operating
+point; simulation results are absolute values (see the README's Conventions).
 
 Every error names the file, the key path, what was expected and what was
 found; unknown keys are errors with a "did you mean".  :func:`load_problem`
@@ -35,23 +38,23 @@ validates; :func:`build` turns a problem into the objects of the data flow.
 from __future__ import annotations
 
 import difflib
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Dict, List, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
+from pydantic import Field, PrivateAttr, TypeAdapter, field_validator, model_validator
 
-from ..choices import DEFAULT_QP_BACKEND
+from ..choices import DEFAULT_QP_BACKEND, soft_weight_problem
 from ..errors import MpcgenError, ProblemError
 from ..normalize import as_channels
+from .limits import SizeLimits, check_size
+from .toml_schema import Name, StrictModel, Text, read_toml_file
 
 __all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec"]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+_Strict = StrictModel
 
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -67,9 +70,12 @@ class ModelSection(_Strict):
 
 
 class OperatingPointSection(_Strict):
-    """``[operating_point]``: variables to fix (numbers or parameter names)."""
+    """``[operating_point]``: variables to fix (numbers or parameter names), variables to solve for
+    instead of the model's choice (``release``), and where to start the search (``guess``)."""
 
     at: Dict[str, Union[Finite, str]] = Field(default_factory=dict)
+    release: Optional[List[str]] = None
+    guess: Dict[str, Finite] = Field(default_factory=dict)
     exact: bool = False
 
 
@@ -99,16 +105,39 @@ Weight = Union[NonNegFinite, List[NonNegFinite], List[List[Finite]]]
 
 
 class MPCController(_Strict):
-    """``type = "mpc"``: linear MPC with quadratic state/input/rate weights and a terminal weight."""
+    """``type = "mpc"``: linear MPC with quadratic state/input/rate weights and a terminal weight.
+
+    ``observer = "kalman"`` makes it offset-free output feedback: a steady-state Kalman filter on the
+    measured outputs with a constant ``disturbance`` model ("input" or "output"), covariances
+    ``process_cov`` (per state; B Bᵀ by default), ``disturbance_cov`` and ``meas_var`` (per output),
+    and the steady-state target computed every sample.  ``blocks`` is move blocking (instead of Nu);
+    ``y_scale`` and ``u_scale`` divide the outputs and inputs before Qy, R and S apply.
+    """
 
     type: Literal["mpc"]
     N: Annotated[int, Field(ge=1)]
-    Q: Weight
+    Q: Optional[Weight] = None
     R: Weight
     S: Optional[Weight] = None
     P: Union[Literal["dare"], List[List[Finite]]] = "dare"
     Qy: Optional[Weight] = None
     Nu: Optional[Annotated[int, Field(ge=1)]] = None
+    blocks: Optional[List[Annotated[int, Field(ge=1)]]] = None
+    y_scale: Optional[Union[PositiveFinite, List[PositiveFinite]]] = None
+    u_scale: Optional[Union[PositiveFinite, List[PositiveFinite]]] = None
+    observer: Literal["none", "kalman"] = "none"
+    disturbance: Literal["input", "output", "none"] = "input"
+    process_cov: Optional[Union[NonNegFinite, List[NonNegFinite]]] = None
+    disturbance_cov: Union[NonNegFinite, List[NonNegFinite]] = 1e-2
+    meas_var: Union[PositiveFinite, List[PositiveFinite]] = 1e-3
+
+    @model_validator(mode="after")
+    def _one_horizon(self):
+        if self.blocks is not None and self.Nu is not None:
+            raise ValueError("give either Nu (a control horizon) or blocks (move blocking), not both")
+        if self.observer == "none" and (self.process_cov is not None or self.disturbance != "input"):
+            raise ValueError("disturbance and process_cov need observer = 'kalman'")
+        return self
 
 
 class ClarkeController(_Strict):
@@ -205,8 +234,14 @@ Controller = Annotated[Union[tuple(CONTROLLER_SCHEMAS.values())], Field(discrimi
 Bound = Optional[Union[Finite, List[Finite]]]
 
 
+StateBound = Optional[Union[Finite, List[Finite], Dict[str, Finite]]]
+
+
 class ConstraintsSection(_Strict):
-    """``[constraints]``: input amplitude and rate bounds, soft output bounds (per channel or one value)."""
+    """``[constraints]``: input amplitude and rate bounds, output bounds, state bounds (MPC), per channel
+    or one value (state bounds also by state name).  Output and state bounds are soft with an exact
+    penalty (``softening = "soft"``, the default; ``soft_weight`` a number or ``"auto"``) or hard, over
+    the prediction steps of ``window`` = [first, last] (all by default)."""
 
     u_min: Bound = None
     u_max: Bound = None
@@ -214,7 +249,18 @@ class ConstraintsSection(_Strict):
     du_max: Bound = None
     y_min: Bound = None
     y_max: Bound = None
-    soft_weight: PositiveFinite = 1e4
+    x_min: StateBound = None
+    x_max: StateBound = None
+    softening: Literal["soft", "hard"] = "soft"
+    soft_weight: Union[PositiveFinite, Literal["auto"]] = 1e4
+    window: Optional[List[Annotated[int, Field(ge=1)]]] = None
+
+    @field_validator("soft_weight")
+    @classmethod
+    def _exact_range(cls, value):
+        if value != "auto" and soft_weight_problem(value):
+            raise ValueError(soft_weight_problem(value))
+        return value
 
 
 class SolverSection(_Strict):
@@ -224,16 +270,29 @@ class SolverSection(_Strict):
     backend: str = DEFAULT_QP_BACKEND
 
 
+class LimitsSection(_Strict):
+    """``[limits]``: raise the size limits of :class:`mpcgen.app.limits.SizeLimits` for a large problem."""
+
+    horizon: Annotated[int, Field(ge=1)] = SizeLimits.horizon
+    variables: Annotated[int, Field(ge=1)] = SizeLimits.variables
+    memory_mb: PositiveFinite = SizeLimits.memory_mb
+    steps: Annotated[int, Field(ge=1)] = SizeLimits.steps
+
+
 class SignalSpec(_Strict):
     """A scalar or per-channel signal over time (set point, disturbance, frame motion).
 
     ``type``: ``constant`` (value), ``step`` (value from sample ``at``, or from
-    time ``at_time`` in seconds), ``square`` (amplitude, period in samples,
-    starting positive), ``random`` (band-limited periodic random motion with
-    standard deviation ``std`` and band ``band`` Hz, seeded; its derivative is
-    exact), ``sequence`` (values, last one held), ``rate`` (the time
-    derivative of the disturbance named by ``of``: exact for ``random``, zero
-    between the jumps of a step).
+    time ``at_time`` in the model's time unit: seconds unless the model
+    declares ``time_unit``, e.g. minutes for ``models/cstr.py``), ``square``
+    (amplitude, period in samples, starting positive), ``random``
+    (band-limited periodic random motion with standard deviation ``std`` and
+    band ``band`` in cycles per time unit (Hz for a model in seconds), seeded;
+    its derivative is exact), ``sequence`` (values, last one held), ``rate``
+    (the time derivative of the disturbance named by ``of``: exact for
+    ``random``, zero between the jumps of a step).  Values are deviations
+    from the operating point; ``value`` and ``before`` may be one number for
+    every channel or a list with one per channel.
     """
 
     type: Literal["constant", "step", "square", "random", "sequence", "rate"]
@@ -263,14 +322,29 @@ class SignalSpec(_Strict):
         return self
 
 
+_PER_CHANNEL = TypeAdapter(Dict[str, SignalSpec])
+
+#: A set point or disturbance of ``[simulation]``: one signal for every channel, or one per channel by name.
+ChannelSignal = Optional[Union[SignalSpec, Dict[str, SignalSpec]]]
+
+
 class SimulationSection(_Strict):
-    """``[simulation]``: the closed-loop scenario."""
+    """``[simulation]``: the closed-loop scenario.
+
+    ``setpoint``, ``input_disturbance`` and ``output_disturbance`` are one
+    signal table for every channel (``{type = "step", value = [1.0, 0.6]}``)
+    or a table of signals keyed by output (input) name, each with its own
+    type and time (``{y1 = {type = "step", value = 1.0, at = 4}, y2 = {...}}``;
+    channels not named stay at the operating point).  Every value, like the
+    bounds of ``[constraints]`` and ``x0``, is a deviation from the operating
+    point; the results are absolute.
+    """
 
     steps: Annotated[int, Field(ge=1)]
     plant: Literal["linear", "nonlinear"] = "linear"
-    setpoint: Optional[SignalSpec] = None
-    input_disturbance: Optional[SignalSpec] = None
-    output_disturbance: Optional[SignalSpec] = None
+    setpoint: ChannelSignal = None
+    input_disturbance: ChannelSignal = None
+    output_disturbance: ChannelSignal = None
     disturbance: Dict[str, SignalSpec] = Field(default_factory=dict)
     noise_std: NonNegFinite = 0.0
     process_noise_std: NonNegFinite = 0.0
@@ -278,14 +352,29 @@ class SimulationSection(_Strict):
     feedback_cut: Optional[Annotated[int, Field(ge=0)]] = None
     x0: Dict[str, Finite] = Field(default_factory=dict)
 
+    @field_validator("setpoint", "input_disturbance", "output_disturbance", mode="wrap")
+    @classmethod
+    def _one_or_per_channel(cls, value, handler):
+        # Validated by hand so that an error's key path is the file's (setpoint.y1.value), without
+        # the union branches pydantic would name.
+        if value is None or isinstance(value, SignalSpec):
+            return value
+        if not isinstance(value, dict):
+            raise ValueError("expected a signal table {type = ...} or a table of them keyed by channel name")
+        if "type" in value:
+            return SignalSpec.model_validate(value)
+        if not value:
+            raise ValueError("an empty table; give a signal {type = ...} or one per channel by name")
+        return _PER_CHANNEL.validate_python(value)
+
 
 class Problem(_Strict):
     """A whole problem file (:attr:`path`: the file it was read from, when it was read from one)."""
 
     _path: Optional[Path] = PrivateAttr(default=None)
 
-    name: Optional[str] = None
-    description: str = ""
+    name: Optional[Name] = None
+    description: Text = ""
     model: ModelSection
     operating_point: OperatingPointSection = Field(default_factory=OperatingPointSection)
     discretization: Optional[DiscretizationSection] = None
@@ -293,6 +382,7 @@ class Problem(_Strict):
     constraints: Optional[ConstraintsSection] = None
     solver: SolverSection = Field(default_factory=SolverSection)
     simulation: Optional[SimulationSection] = None
+    limits: LimitsSection = Field(default_factory=LimitsSection)
 
     @property
     def path(self):
@@ -301,86 +391,6 @@ class Problem(_Strict):
 
 
 # ---------------------------------------------------------------------------------------- loading
-
-def _key_path(loc):
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in CONTROLLER_SCHEMAS and out.endswith("controller"):
-            continue  # pydantic's discriminator tag is not a key of the file
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
-
-
-def _known_keys(loc, root=None):
-    """The allowed keys at the parent of ``loc`` (for 'did you mean')."""
-    model = root or Problem
-    for part in loc[:-1]:
-        if isinstance(part, int):
-            continue
-        fld = getattr(model, "model_fields", {}).get(part)
-        if fld is None:
-            model = CONTROLLER_SCHEMAS.get(part, model)
-            continue
-        ann = fld.annotation
-        found = None
-        for t in getattr(ann, "__args__", ()) + (ann,):
-            if isinstance(t, type) and issubclass(t, BaseModel):
-                found = t
-        if found is None:
-            return []
-        model = found
-    return list(getattr(model, "model_fields", {}))
-
-
-def format_validation_error(path, err, data, root=None):
-    """One line for a pydantic error: the file, the key path, what was expected and what was found."""
-    loc = err["loc"]
-    key = _key_path(loc)
-    typ = err["type"]
-    if typ == "extra_forbidden":
-        known = _known_keys(loc, root)
-        hint = difflib.get_close_matches(str(loc[-1]), known, n=1)
-        msg = f"unknown key; expected one of {', '.join(known)}" + (f" (did you mean {hint[0]!r}?)" if hint else "")
-    elif typ == "missing":
-        msg = "required key is missing"
-    else:
-        msg = err["msg"].removeprefix("Value error, ")
-        if "input" in err and not isinstance(err["input"], dict):
-            msg += f"; got {err['input']!r}"
-    return f"{path}: {key}: {msg}"
-
-
-def read_toml_file(path, schema, error_cls, what):
-    """Read a TOML file and validate it against a pydantic schema.
-
-    Returns
-    -------
-    (model, dict)
-        The validated object and the raw data.
-
-    Raises
-    ------
-    error_cls
-        Missing file, invalid TOML, or the first schema violation (unknown keys
-        first, with a "did you mean"), naming the file and the key path.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise error_cls(f"{path}: {what} file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise error_cls(f"{path}: not valid TOML: {exc}") from None
-    try:
-        return schema.model_validate(data), data
-    except ValidationError as exc:
-        errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
-        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        raise error_cls(format_validation_error(path, errs[0], data, schema) + more) from None
-
 
 def load_problem(path):
     """Read and validate a problem file.
@@ -401,7 +411,7 @@ def load_problem(path):
         Missing file, invalid TOML, or a schema violation (file, key path,
         expected and found in the message; the first violation only).
     """
-    problem, _ = read_toml_file(path, Problem, ProblemError, "problem")
+    problem, _ = read_toml_file(path, Problem, ProblemError, "problem", CONTROLLER_SCHEMAS)
     problem._path = Path(path).resolve()
     return problem
 
@@ -572,13 +582,18 @@ def _lqr(c, ctx):
 
 
 def _mpc(c, ctx):
-    from ..control.mpc import MPC
+    from ..control.mpc import MPC, MPCEstimator
 
-    return MPC(ctx.sysd, c.N, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
+    est = None
+    if c.observer == "kalman":
+        est = MPCEstimator(c.disturbance, None if c.process_cov is None else np.asarray(c.process_cov, dtype=float),
+                           np.asarray(c.disturbance_cov, dtype=float), np.asarray(c.meas_var, dtype=float))
+    return MPC(ctx.sysd, c.N, None if c.Q is None else np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
                S=None if c.S is None else np.asarray(c.S, dtype=float),
                P=c.P if isinstance(c.P, str) else np.asarray(c.P, dtype=float),
                Qy=None if c.Qy is None else np.asarray(c.Qy, dtype=float),
-               constraints=ctx.constraints, Nu=c.Nu, solver=ctx.backend)
+               constraints=ctx.constraints, Nu=c.Nu, solver=ctx.backend, blocks=c.blocks, estimator=est,
+               y_scale=c.y_scale, u_scale=c.u_scale)
 
 
 def _pd(c, ctx):
@@ -623,11 +638,16 @@ def build(problem, path=None):
     if path is None:
         raise ProblemError("build: the problem has no file path; pass path= (model paths are relative to it)")
     where = str(path)
+    model_path = _model_path(problem, path)
     try:
-        model = load_model(_model_path(problem, path), **problem.model.params)
+        model = load_model(model_path, **problem.model.params)
     except MpcgenError as exc:
         raise type(exc)(f"{where}: model: {exc}") from None
-    op = model.equilibrium(at=dict(problem.operating_point.at), exact=problem.operating_point.exact)
+    opp = problem.operating_point
+    try:
+        op = model.equilibrium(at=dict(opp.at), exact=opp.exact, release=opp.release, guess=dict(opp.guess))
+    except MpcgenError as exc:
+        raise type(exc)(f"{where}: operating_point: {exc}") from None
     linear = model.linearize(op)
     if model.time == "discrete":
         if problem.discretization is not None and problem.discretization.Ts != model.Ts:
@@ -638,12 +658,29 @@ def build(problem, path=None):
         if problem.discretization is None:
             raise ProblemError(f"{where}: discretization: required for the continuous model {model.name}")
         d = problem.discretization
-        sysd = linear.discretize(d.Ts, d.method, d.prewarp)
+        try:
+            sysd = linear.discretize(d.Ts, d.method, d.prewarp)
+        except MpcgenError as exc:
+            raise ProblemError(f"{where}: discretization: Ts = {d.Ts:g} with method {d.method!r}: {exc}") from None
     cons = None
     if problem.constraints is not None:
-        cons = Constraints(**problem.constraints.model_dump())
+        values = problem.constraints.model_dump()
+        for key in ("x_min", "x_max"):          # state bounds by state name
+            if isinstance(values[key], dict):
+                unknown = [n for n in values[key] if n not in sysd.state_names]
+                if unknown:
+                    raise ProblemError(f"{where}: constraints.{key}.{unknown[0]}: not a state of {model.name}; "
+                                       f"expected one of {', '.join(sysd.state_names)}")
+                default = -np.inf if key == "x_min" else np.inf
+                values[key] = [values[key].get(n, default) for n in sysd.state_names]
+        if problem.controller.type != "mpc" and (values["x_min"] is not None or values["x_max"] is not None):
+            raise ProblemError(f"{where}: constraints.x_min/x_max: state bounds are supported by the mpc "
+                               f"controller only, not {problem.controller.type!r}")
+        cons = Constraints(**values)
         cons = cons if cons.any else None
     c = problem.controller
+    check_size(c, sysd.nx, sysd.nu, sysd.ny, problem.constraints, SizeLimits(**problem.limits.model_dump()),
+               None if problem.simulation is None else problem.simulation.steps, where)
     ctx = DesignContext(sysd, cons, problem.solver.backend, where, model.name, linear)
     try:
         ctrl = CONTROLLER_BUILDERS[c.type](c, ctx)

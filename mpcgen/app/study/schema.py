@@ -14,11 +14,12 @@ import tomllib
 from pathlib import Path
 from typing import Any, Dict, List, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
+from pydantic import Field, PrivateAttr, ValidationError, field_validator
 
 from ...errors import StudyError
+from ..toml_schema import Name, StrictModel, Text, format_validation_error, read_toml_file
 
-__all__ = ["StudyFile", "EXTRA_FIGURES", "load_study", "expand_runs", "run_problem_of"]
+__all__ = ["StudyFile", "EXTRA_FIGURES", "load_study", "expand_runs", "setting_names", "run_problem_of"]
 
 #: The analysis figures a study may ask for in ``[report] extra`` (:mod:`mpcgen.app.study.figures` draws them).
 EXTRA_FIGURES = {
@@ -34,8 +35,7 @@ EXTRA_FIGURES = {
 }
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+_Strict = StrictModel
 
 
 class SweepSection(_Strict):
@@ -44,6 +44,16 @@ class SweepSection(_Strict):
     mode: Literal["grid", "list"] = "grid"
     fields: Dict[str, List[Any]]
     labels: Dict[str, List[str]] = Field(default_factory=dict)
+
+    @field_validator("fields")
+    @classmethod
+    def _some_values(cls, fields):
+        if not fields:
+            raise ValueError("no field to sweep; give at least one dotted key with a list of values")
+        for key, values in fields.items():
+            if not values:
+                raise ValueError(f"{key}: an empty list; give at least one value to sweep")
+        return fields
 
 
 class MonteCarloSection(_Strict):
@@ -77,8 +87,8 @@ class ReportSection(_Strict):
 class StudyFile(_Strict):
     """A whole study file."""
 
-    name: str
-    description: str = ""
+    name: Name
+    description: Text = ""
     base: str
     steps: Optional[int] = Field(None, ge=1)
     sweep: SweepSection
@@ -94,7 +104,6 @@ class StudyFile(_Strict):
 
 def load_study(path):
     """Read and validate a study file; returns (StudyFile, resolved path, base problem dict)."""
-    from ..problem import read_toml_file
 
     study, _ = read_toml_file(path, StudyFile, StudyError, "study")
     path = Path(path)
@@ -161,9 +170,14 @@ def expand_runs(study):
     return runs
 
 
+def setting_names(runs):
+    """The settings of a study's runs, once each, in the order of the study file (not sorted)."""
+    return list(dict.fromkeys(r["setting"] for r in runs))
+
+
 def run_problem_of(base_data, overrides, seed, where="study"):
     """The validated :class:`~mpcgen.app.problem.Problem` of one run: the base with the overrides and the seed."""
-    from ..problem import Problem, format_validation_error
+    from ..problem import CONTROLLER_SCHEMAS, Problem
 
     data = copy.deepcopy(base_data)
     for k, v in overrides.items():
@@ -173,4 +187,4 @@ def run_problem_of(base_data, overrides, seed, where="study"):
         return Problem.model_validate(data)
     except ValidationError as exc:
         raise StudyError(format_validation_error(f"{where} ({', '.join(f'{k}={v}' for k, v in overrides.items())})",
-                                       exc.errors()[0], data)) from None
+                                       exc.errors()[0], data, Problem, CONTROLLER_SCHEMAS)) from None
