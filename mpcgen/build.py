@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import MpcgenError, BuildError
+from .folders import controller_metadata
 
 __all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController"]
 
@@ -77,9 +78,18 @@ class CController:
         A library built from it (built on the fly when omitted).
     """
 
+    def _symbol(self, name):
+        """A function of the compiled library; a missing one means a missing or edited source file."""
+        try:
+            return getattr(self._lib, name)
+        except AttributeError:
+            raise BuildError(f"{self.folder}: the compiled library has no function {name}; a source file is "
+                             "missing or was edited (regenerate the folder with mpcgen generate)") from None
+
     def __init__(self, folder, lib=None):
         folder = Path(folder)
-        meta = json.loads(next(folder.glob("*.json")).read_text())
+        self.folder = folder
+        meta = controller_metadata(folder)[1]
         self.meta = meta
         self.prefix = p = meta["prefix"]
         self.precision = meta["precision"]
@@ -92,36 +102,36 @@ class CController:
         self.nr, self.nmeas = sizes["nr"], sizes["nmeas"]
         self.measures = meta["measures"]
         self.horizon = self.N
-        size = getattr(self._lib, f"{p}_workspace_size")
+        size = self._symbol(f"{p}_workspace_size")
         size.restype = ctypes.c_size_t
         self._ws = ctypes.create_string_buffer(int(size()))
-        self._step = getattr(self._lib, f"{p}_step")
+        self._step = self._symbol(f"{p}_step")
         ptr = ctypes.POINTER(self._ct)
         self._step.argtypes = [ctypes.c_void_p, ptr, ptr, ptr]
         self._step.restype = ctypes.c_int
-        self._reset = getattr(self._lib, f"{p}_reset")
+        self._reset = self._symbol(f"{p}_reset")
         self._reset.argtypes = [ctypes.c_void_p, ptr]
-        getattr(self._lib, f"{p}_init").argtypes = [ctypes.c_void_p]
-        getattr(self._lib, f"{p}_init")(self._ws)
+        self._symbol(f"{p}_init").argtypes = [ctypes.c_void_p]
+        self._symbol(f"{p}_init")(self._ws)
         self.status = 0
         self.nz = sizes.get("nz")
         self.np = sizes.get("np")
         self.qp_iterations = 0
         if self.nz is not None:
-            self._solve_qp = getattr(self._lib, f"{p}_solve_qp")
+            self._solve_qp = self._symbol(f"{p}_solve_qp")
             self._solve_qp.argtypes = [ctypes.c_void_p, ptr, ptr]
             self._solve_qp.restype = ctypes.c_int
-            self._forget = getattr(self._lib, f"{p}_qp_forget")
+            self._forget = self._symbol(f"{p}_qp_forget")
             self._forget.argtypes = [ctypes.c_void_p]
-            self._iter = getattr(self._lib, f"{p}_qp_iterations")
+            self._iter = self._symbol(f"{p}_qp_iterations")
             self._iter.argtypes = [ctypes.c_void_p]
             self._iter.restype = ctypes.c_int
         self.ntheta = sizes.get("ntheta")
         self._set_feedback = None
         if self.ntheta is not None:
-            self._theta = getattr(self._lib, f"{p}_theta")
+            self._theta = self._symbol(f"{p}_theta")
             self._theta.argtypes = [ctypes.c_void_p, ptr]
-            self._set_feedback = getattr(self._lib, f"{p}_set_feedback")
+            self._set_feedback = self._symbol(f"{p}_set_feedback")
             self._set_feedback.argtypes = [ctypes.c_void_p, ctypes.c_int]
         self._setters = {}
         for what in ("u", "du", "y"):

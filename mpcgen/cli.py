@@ -284,14 +284,24 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
                 "hi": [str(v) if not np.isfinite(v) else float(v) for v in hi], "z": z.tolist(),
                 "status": info["status"], "iterations": info["iterations"], "rate_relaxed": info["rate_relaxed"],
                 "unconstrained": qp.unconstrained(p).tolist()})
+    u_applied = c.qp_input(z, p)
+    u_clamped = (qp.constraints.clip_input(u_applied) if info["solved"] else
+                 qp.constraints.clip_fallback(u_applied, p[layout.slice("u_prev")] if "u_prev" in layout else None))
+    out["u_applied"] = np.asarray(u_clamped, dtype=float).tolist()
     if as_json:
         echo_json(out)
         return
     click.echo(f"QP of {built.name}: {qp.nz} variables, {qp.nc} rows, {qp.np} parameters")
     click.echo("parameters: " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(qp.p_names, p)))
-    click.echo(f"status: {info['status']}")
-    for n, v, u0 in zip(qp.z_names, z, out["unconstrained"]):
-        click.echo(f"  {n:<18s} {v: .9g}   (unconstrained {u0: .6g})")
+    click.echo(f"status: {info['status']}" + ("" if info["solved"] else
+                                               " (the controller applies its fallback: the unconstrained "
+                                               "minimiser, clamped)"))
+    click.echo("applied input u(t), a deviation from the operating point, clamped as the controller does: " + ", ".join(
+        f"{n} = {v:.9g}" for n, v in zip(built.sysd.input_names, out["u_applied"])))
+    n_moves = qp.n_moves
+    for k, (n, v, u0) in enumerate(zip(qp.z_names, z, out["unconstrained"])):
+        # the slacks' unconstrained values (negative, unbounded below) mean nothing: not printed
+        click.echo(f"  {n:<18s} {v: .9g}" + (f"   (unconstrained {u0: .6g})" if k < n_moves else ""))
 
 
 def _with_unit(value, unit):
@@ -468,6 +478,10 @@ def check(path, as_json):
 
         ppath = problem.path
         built = build(problem, ppath)
+        if problem.simulation is not None:   # the scenario's names, as simulate would check them
+            from .app.scenario import scenario_signals
+
+            scenario_signals(built)
         if getattr(built.controller, "qp", None) is not None and not backend_available(problem.solver.backend):
             _warn(f"{path}: solver.backend: {problem.solver.backend!r} is not installed here; simulate will fail "
                   "until it is (generate does not need it)")
@@ -517,15 +531,23 @@ def verify(folder, problem_path, samples, seed, as_json):
     from .build import CController
     from .reference import compare
 
+    from .folders import controller_metadata
+
     folder = Path(folder)
-    metas = list(folder.glob("*.json"))
-    if not metas:
-        raise MpcgenError(f"{folder}: not a generated folder (no NAME.json)")
-    meta = json.loads(metas[0].read_text())
-    problem_path = problem_path or meta.get("problem_file")
-    if not problem_path:
-        raise MpcgenError(f"{folder}: made from a controller in Python (no problem file recorded); verify it with "
-                          "mpcgen.reference.compare(CController(folder), controller), or pass --problem")
+    meta_path, meta = controller_metadata(folder)
+    if problem_path is None:
+        recorded = meta.get("problem_file")
+        if not recorded:
+            raise MpcgenError(f"{folder}: made from a controller in Python (no problem file recorded); verify it "
+                              "with mpcgen.reference.compare(CController(folder), controller), or pass --problem")
+        # recorded relative to the repository (problems/NAME.toml) or as a bare name: look from here,
+        # and from the folder's parents (generated/NAME sits two levels below the repository)
+        places = [Path.cwd(), folder.resolve().parent, folder.resolve().parent.parent]
+        found = [p / recorded for p in places if (p / recorded).is_file()]
+        if not found:
+            raise MpcgenError(f"{meta_path}: problem_file {recorded!r} is found neither here nor beside the folder; "
+                              "pass --problem PROBLEM.toml")
+        problem_path = found[0]
     c = CController(folder)
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)

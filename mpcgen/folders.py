@@ -27,8 +27,8 @@ from pathlib import Path
 
 from .errors import FolderError
 
-__all__ = ["MANIFEST", "FolderError", "install_folder", "is_mpcgen_folder", "manifest_files",
-           "remove_stale_temporaries"]
+__all__ = ["MANIFEST", "FolderError", "controller_metadata", "install_folder", "is_mpcgen_folder",
+           "manifest_files", "remove_stale_temporaries"]
 
 #: The manifest file of an mpcgen folder: ``{"generator": "mpcgen", "kind": ..., "files": [...]}``.
 MANIFEST = ".mpcgen-manifest.json"
@@ -46,6 +46,51 @@ def manifest_files(folder):
     if not isinstance(data, dict) or data.get("generator") != "mpcgen" or not isinstance(data.get("files"), list):
         return None
     return [str(f) for f in data["files"] if isinstance(f, str)]
+
+
+def controller_metadata(folder):
+    """The metadata file ``NAME.json`` of a generated controller folder and its contents.
+
+    Parameters
+    ----------
+    folder : path-like
+
+    Returns
+    -------
+    path : Path
+    meta : dict
+        With at least ``generator = "mpcgen"`` and ``prefix``.
+
+    Raises
+    ------
+    FolderError
+        The folder does not exist, has no such file or more than one, or the
+        file is not valid JSON, each named in one line.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FolderError(f"{folder}: not a folder")
+    found = []
+    for path in sorted(folder.glob("*.json")):
+        if path.name.startswith("."):
+            continue
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError:
+            raise FolderError(f"{path}: not UTF-8 text; regenerate the folder with mpcgen generate") from None
+        except ValueError as exc:
+            raise FolderError(f"{path}: not valid JSON ({exc}); regenerate the folder with mpcgen generate") \
+                from None
+        except OSError as exc:
+            raise FolderError(f"{path}: cannot be read ({exc.strerror})") from None
+        if isinstance(data, dict) and data.get("generator") == "mpcgen" and isinstance(data.get("prefix"), str):
+            found.append((path, data))
+    if not found:
+        raise FolderError(f"{folder}: not a generated folder (no NAME.json written by mpcgen generate)")
+    if len(found) > 1:
+        raise FolderError(f"{folder}: more than one controller description: "
+                          f"{', '.join(p.name for p, _ in found)}; a generated folder holds one")
+    return found[0]
 
 
 def is_mpcgen_folder(folder, legacy=None):

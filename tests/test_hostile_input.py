@@ -275,3 +275,59 @@ def test_a_study_folder_keeps_the_users_files_and_refuses_a_foreign_one(tmp_path
     with pytest.raises(FolderError, match="was not made by mpcgen"):
         write_study_outputs(study, runs, foreign)
     assert (foreign / "thesis.tex").read_text() == "years of work"
+
+
+def test_a_negative_seed_is_one_line(tmp_path):
+    path = problem_file(tmp_path, "steps = 300", "steps = 300\nseed = -1")
+    for cmd in ("check", "simulate"):
+        line = one_line_error(cli(cmd, path))
+        assert "simulation.seed: Input should be greater than or equal to 0; got -1" in line
+
+
+@pytest.mark.parametrize("extra,expected", [
+    ("x0 = { nosuch = 1.0 }", "simulation.x0.nosuch: not a state; expected one of x1, x2"),
+    ("disturbance = { w = { type = 'step', value = 1.0 } }",
+     "simulation.disturbance.w: not a disturbance of the plant"),
+    ("setpoint = { y9 = { type = 'step', value = 1.0 } }", "simulation.setpoint.y9: not an output of the plant"),
+])
+def test_check_validates_the_scenario_as_simulate_does(tmp_path, extra, expected):
+    text = TANK.replace('setpoint = { type = "step", value = 1.0, at = 5 }\n', "")
+    path = tmp_path / "p.toml"
+    path.write_text(text.replace("steps = 300", f"steps = 300\n{extra}"))
+    for cmd in ("check", "simulate"):
+        line = one_line_error(cli(cmd, path))
+        assert expected in line, line
+
+
+def _copied_folder(tmp_path):
+    import shutil
+
+    dst = tmp_path / "vf"
+    shutil.copytree(ROOT / "generated" / "tank_ogpc", dst)
+    return dst
+
+
+@pytest.mark.parametrize("damage,expected", [
+    ("corrupt", "tank_ogpc.json: not valid JSON"),
+    ("extra", "more than one controller description: extra.json, tank_ogpc.json"),
+    ("missing_source", "the compiled library has no function tank_ogpc_"),
+    ("moved", "problem_file 'problems/tank_ogpc.toml' is found neither here nor beside the folder"),
+])
+def test_verify_on_a_damaged_folder_is_one_line(tmp_path, damage, expected):
+    folder = _copied_folder(tmp_path)
+    args = ["verify", folder, "--samples", "5"]
+    if damage == "corrupt":
+        (folder / "tank_ogpc.json").write_text("{bad")
+    elif damage == "extra":
+        (folder / "extra.json").write_text('{"generator": "mpcgen", "prefix": "x"}')
+    elif damage == "missing_source":
+        (folder / "src" / "tank_ogpc.c").unlink()
+        args += ["--problem", ROOT / "problems" / "tank_ogpc.toml"]
+    line = one_line_error(cli(*args, cwd=tmp_path))
+    assert expected in line, line
+
+
+def test_verify_finds_the_recorded_problem_from_another_folder(tmp_path):
+    res = cli("verify", ROOT / "generated" / "tank_ogpc", "--samples", "5", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().endswith(": ok")

@@ -247,3 +247,29 @@ def test_lqr_problem_tracks_and_matches_dlqr():
     assert np.allclose(built.controller.K, K)
     res = run_problem(built)
     assert res.y[-1, 0] == pytest.approx(1.0, abs=1e-6)       # the feed-forward gives no offset
+
+
+def test_qp_command_prints_the_applied_input_not_the_moves():
+    """With the 2-DOF integrator the decision variables are V; the applied input is V(t) + J~ sigma, clamped
+    (the CSTR at sigma = 0.5: the printed first move is not the input the controller applies)."""
+    from mpcgen.app.problem import build, load_problem
+
+    args = ("qp", "problems/cstr_ogpc.toml", "--r", "5", "--x", "0,2", "--u-prev", "1", "--sigma", "0.5")
+    out = json.loads(_cli(*args, "--json").stdout)
+    c = build(load_problem(ROOT / "problems" / "cstr_ogpc.toml")).controller
+    expected = c.qp.constraints.clip_input(out["z"][0] + c.g.Jtilde @ [0.5])
+    assert out["u_applied"] == pytest.approx(expected, abs=1e-12)
+    assert abs(out["u_applied"][0] - out["z"][0]) > 0.1
+    text = _cli(*args).stdout
+    assert f"Tc = {out['u_applied'][0]:.9g}" in text and "V(t+0)[Tc]" in text
+    slack_lines = [ln for ln in text.splitlines() if ln.strip().startswith("slack[")]
+    assert slack_lines and all("unconstrained" not in ln for ln in slack_lines)
+
+
+def test_qp_at_an_absurd_scale_is_not_reported_solved():
+    """|x| = 1e300 against a pump bound of 0.8: the method's tolerance is relative to |x|, the answer is not
+    usable; the status says so and the applied input is the fallback inside the bounds."""
+    out = json.loads(_cli("qp", "problems/tank_ogpc_constrained.toml", "--x", "1e300,1e300", "--r", "1e300",
+                          "--json").stdout)
+    assert out["status"] == "numeric"
+    assert all(abs(u) <= 0.8 + 1e-12 for u in out["u_applied"])

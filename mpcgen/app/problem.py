@@ -304,7 +304,7 @@ class SignalSpec(_Strict):
     period: Optional[Annotated[int, Field(ge=2)]] = None
     std: Optional[PositiveFinite] = None
     band: Optional[List[NonNegFinite]] = None
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     values: Optional[List[Finite]] = None
     of: Optional[str] = None
 
@@ -348,7 +348,7 @@ class SimulationSection(_Strict):
     disturbance: Dict[str, SignalSpec] = Field(default_factory=dict)
     noise_std: NonNegFinite = 0.0
     process_noise_std: NonNegFinite = 0.0
-    seed: int = 0
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     feedback_cut: Optional[Annotated[int, Field(ge=0)]] = None
     x0: Dict[str, Finite] = Field(default_factory=dict)
 

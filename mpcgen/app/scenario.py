@@ -75,8 +75,12 @@ def _channel_signal(spec, T, Ts, names, where, kind):
     return out
 
 
-def run_problem(built, steps=None):
-    """Simulate a problem's scenario.
+def scenario_signals(built, steps=None):
+    """The plant and the signals of a problem's ``[simulation]``, every name checked.
+
+    ``mpcgen check`` calls this so that a scenario that would fail in
+    ``simulate`` (an unknown channel, state or disturbance, a rate of a
+    disturbance that is not given) fails at check time with the same message.
 
     Parameters
     ----------
@@ -86,9 +90,9 @@ def run_problem(built, steps=None):
 
     Returns
     -------
-    SimResult
-        Absolute values for the linear plant (made with its operating point)
-        and the nonlinear one alike.
+    dict
+        ``plant``, ``T`` and the keyword arguments of :func:`mpcgen.sim.simulate`
+        (``r``, ``x0``, ``w``, ``input_disturbance``, ``output_disturbance``, ...).
     """
     sim = built.problem.simulation
     where = str(built.path)
@@ -136,9 +140,30 @@ def run_problem(built, steps=None):
                 raise ProblemError(f"{where}: simulation.x0.{k}: not a state; expected one of "
                                    f"{', '.join(plant.state_names)}")
             x0[list(plant.state_names).index(k)] += v
-    return simulate(plant, ctrl, T, r=r, x0=x0, w=w, input_disturbance=du, output_disturbance=dy,
-                    noise_std=sim.noise_std, seed=sim.seed, feedback_cut=sim.feedback_cut,
-                    process_noise_std=sim.process_noise_std)
+    return {"plant": plant, "T": T, "r": r, "x0": x0, "w": w, "input_disturbance": du,
+            "output_disturbance": dy, "noise_std": sim.noise_std, "seed": sim.seed,
+            "feedback_cut": sim.feedback_cut, "process_noise_std": sim.process_noise_std}
+
+
+def run_problem(built, steps=None):
+    """Simulate a problem's scenario.
+
+
+    Parameters
+    ----------
+    built : BuiltProblem
+    steps : int, optional
+        Override the scenario's number of samples.
+
+    Returns
+    -------
+    SimResult
+        Absolute values for the linear plant (made with its operating point)
+        and the nonlinear one alike.
+    """
+    sig = scenario_signals(built, steps)
+    plant, T = sig.pop("plant"), sig.pop("T")
+    return simulate(plant, built.controller, T, **sig)
 
 
 # ------------------------------------------------------------------------------------------ bounds

@@ -224,6 +224,14 @@ class QPControllerMixin:
 
         return solve_at(self.qp, self.solver, p)
 
+    def qp_input(self, z, p):
+        """The input the controller applies for the QP answer z at the parameter p, before its clamp.
+
+        The first move ``z[:nu]``; controllers whose decision variables are not
+        the input (the optimal GPC's V, Clarke's moves) override it.
+        """
+        return np.asarray(z, dtype=float)[:self.nu]
+
     def qp_parameter(self, **values):
         """p from named segments (``x``, ``R`` or ``r0``, ``u_prev``, ``sigma``, ...); omitted ones are zero."""
         return self.qp.layout.pack(**values)

@@ -121,7 +121,9 @@ def ogpc_qp(g, constraints=None, Nu=None):
         Ybase[:, i_x] = G2
     Ac, Lm, l0, Um, u0, kinds, chans = constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift,
                                                        G1 @ M if c.has_output else None, Ybase, slack_scale)
-    z_names = [f"u(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
+    # with the 2-DOF integrator the moves are V, the input less the integrator's part: u = V + J~ sigma
+    vname = "V" if g.Jtilde is not None else "u"
+    z_names = [f"{vname}(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
         [f"slack[{n}]" for n in sysd.output_names][:ns]
     try:
         return DenseQP(H, F, f0, Ac, Lm, l0, Um, u0, layout=layout, z_names=z_names, row_kinds=kinds,
@@ -229,6 +231,13 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
         return self.qp_parameter(x=x, R=R, u_prev=self.u_prev if "u_prev" in self.qp.layout else None,
                                  sigma=sigma if "sigma" in self.qp.layout else None)
 
+    def qp_input(self, z, p):
+        """The input this controller applies for the QP answer z at p, before its clamp: V(t) + J~ sigma."""
+        u = np.asarray(z, dtype=float)[:self.g.sys.nu]
+        if "sigma" in self.qp.layout:
+            u = u + self.g.Jtilde @ np.asarray(p, dtype=float)[self.qp.layout.slice("sigma")]
+        return u
+
     def _input(self, x, R, u_lin):
         g = self.g
         z, info = self.solve_qp(self.parameter(x, R, self.sigma))
@@ -287,6 +296,13 @@ class SaturatedOGPC(_IntegratingLaw):
     def _sigma_increment(self, x):
         inc = super()._sigma_increment(x)
         return np.zeros_like(inc) if self._frozen else inc
+
+    def qp_input(self, z, p):
+        """The input this controller applies for the QP answer z at p, before its clamp: V(t) + J~ sigma."""
+        u = np.asarray(z, dtype=float)[:self.g.sys.nu]
+        if "sigma" in self.qp.layout:
+            u = u + self.g.Jtilde @ np.asarray(p, dtype=float)[self.qp.layout.slice("sigma")]
+        return u
 
     def _input(self, x, R, u_lin):
         u = self.constraints.clip_input(u_lin)

@@ -94,6 +94,10 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
     kind = "clarke_qp"
     measures = "output"
 
+    def qp_input(self, z, p):
+        """The input this controller applies for the QP answer z at p, before its clamp: u(t-1) + du(t)."""
+        return np.asarray(p, dtype=float)[self.qp.layout.slice("u_prev")] + np.asarray(z, dtype=float)[:1]
+
     def __init__(self, c, constraints, solver=DEFAULT_QP_BACKEND):
         self.c = c
         self.sys = c.sys

@@ -71,7 +71,7 @@ from ..errors import DimensionError, QPError
 from ..normalize import as_float_array, as_shaped_vector
 
 __all__ = ["QPError", "QPStatus", "QPResult", "QPWorkspace", "solve", "ROW_GENERAL", "ROW_BOX", "ROW_ZERO",
-           "LOWER", "UPPER", "EQUAL", "DEFAULT_TOL", "DEFAULT_DEP_TOL"]
+           "LOWER", "UPPER", "EQUAL", "DEFAULT_TOL", "DEFAULT_DEP_TOL", "ACCEPT_TOL"]
 
 #: Side code of a row active at its lower bound (its multiplier is <= 0).
 LOWER = -1
@@ -99,6 +99,11 @@ _TIE = 1e-9
 #: Dual feasibility of the final active set of a hot start, relative to the largest multiplier
 #: (:func:`_refine`); the generated C uses it in double and 1e-3 in float.
 DUAL_TOL = 1e-10
+
+#: Acceptance of a solved answer: no row violated by more than ACCEPT_TOL * max(1, |bound|) (in the
+#: bound's own scale, not the iterate's), else :attr:`QPStatus.NUMERIC`; the generated C uses it in
+#: double and 1e-2 in float.
+ACCEPT_TOL = 1e-6
 
 #: Row type of :attr:`QPWorkspace.kind`: a general row.
 ROW_GENERAL = 0
@@ -133,12 +138,21 @@ class QPStatus(IntEnum):
         in ``f``; ``lo > hi``; ``lo = +inf`` or ``hi = -inf``).  Nothing is
         computed: ``x`` and ``multipliers`` are ``None``, ``objective`` and
         ``max_violation`` are NaN, ``message`` says which entry is at fault.
+    NUMERIC : 4
+        The method ended as solved, but its answer is not usable: ``x`` is not
+        finite, or a row is violated by more than :data:`ACCEPT_TOL` relative
+        to its own bound (``max(1, |bound|)``).  This happens when the data's
+        scale is beyond what the arithmetic represents (``|x| ~ 1e300`` against a
+        bound of 1, or ``|p| ~ 1e12`` against rate bounds of 0.1): the method's
+        own tolerance is relative to ``|x|`` and passes such an answer.
+        ``x`` is the last iterate; the controllers apply their fallback.
     """
 
     SOLVED = 0
     MAX_ITER = 1
     INFEASIBLE = 2
     INVALID = 3
+    NUMERIC = 4
 
 
 @dataclass
@@ -945,6 +959,24 @@ def _check_data(f, lo, hi):
     return None
 
 
+def _unacceptable(x, ax, lo, hi):
+    """Why a solved answer is not usable (:attr:`QPStatus.NUMERIC`), or ``None`` when it is."""
+    if not np.all(np.isfinite(x)):
+        return "numeric: the answer is not finite (the data overflowed)"
+    if ax is None:
+        return None
+    with np.errstate(all="ignore"):
+        scale_lo = np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+        scale_hi = np.maximum(1.0, np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+        rel = np.maximum((lo - ax) / scale_lo, (ax - hi) / scale_hi)
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    i = int(np.argmax(rel))
+    if rel[i] > ACCEPT_TOL:
+        return (f"numeric: row {i} is violated by {rel[i]:.3g} of its bound's scale (more than {ACCEPT_TOL:g}): "
+                "the data's scale is beyond what the arithmetic resolves")
+    return None
+
+
 def _result(ws, f, lo, hi, status, it, pending, pending_sigma, pending_u, message):
     m = ws.m
     x = ws.x.copy()
@@ -956,13 +988,18 @@ def _result(ws, f, lo, hi, status, it, pending, pending_sigma, pending_u, messag
         active.append((row, EQUAL if ws.act_eq[j] else (LOWER if sg > 0 else UPPER)))
     if pending >= 0 and pending_u != 0.0:
         y[pending] = -pending_sigma * pending_u / ws.row_norm[pending]
-    obj = float(0.5 * x @ (ws.H @ x) + f @ x)
-    if m:
-        ax = ws.A @ x
-        viol = np.maximum(np.maximum(lo - ax, ax - hi), 0.0)
-        max_viol = float(np.max(viol))
-    else:
-        max_viol = 0.0
+    with np.errstate(all="ignore"):      # an overflowed answer is reported by its status, not a warning
+        obj = float(0.5 * x @ (ws.H @ x) + f @ x)
+        if m:
+            ax = ws.A @ x
+            viol = np.maximum(np.maximum(lo - ax, ax - hi), 0.0)
+            max_viol = float(np.max(viol))
+        else:
+            max_viol = 0.0
+    if status == QPStatus.SOLVED:
+        bad = _unacceptable(x, ax if m else None, lo, hi)
+        if bad is not None:
+            status, message = QPStatus.NUMERIC, bad
     return QPResult(x=x, status=status, iterations=it, active=active, multipliers=y,
                     objective=obj, max_violation=max_viol, message=message)
 
