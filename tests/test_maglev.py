@@ -78,10 +78,20 @@ def test_paper_point_is_not_exactly_an_equilibrium(maglev):
 
 
 def test_force_is_calibrated_to_measured_F0(maglev):
-    """Eq (6) with the printed L_eff gives 0.53 N; the model's force at (Z0, I0) is the measured F0."""
-    assert 1.06e-4 * 0.5**2 / (2 * 5e-3**2) == pytest.approx(0.53)
+    """Eq (6) with the printed L_eff gives 0.53 N; the model's force at (Z0, I0) is the measured F0.
+
+    The force the model's own inductance implies, F = -d/dZ (1/2 L I^2) = -1/2 I0 dpsi/dZ at (Z0, I0)
+    (psi = L(Z) I, and dZ/dw_f = 1), is half the force the model applies.
+    """
+    op = maglev.equilibrium(at={"I_z": "I0"}, exact=False)
+    sym = maglev.symbolic(op)
+    dpsi_dZ = sym.numeric(maglev.parameter_values)["Sw"][maglev.signal_names.index("psi_z"),
+                                                       maglev.disturbance_names.index("w_f")]
+    F_inductance = -0.5 * op.value("I_z") * dpsi_dZ
+    assert F_inductance == pytest.approx(0.53, rel=1e-12)
     _, _, s = maglev.evaluate([0, 0, 0.5], [10.3], [0, 0])
     assert s[maglev.signal_names.index("F_z")] == pytest.approx(1.06, rel=1e-12)
+    assert s[maglev.signal_names.index("F_z")] / F_inductance == pytest.approx(2.0, rel=1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -238,7 +238,13 @@ def test_s_of_1_is_1_and_s_of_0_is_eq45():
     assert ssgpc(1.0).s == pytest.approx(1.0, abs=1e-14)
     s0 = ssgpc(0.0).s
     assert s0 == pytest.approx(1.541353, abs=5e-7) and round(s0, 3) == 1.541
-    assert round(0.8 * 0.1927 / 0.1, 3) == 1.542  # the printed 1.542 comes from the rounded 0.1927
+    # the printed 1.542 is the plant's gain B(1)/A(1) times the gain of eq 42 rounded to its printed 0.1927
+    gpc = ClarkeGPC(A001, B001, 1, 1, 1, 10.0, integrate=False)
+    law = gpc.controller_polynomials()
+    kw = law.T[0] / law.R[0]
+    assert round(kw, 4) == 0.1927
+    assert gpc.open_loop_gain() == pytest.approx(s0, rel=1e-12)
+    assert round(gpc.open_loop_gain() / kw * round(kw, 4), 3) == 1.542
 
 
 @pytest.mark.parametrize("alpha", ALPHAS)
