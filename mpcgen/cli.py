@@ -498,11 +498,13 @@ def study(study_path, out, workers, scheduler, quiet, as_json):
 def reproduce(out, as_json):
     """Recompute every number the four source documents print and say whether it agrees.
 
-    Exit code 1 if a check disagrees without a documented reason.
+    A row agrees within its tolerance, or differs with an explanation whose predicted value is
+    asserted, or is not reproduced with mpcgen's own value asserted.  Exit code 1 if any row fails:
+    its verdict is not the documented one or its assertion does not hold.
     """
     from dataclasses import asdict
 
-    from .app.reproduce import markdown_table, run_checks, write_report
+    from .app.reproduce import markdown_table, run_checks, summary, write_report
 
     checks = run_checks()
     if out:
@@ -511,9 +513,11 @@ def reproduce(out, as_json):
         echo_json([asdict(c) for c in checks], indent=1)
     else:
         click.echo(markdown_table(checks), nl=False)
-        agree = sum(c.agrees for c in checks)
-        click.echo(f"\n{agree} of {len(checks)} agree; the others are explained in their notes.")
-    if any(not c.agrees and not c.note for c in checks):
+        click.echo("\n" + summary(checks))
+    failed = [c for c in checks if c.failed]
+    if failed:
+        for c in failed:
+            click.echo(f"mpcgen: reproduce: {c.source}: {c.quantity}: {c.reason}", err=True)
         raise SystemExit(1)
 
 

@@ -1,0 +1,83 @@
+"""Helpers shared by the reproduction modules: the shipped problems, models and their runs."""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+__all__ = ["ROOT", "problem", "built", "run", "model"]
+
+#: The repository (models/ and problems/ live here).
+ROOT = Path(__file__).resolve().parent.parent.parent.parent
+
+
+def problem(name, controller=None, simulation=None, params=None):
+    """A shipped problem file, optionally with fields of its controller, simulation or model params replaced.
+
+    Parameters
+    ----------
+    name : str
+        File name under ``problems/``.
+    controller, simulation : dict, optional
+        Fields to replace in ``[controller]`` / ``[simulation]``.
+    params : dict, optional
+        Model parameters to override (``[model] params``).
+
+    Returns
+    -------
+    Problem
+        Its ``path`` is that of the shipped file (relative paths resolve as there).
+    """
+    from ..problem import load_problem
+
+    prob = load_problem(ROOT / "problems" / name)
+    upd = {}
+    if controller:
+        upd["controller"] = prob.controller.model_copy(update=dict(controller))
+    if simulation:
+        upd["simulation"] = prob.simulation.model_copy(update=dict(simulation))
+    if params:
+        upd["model"] = prob.model.model_copy(update={"params": {**prob.model.params, **dict(params)}})
+    return prob.model_copy(update=upd) if upd else prob
+
+
+def _key(d):
+    return json.dumps(d, sort_keys=True)
+
+
+@lru_cache(maxsize=None)
+def _built(name, controller, simulation, params):
+    from ..problem import build
+
+    prob = problem(name, json.loads(controller), json.loads(simulation), json.loads(params))
+    return build(prob, ROOT / "problems" / name)
+
+
+@lru_cache(maxsize=None)
+def _run(name, controller, simulation, params):
+    from ..scenario import run_problem
+
+    return run_problem(_built(name, controller, simulation, params))
+
+
+def built(name, controller=None, simulation=None, params=None):
+    """:func:`mpcgen.app.problem.build` of :func:`problem` (cached: the same arguments give the same object)."""
+    return _built(name, _key(controller), _key(simulation), _key(params))
+
+
+def run(name, controller=None, simulation=None, params=None):
+    """:func:`mpcgen.app.scenario.run_problem` of :func:`built` (cached)."""
+    return _run(name, _key(controller), _key(simulation), _key(params))
+
+
+@lru_cache(maxsize=None)
+def _model(path, params):
+    from ...plant.loader import load_model
+
+    return load_model(ROOT / "models" / path, **dict(params))
+
+
+def model(path, **params):
+    """A shipped model (``models/<path>``, optionally ``file.py:factory``) with parameter overrides (cached)."""
+    return _model(path, tuple(sorted(params.items())))

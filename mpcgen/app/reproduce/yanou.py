@@ -1,0 +1,320 @@
+"""Yanou et al. (the strong stability rate): the printed numbers, and the self-tuning experiment of Figs 5-7.
+
+The GPC of section 4.1 is :class:`~mpcgen.control.clarke.ClarkeGPC` without Δ
+on the first-order plant of eq 41 (``models/first_order.py``, the plant of
+``problems/first_order_gpc.toml``), N1 = N2 = Nu = 1, λ = 10; its coprime
+factors, Youla parameter and extended law are
+:class:`~mpcgen.control.strong_stability.StronglyStableGPC`.  Every printed
+coefficient is held to half a unit of its last printed digit.
+
+:func:`strong_stability_experiment` is the self-tuning simulation of Figs 6-7
+(the readings of the text it makes are listed in the docstring of
+:mod:`mpcgen.control.strong_stability`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ...control.strong_stability import SelfTuningGPC
+from ...errors import DimensionError
+from .table import ROUNDING, Z95, Check, half_unit, num, within
+
+__all__ = ["checks", "strong_stability_experiment", "StrongStabilityRun", "square_wave", "first_order_design"]
+
+SRC = "Yanou et al."
+
+
+def first_order_design():
+    """(A, B, GPC, StronglyStableGPC factory) of section 4.1 from ``problems/first_order_gpc.toml``'s plant."""
+    from ...control import ClarkeGPC, StronglyStableGPC
+    from .common import built
+
+    sysd = built("first_order_gpc.toml").sysd
+    A, B = ClarkeGPC.polynomials_from_lti(sysd)
+    gpc = ClarkeGPC(A, B, 1, 1, 1, 10.0, integrate=False)
+    return A, B, gpc, (lambda alpha: StronglyStableGPC(A, B, 1, 1, 1, 10.0, alpha))
+
+
+def _printed(source, quantity, pairs, note="", **kw):
+    """A row of printed coefficients: each (printed text, mpcgen value) within half a unit of its last digit.
+
+    A pair (printed, value, "exact") is a coefficient the paper defines exactly (the plant of eq 41, Y = 1):
+    it is held to :data:`~mpcgen.app.reproduce.table.ROUNDING`.
+    """
+    def tol(pair):
+        return ROUNDING * max(1.0, abs(float(pair[0]))) if len(pair) > 2 else half_unit(pair[0])
+
+    ok = all(within(q[1], float(q[0]), tol(q)) for q in pairs)
+    rule = "half a unit of the last printed digit"
+    if any(len(q) > 2 for q in pairs):
+        rule += "; " + ", ".join(q[0] for q in pairs if len(q) > 2) + " exact (1e-12)"
+    return Check(f"{SRC} {source}", quantity, ", ".join(q[0] for q in pairs), "",
+                 ", ".join(num(q[1], 6) for q in pairs), rule, ok, note=note, **kw)
+
+
+def _rounding_prediction(kw, plant_gain, printed, label="B(1)/A(1)"):
+    """The printed gain recomputed from the gain of eq 42 rounded to its 4 printed decimals."""
+    g = round(kw, 4) * plant_gain
+    digits = len(printed.split(".")[1])
+    return (f"{label} x round(Kw, 4) = {num(plant_gain, 6)} x {round(kw, 4):.4f} = {g:.5f}, "
+            f"printed to {digits} decimals: {g:.{digits}f}", f"{g:.{digits}f}" == printed)
+
+
+def checks():
+    """The rows of Yanou et al., in the order of the paper."""
+    from ...control.polynomials import polyval
+
+    A, B, gpc, ssgpc = first_order_design()
+    R, S, T = gpc.controller_polynomials()
+    kw, ky = T[0] / R[0], S[0] / R[0]
+    out = [_printed("eq 42", "u = Kw w - Ky y: Kw, Ky", [("0.1927", kw), ("0.0677", ky)])]
+    num_cl, den_cl = gpc.closed_loop()
+    num_cl = np.trim_zeros(np.asarray(num_cl), "f")
+    out.append(_printed("eq 43", "closed loop: numerator, pole", [("0.1541", num_cl[0]), ("0.8459", -den_cl[1])]))
+    plant_gain = float(polyval(B) / polyval(A))           # b0 / (1 + a1) = 0.8 / 0.1
+    num_ol, _ = gpc.open_loop()
+    b_ol = np.trim_zeros(np.asarray(num_ol), "f")[0]
+    g = gpc.open_loop_gain()
+    for q, printed, v, pg, label in (("open loop with the feedback cut (eqs 44-45): numerator", "0.1542", b_ol,
+                                      float(B[0]), "b0"),
+                                     ("open-loop gain with the feedback cut", "1.542", g, plant_gain, "B(1)/A(1)")):
+        text, holds = _rounding_prediction(kw, pg, printed, label)
+        out.append(Check(f"{SRC} eq 45", q, printed, "", num(v, 7), "half a unit of the last printed digit",
+                         within(v, float(printed), half_unit(printed)), expect="explained",
+                         note="the printed value is computed from the gain of eq 42 rounded to 0.1927 (eq 53 prints "
+                              "the exact 0.1541)", prediction=text, prediction_holds=holds))
+    s1 = ssgpc(1.0)
+    cf = s1.factorization
+    out.append(_printed("eqs 46-47", "N = 0.8 z^-1/T, D = (1 - 0.9 z^-1)/T, T = 1 - 0.8459 z^-1: "
+                        "numerator of N, z^-1 coefficient of D's numerator, pole of T",
+                        [("0.8", np.trim_zeros(cf.N.num, "f")[0], "exact"), ("-0.9", cf.D.num[1], "exact"),
+                         ("0.8459", -cf.T_cl[1])]))
+    out.append(_printed("eqs 48-50", "X = F_p, Y = 1 + z^-1 S_p (S_p = 0), K(z^-1)",
+                        [("0.0677", cf.X[0]), ("1", cf.Y[0], "exact"), ("0", cf.Y[1] if cf.Y.size > 1 else 0.0, "exact"),
+                         ("0.1927", s1.K_poly[0])]))
+    out.append(_printed("eq 51", "Youla parameter U / alpha", [("-0.1043", s1.youla_parameter(1.0))]))
+    # eq 52: coefficients are affine in alpha; their value at 0 and their slope
+    R0, S0, T0 = ssgpc(0.0).controller_polynomials()
+    R1, S1, _ = s1.controller_polynomials()
+    out.append(_printed("eq 52", "extended law: 0.1927 (1 - 0.8459 z^-1) w; 1 - (0.8459 - 0.0834 alpha) z^-1; "
+                        "(0.0677 - 0.1043 alpha) - (0.0572 - 0.0939 alpha) z^-1",
+                        [("0.1927", T0[0]), ("0.8459", -T0[1] / T0[0]), ("0.8459", -R0[1]),
+                         ("0.0834", R1[1] - R0[1]), ("0.0677", S0[0]), ("0.1043", S0[0] - S1[0]),
+                         ("0.0572", -S0[1]), ("0.0939", S1[1] - S0[1])],
+                        note="the alpha = 0 and alpha = 1 laws of StronglyStableGPC: constant parts and slopes"))
+    num53, _ = ssgpc(0.0).open_loop()
+    out.append(_printed("eq 53", "open loop of the extended law: numerator", [("0.1541", np.trim_zeros(num53, "f")[0])]))
+    out.append(Check(f"{SRC} eq 16", "s(1)", "1", "", num(s1.s, 12), "identity: 1e-12",
+                     within(s1.s, 1.0, 1e-12)))
+    s0 = ssgpc(0.0).s
+    text, holds = _rounding_prediction(kw, plant_gain, "1.542")
+    out.append(Check(f"{SRC} eqs 16, 45", "s(0) = open-loop gain", "1.542", "", num(s0, 7),
+                     "half a unit of the last printed digit", within(s0, 1.542, half_unit("1.542")), expect="explained",
+                     note="as eq 45", prediction=text, prediction_holds=holds))
+    out += _figures(ssgpc)
+    return out
+
+
+def _figures(ssgpc):
+    """Fig. 5 (deterministic), Fig. 6 (alpha = 1 after the cut) and Fig. 7 (the estimates), with their CIs."""
+    from .common import built
+
+    out = []
+    b = built("first_order_gpc.toml")
+    from ..sim import LinearPlant, simulate
+
+    res = simulate(LinearPlant(b.sysd), ssgpc(0.0), 1000, r=1.0, feedback_cut=500)
+    y_end = float(res.y[-1, 0])
+    _, _, gpc_kw, _ = first_order_design()
+    R, _, T = gpc_kw.controller_polynomials()
+    text, holds = _rounding_prediction(T[0] / R[0], float(b.sysd.dc_gain().ravel()[0]), "1.542")
+    s0 = ssgpc(0.0).s
+    text += f"; and the simulated level is s(0) of eq 16, {num(s0, 7)} (1e-12)"
+    holds = holds and within(y_end, s0, 1e-12)
+    out.append(Check(f"{SRC} Fig. 5", "output after the feedback cut at step 500, set point 1 (alpha = 0)",
+                     "settles at 1.542 (eq 45)", "", num(y_end, 7), "half a unit of the last printed digit",
+                     within(y_end, 1.542, half_unit("1.542")), expect="explained",
+                     note="simulate() with feedback_cut = 500 on the plant of first_order_gpc.toml",
+                     prediction=text, prediction_holds=holds))
+    # Fig. 6: alpha = 1, the settled part of each half period after the cut
+    r = strong_stability_experiment(1.0)
+    levels, n = [], 0
+    for k in range(500, 1000, 100):
+        seg = slice(k + 50, k + 100)
+        levels.append(float(np.mean(r.y[seg] * np.sign(r.w[seg]))))
+        n += 50
+    level = float(np.mean(levels))
+    # standard error of a mean of the AR(1) noise xi/A (pole 0.9, printed noise std 0.1), blocks of 50
+    a, sig = 0.9, 0.1
+    sd_y = sig / math.sqrt(1 - a * a)
+    se = sd_y * math.sqrt((1 + a) / (1 - a) / n)
+    ci = Z95 * se
+    out.append(Check(f"{SRC} Fig. 6", "alpha = 1: output level / set point after the cut (last 50 samples of each "
+                     "half period, 5 half periods)", "tracks the set point (s(1) = 1)", "",
+                     f"{num(level, 4)} [95 % CI ±{num(ci, 2)}]",
+                     f"95 % CI of the mean of 250 samples of the AR(1) noise (pole 0.9, std 0.1): ±{num(ci, 2)}",
+                     within(level, 1.0, ci),
+                     note="strong_stability_experiment(1.0), seed 0; per half period "
+                          + ", ".join(num(v, 3) for v in levels)))
+    # Fig. 7: the estimates at the end against the truth, with the LS standard errors
+    psi = np.column_stack([-r.y[:-1], r.u[:-1]])
+    info = psi.T @ psi
+    se_th = sig * np.sqrt(np.diag(np.linalg.inv(info)))
+    est = r.estimates[-1]
+    ok = all(within(e, t, Z95 * s) for e, t, s in zip(est, (-0.9, 0.8), se_th))
+    out.append(Check(f"{SRC} Fig. 7", "alpha = 1: identified a1, b0 at step 1000", "converge to the true -0.9, 0.8",
+                     "", f"{num(est[0], 5)} [±{num(Z95 * se_th[0], 2)}], {num(est[1], 4)} [±{num(Z95 * se_th[1], 2)}]",
+                     "95 % CI: the least-squares standard errors from the printed noise std 0.1 and the run's "
+                     "regressors", ok, note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x true)"))
+    return out
+
+
+# ------------------------------------------------------------------ Figs 5-7
+
+def square_wave(t, period=200, amplitude=1.0):
+    """+amplitude for the first half of each period, -amplitude for the second (Yanou et al., Fig. 6).
+
+    Parameters
+    ----------
+    t : int or array_like of int
+        Sample index.
+    period : int, optional
+        Period in samples (200 in the paper).
+    amplitude : float, optional
+
+    Returns
+    -------
+    float or ndarray
+    """
+    if isinstance(period, (bool, np.bool_)) or not isinstance(period, (int, np.integer)) or period < 2:
+        raise DimensionError(f"period must be an integer >= 2, got {period!r}")
+    t = np.asarray(t)
+    out = np.where((t % period) < period // 2, 1.0, -1.0) * float(amplitude)
+    return float(out) if out.ndim == 0 else out
+
+
+class StrongStabilityRun(NamedTuple):
+    """Trajectories of :func:`strong_stability_experiment`, one entry per sample.
+
+    Attributes
+    ----------
+    t : ndarray, shape (steps,)
+        Sample index.
+    y : ndarray
+        Measured output.
+    u : ndarray
+        Input.
+    w : ndarray
+        Set point.
+    estimates : ndarray, shape (steps, 2)
+        θ̂(t) = [â_1(t), b̂_0(t)] after the update at t (Fig. 7; true values -0.9, 0.8).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    w: np.ndarray
+    estimates: np.ndarray
+
+
+def strong_stability_experiment(alpha, steps=1000, seed=0, *, cut=500, noise_std=0.1, noise="equation",
+                       period=200, amplitude=1.0, setpoint=None, a1=-0.9, b0=0.8, nominal=0.8,
+                       lam=10.0, Gamma0=10.0, forgetting=1.0, identify=True, adapt_after_cut=True):
+    """The self-tuning simulation of Yanou et al., Figs 6-7.
+
+    Plant A y = z^-1 B u with A = 1 + a1 z^-1, B = b0 (eq 41), zero initial
+    state; :class:`SelfTuningGPC` with N1 = N2 = Nu = 1, λ = 10,
+    Γ(0) = 10 I and nominal parameters ``nominal`` × true; the set point a
+    square wave (:func:`square_wave`); the feedback cut from sample ``cut``
+    on.  The noise is ξ = ``noise_std`` × ``numpy.random.default_rng(seed)
+    .standard_normal(steps)``, ξ(k) entering at sample k.  See the module
+    docstring of :mod:`mpcgen.control.strong_stability` for the readings of the text made here.
+
+    Fig. 5 (the GPC of section 4.1 with a known model, set point 1, no
+    self-tuning) is ``strong_stability_experiment(0.0, nominal=1.0, identify=False,
+    noise_std=0.0, setpoint=1.0)``.
+
+    Parameters
+    ----------
+    alpha : float
+        α of eq 51 (the paper shows 0, 0.3, 0.7, 1).
+    steps : int, optional
+        Number of samples (1000).
+    seed : int, optional
+        Seed of the noise (numpy ``default_rng``); the same seed gives the same
+        noise sequence for every α.
+    cut : int or None, optional
+        First sample without feedback (500); None: never cut.
+    noise_std : float, optional
+        Standard deviation of the white noise ξ (0.1).
+    noise : {"equation", "measurement"}, optional
+        ``"equation"``: A y = z^-1 B u + ξ (default); ``"measurement"``: the
+        measured output is A^-1 z^-1 B u + ξ.
+    period, amplitude : optional
+        Of the square wave (200, 1).
+    setpoint : float or array_like, optional
+        A constant set point or one value per sample instead of the square wave.
+    a1, b0 : float, optional
+        The true plant (-0.9, 0.8).
+    nominal : float, optional
+        θ̂(0) = nominal × [a1, b0] (0.8).
+    lam, Gamma0, forgetting : optional
+        λ, Γ(0) and the forgetting factor.
+    identify : bool, optional
+        Whether the parameters are identified at all (True); False keeps the
+        law designed from the nominal model.
+    adapt_after_cut : bool, optional
+        Whether the identifier keeps adapting after the cut (True).
+
+    Returns
+    -------
+    StrongStabilityRun
+        (t, y, u, w, estimates).
+    """
+    if isinstance(steps, (bool, np.bool_)) or not isinstance(steps, (int, np.integer)) or steps < 1:
+        raise DimensionError(f"steps must be a positive integer, got {steps!r}")
+    if noise not in ("equation", "measurement"):
+        raise DimensionError(f"noise must be 'equation' or 'measurement', got {noise!r}")
+    noise_std = float(noise_std)
+    if not math.isfinite(noise_std) or noise_std < 0:
+        raise DimensionError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
+    if cut is not None and (isinstance(cut, (bool, np.bool_)) or not isinstance(cut, (int, np.integer))):
+        raise DimensionError(f"cut must be an integer sample index or None, got {cut!r}")
+    ctrl = SelfTuningGPC([1.0, nominal * a1], [nominal * b0], lam=lam, alpha=alpha, Gamma0=Gamma0,
+                         forgetting=forgetting)
+    rng = np.random.default_rng(seed)
+    xi = noise_std * rng.standard_normal(steps)
+    t = np.arange(steps)
+    if setpoint is None:
+        w = np.asarray(square_wave(t, period, amplitude), dtype=float)
+    else:
+        w = np.asarray(setpoint, dtype=float).reshape(-1)
+        if w.size == 1:
+            w = np.full(steps, float(w[0]))
+        if w.size < steps or not np.all(np.isfinite(w[:steps])):
+            raise DimensionError(f"setpoint must be a finite number or at least {steps} finite values, "
+                                 f"got {w.size} values")
+        w = w[:steps].copy()
+    ctrl.adapt = bool(identify)
+    y = np.zeros(steps)
+    u = np.zeros(steps)
+    est = np.zeros((steps, 2))
+    x = 0.0        # noise-free output of the plant (measurement noise) or y itself (equation noise)
+    u_prev = 0.0
+    for k in range(steps):
+        if k:
+            x = -a1 * x + b0 * u_prev + (xi[k] if noise == "equation" else 0.0)
+        elif noise == "equation":
+            x = xi[0]
+        y[k] = x + (xi[k] if noise == "measurement" else 0.0)
+        cut_now = cut is not None and k >= cut
+        if cut_now and not adapt_after_cut:
+            ctrl.adapt = False       # frozen at the cut
+        u[k] = ctrl.step(y[k], w[k], feedback=not cut_now)[0]
+        est[k] = ctrl.theta
+        u_prev = u[k]
+    return StrongStabilityRun(t, y, u, w, est)
