@@ -87,7 +87,6 @@ def maglev_loop(K, gain=1.0, Ts=None, delay=0, current=False, **params):
     sd = lin.discretize(Ts)
     if not delay:
         return sd.A - gain * sd.B @ K, sd.E, sd.C, Ts
-    n = sd.nx
     Acl = np.block([[sd.A, gain * sd.B], [-K, np.zeros((1, 1))]])
     return Acl, np.vstack([sd.E, np.zeros((1, sd.nw))]), np.hstack([sd.C, np.zeros((1, 1))]), Ts
 
@@ -286,11 +285,10 @@ def _inductance_force():
 
 def _fig8():
     m, _ = _lin()
-    p = m.parameter_values
-    I = np.linspace(0.0, 0.7, 71)
-    F = np.array([m.evaluate([0.0, 0.0, i], [0.0], [0.0, 0.0])[2][m.signal_names.index("F_z")] for i in I])
-    slope = F[-1] / I[-1] ** 2
-    dev = float(np.max(np.abs(F - slope * I ** 2)) / F[-1])
+    cur = np.linspace(0.0, 0.7, 71)
+    F = np.array([m.evaluate([0.0, 0.0, i], [0.0], [0.0, 0.0])[2][m.signal_names.index("F_z")] for i in cur])
+    slope = F[-1] / cur[-1] ** 2
+    dev = float(np.max(np.abs(F - slope * cur ** 2)) / F[-1])
     return Check(f"{SRC} Fig. 8, sec 5.1", "force against I^2 at the gap 5 mm",
                  "about linear up to I = 0.7 A (I^2 = 0.49 A^2)", f"slope F0/I0^2 = {num(F0 / I0 ** 2, 3)} N/A^2",
                  f"slope {num(slope, 4)} N/A^2, largest deviation from the line {dev:.1e} of F(0.7 A)",
@@ -350,8 +348,9 @@ def _offsets():
                          f"about +{printed} (about {int(round(float(printed) * 100))} % of the frame)",
                          f"1/(f_bz Z0/(2 R I0) - 1) = {num(derived, 3)} (eqs 12-15 at steady state, 2 coils)",
                          num(z, 3), "about (10 %)", within(z, float(printed), ABOUT * float(printed)),
-                         note=f"nonlinear run of maglev_pd_step.toml (coils = {p['coils']:g}), peak {num(tail.max(), 3)} "
-                              "mm; only with the amplifier across both series coils (Fig. 5), see the next row"))
+                         note=f"nonlinear run of maglev_pd_step.toml (coils = {p['coils']:g}), peak "
+                              f"{num(tail.max(), 3)} mm; only with the amplifier across both series coils "
+                              "(Fig. 5), see the next row"))
     vals, preds, ok = [], [], True
     for use in ("No1", "No2"):
         b, res = _step(use, coils=1, plant="linear")
@@ -416,8 +415,9 @@ def _fig12():
                  note="the nonlinear model stands for the plant; the step is 20 % of the gap, so the force (I/Z)^2 "
                       "jumps by (5/4)^2 - 1 = 56 % where eq 14 gives 40 %; the steady states agree exactly "
                       "(maglev_pd_step.toml, nonlinear and linearised, both sampled at 0.2 ms)",
-                 prediction=f"the plate's acceleration right after the step, nonlinear / eq 14 = ((Z0/(Z0 - 1 mm))^2 - 1)"
-                            f"/(2 x 1 mm/Z0) = {num(pred, 5)}: from the velocities one sample later {num(ratio, 5)}, "
+                 prediction=f"the plate's acceleration right after the step, nonlinear / eq 14 = "
+                            f"((Z0/(Z0 - 1 mm))^2 - 1)/(2 x 1 mm/Z0) = {num(pred, 5)}: from the velocities one "
+                            f"sample later {num(ratio, 5)}, "
                             f"to first order in Ts (Ts |lambda|max / 2 = {100 * tol:.2g} %)",
                  prediction_holds=rel(ratio, pred) <= tol)
 
@@ -469,7 +469,8 @@ def _random_stats(use):
             "ratio_lin": float(np.std(yl[skip:]) / np.std(w[skip:])), "std_lin": float(np.std(yl[skip:])),
             "nonlinear": float(np.max(np.abs(res.x[:, 0] - b.op.value("z_a") - w)) / Z0m),
             "sd_log_ratio": st["sd_log_ratio"], "sd_log_std": st["sd_log_std"],
-            "expect_sampled": st["ratio"], "expect_cont": float(np.sqrt(np.sum(np.abs(Hc * W) ** 2) / np.sum(np.abs(W) ** 2))),
+            "expect_sampled": st["ratio"],
+            "expect_cont": float(np.sqrt(np.sum(np.abs(Hc * W) ** 2) / np.sum(np.abs(W) ** 2))),
             "om": om, "W": W, "Hd": Hd, "T": T, "skip": skip, "Ts": Ts, "window": (T - skip) * Ts,
             "psd_peak": psd["peak"], "psd_res": psd["resolution"],
             "psd_prominence": float(psd["psd"][i] / np.mean(psd["psd"][low])),
@@ -592,14 +593,16 @@ def _resonance(st):
                  expect="not reproduced",
                  note=f"the printed model's loop resonates at {num(s1['pair'][0], 3)} Hz (zeta {num(s1['pair'][1], 3)} "
                       "sampled); no reading of the paper investigated here gives 15 Hz (the reading rows)",
-                 prediction=f"the peak of |H| of the sampled linearised loop, {num(s1['h_peak'], 3)} Hz, within one bin",
+                 prediction=f"the peak of |H| of the sampled linearised loop, {num(s1['h_peak'], 3)} Hz, within one "
+                            "bin",
                  prediction_holds=abs(s1["psd_peak"] - s1["h_peak"]) <= s1["psd_res"])]
     z1, z2 = s1["pair"][1], s2["pair"][1]
     holds = (s2["psd_prominence"] > s1["psd_prominence"]) == (s2["h_prominence"] > s1["h_prominence"]) and \
         abs(s2["psd_peak"] - s2["h_peak"]) <= s2["psd_res"]
     out.append(Check(f"{SRC} Figs 15-17", "resonance with No.1 only: zeta of the least damped pair, No1 / No2; "
                      "PSD peak / its 1-5 Hz level", "a resonance with No.1, none with No.2 (Fig. 17)", "",
-                     f"zeta {num(z1, 3)} / {num(z2, 3)}; {num(s1['psd_prominence'], 3)} / {num(s2['psd_prominence'], 3)} "
+                     f"zeta {num(z1, 3)} / {num(z2, 3)}; {num(s1['psd_prominence'], 3)} / "
+                     f"{num(s2['psd_prominence'], 3)} "
                      f"at {num(s1['psd_peak'], 3)} / {num(s2['psd_peak'], 3)} Hz", "ordering",
                      z2 > z1 and s2["psd_prominence"] < s1["psd_prominence"], expect="not reproduced",
                      note="with the printed parameters No.2's pair is the less damped one (continuous: "

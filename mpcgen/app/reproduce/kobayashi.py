@@ -235,7 +235,8 @@ def _disturbance_peaks():
         for xi in XIS:
             b, res = tank_runs(xi, obs)
             _, res0 = tank_runs(xi, obs, False)
-            peaks.append(disturbance_effect(res.y, res0.y, b.problem.simulation.input_disturbance.at, b.sysd.Ts)["peak"])
+            onset = b.problem.simulation.input_disturbance.at
+            peaks.append(disturbance_effect(res.y, res0.y, onset, b.sysd.Ts)["peak"])
         out[obs] = peaks
     ok = all(p[0] < p[1] < p[2] for p in out.values())
     return out, Check(f"{SRC} Fig. 4", "peak effect of the 1.5 V input disturbance on y, xi = 0 / 0.5 / 0.9: "
@@ -262,7 +263,8 @@ def _clarke_disturbance(peaks):
                            "shows the disturbance at once, while the predictor sees it only through y, so the optimal "
                            "GPC rejects it better for every xi",
                       prediction="peak with the state measured < peak with the Kalman predictor, for every xi: "
-                                 + "; ".join(f"{num(a, 3)} < {num(b, 3)}" for a, b in zip(peaks['none'], peaks['kalman'])),
+                                 + "; ".join(f"{num(a, 3)} < {num(b, 3)}"
+                                             for a, b in zip(peaks["none"], peaks["kalman"])),
                       prediction_holds=all(a < b for a, b in zip(peaks["none"], peaks["kalman"])))
         out.append(Check(f"{SRC} Fig. 4", f"peak effect of the disturbance, Clarke vs optimal GPC xi = 0.9, {label}",
                          "about the same", "", f"{num(pc, 3)} vs {num(p09, 3)}",

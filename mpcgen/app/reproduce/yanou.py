@@ -94,7 +94,8 @@ def checks():
                         [("0.8", np.trim_zeros(cf.N.num, "f")[0], "exact"), ("-0.9", cf.D.num[1], "exact"),
                          ("0.8459", -cf.T_cl[1])]))
     out.append(_printed("eqs 48-50", "X = F_p, Y = 1 + z^-1 S_p (S_p = 0), K(z^-1)",
-                        [("0.0677", cf.X[0]), ("1", cf.Y[0], "exact"), ("0", cf.Y[1] if cf.Y.size > 1 else 0.0, "exact"),
+                        [("0.0677", cf.X[0]), ("1", cf.Y[0], "exact"),
+                         ("0", cf.Y[1] if cf.Y.size > 1 else 0.0, "exact"),
                          ("0.1927", s1.K_poly[0])]))
     out.append(_printed("eq 51", "Youla parameter U / alpha", [("-0.1043", s1.youla_parameter(1.0))]))
     # eq 52: coefficients are affine in alpha; their value at 0 and their slope
@@ -107,7 +108,8 @@ def checks():
                          ("0.0572", -S0[1]), ("0.0939", S1[1] - S0[1])],
                         note="the alpha = 0 and alpha = 1 laws of StronglyStableGPC: constant parts and slopes"))
     num53, _ = ssgpc(0.0).open_loop()
-    out.append(_printed("eq 53", "open loop of the extended law: numerator", [("0.1541", np.trim_zeros(num53, "f")[0])]))
+    out.append(_printed("eq 53", "open loop of the extended law: numerator",
+                        [("0.1541", np.trim_zeros(num53, "f")[0])]))
     out.append(Check(f"{SRC} eq 16", "s(1)", "1", "", num(s1.s, 12), "identity: 1e-12",
                      within(s1.s, 1.0, 1e-12)))
     s0 = ssgpc(0.0).s
@@ -169,7 +171,8 @@ def _figures(ssgpc):
     out.append(Check(f"{SRC} Fig. 7", "alpha = 1: identified a1, b0 at step 1000", "converge to the true -0.9, 0.8",
                      "", f"{num(est[0], 5)} [±{num(Z95 * se_th[0], 2)}], {num(est[1], 4)} [±{num(Z95 * se_th[1], 2)}]",
                      "95 % CI: the least-squares standard errors from the printed noise std 0.1 and the run's "
-                     "regressors", ok, note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x true)"))
+                     "regressors", ok,
+                     note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x true)"))
     return out
 
 
