@@ -521,6 +521,77 @@ def reproduce(out, as_json):
         raise SystemExit(1)
 
 
+@cli.command()
+@click.option("--num", "num_text", default=None, metavar="B_K,...,B_0",
+              help="Numerator of G(s), descending powers of s (transfer function -> state space).")
+@click.option("--den", "den_text", default=None, metavar="A_N,...,A_0", help="Denominator of G(s), descending powers.")
+@click.option("--A", "A_text", default=None, metavar="ROW;ROW", help="A, rows separated by ';' (state space -> G(s)).")
+@click.option("--B", "B_text", default=None, metavar="ROW;ROW", help="B (one column), rows separated by ';'.")
+@click.option("--C", "C_text", default=None, metavar="ROW", help="C (one row).")
+@click.option("--D", "D_text", default=None, metavar="D", help="D (a number; 0 when omitted).")
+@json_option("Print the result as JSON.")
+def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
+    """Convert a SISO transfer function to state space or back (Kosaka 2015, section 1.1).
+
+    With --num and --den: the controllable canonical form (A, B, C, D) of G(s) (eqs 1.20-1.21,
+    and eqs 1.31-1.32 when numerator and denominator have the same degree).  With --A, --B and --C
+    (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.
+    """
+    import numpy as np
+
+    from .plant.lti import controllable_canonical, ss_to_tf
+
+    def matrix(text, what):
+        if text is None:
+            return None
+        rows = [r for r in text.split(";") if r.strip()]
+        if not rows:
+            raise MpcgenError(f"{what} {text!r}: expected rows of numbers separated by ';'")
+        vals = [_floats(r, what) for r in rows]
+        if len({v.size for v in vals}) != 1:
+            raise MpcgenError(f"{what} {text!r}: the rows have different lengths")
+        return np.vstack(vals)
+
+    tf_given = num_text is not None or den_text is not None
+    ss_given = any(t is not None for t in (A_text, B_text, C_text, D_text))
+    if tf_given == ss_given:
+        raise MpcgenError("give either --num and --den (transfer function -> state space) or --A, --B, --C "
+                          "(and --D) (state space -> transfer function)")
+    if tf_given:
+        if num_text is None or den_text is None:
+            raise MpcgenError("a transfer function needs both --num and --den")
+        A, B, C, D = controllable_canonical(_floats(num_text, "--num"), _floats(den_text, "--den"))
+        result = {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist()}
+        if as_json:
+            echo_json(result, indent=1)
+            return
+        n = A.shape[0]
+        states = [f"x{i + 1}" for i in range(n)]
+        click.echo("controllable canonical form (Kosaka 2015, eqs 1.20-1.21, 1.31-1.32)")
+        for name, M, rows, cols in (("A", A, states, states), ("B", B, states, ["u"]), ("C", C, ["y"], states),
+                                    ("D", D, ["y"], ["u"])):
+            click.echo(f"{name} =\n{_format_matrix(M, rows, cols)}")
+        return
+    for text, opt in ((A_text, "--A"), (B_text, "--B"), (C_text, "--C")):
+        if text is None:
+            raise MpcgenError(f"state space -> transfer function needs --A, --B and --C; {opt} is missing")
+    A = matrix(A_text, "--A")
+    B = matrix(B_text, "--B")
+    C = matrix(C_text, "--C")
+    D = None if D_text is None else matrix(D_text, "--D")
+    if B.shape[0] != A.shape[0] and B.shape[0] == 1 and B.shape[1] == A.shape[0]:
+        B = B.T                                  # a column given on one line
+    num, den = ss_to_tf(A, B, C, D)
+    if as_json:
+        echo_json({"num": num.tolist(), "den": den.tolist()}, indent=1)
+        return
+    from .app.reproduce.kosaka import poly_text
+
+    click.echo(f"G(s) = ({poly_text(num)}) / ({poly_text(den)})")
+    click.echo(f"num = {num.tolist()}")
+    click.echo(f"den = {den.tolist()}")
+
+
 def _bench_problem_paths(problems):
     """The problem files of ``mpcgen bench``: as given, or the defaults (found from the repository too)."""
     from pathlib import Path

@@ -2,7 +2,8 @@
 
 Example 1.1 is the symbolic linearisation of ``models/mass_spring_damper.py``
 with ``m = 0``; the others use :func:`mpcgen.ss_to_tf`,
-:func:`mpcgen.controllable_canonical` and :func:`mpcgen.similarity_transform`.  The book's results are exact, so
+:func:`mpcgen.controllable_canonical` and :func:`mpcgen.similarity_transform`
+(``mpcgen convert`` runs the first two).  The book's results are exact, so
 every entry is held to :data:`~mpcgen.app.reproduce.table.ROUNDING`.
 """
 
@@ -117,7 +118,8 @@ def _similarity():
     # y' = C A x + C B u, so C A x = y' - C B u: its transfer function is s G(s) - C B
     pred_n = np.polysub(np.polymul([1.0, 0.0], n0), (C @ B).item() * d0)
     pred_n = np.trim_zeros(np.where(np.abs(pred_n) < 1e-12, 0.0, pred_n), "f")
-    out.append(Check(f"{SRC} eq 1.16", "the printed output matrix C̄ = C A T^-1 (same T): G(s)", "G(s) unchanged (eq 1.17)",
+    out.append(Check(f"{SRC} eq 1.16", "the printed output matrix C̄ = C A T^-1 (same T): G(s)",
+                     "G(s) unchanged (eq 1.17)",
                      f"{poly_text(n0)}/({poly_text(d0)})", f"{poly_text(n2)}/({poly_text(d2)})",
                      f"exact: {ROUNDING:g} relative", _close(n2, n0) and _close(d2, d0), expect="explained",
                      note="a misprint: the output of x̄ = T x is y = C x = C T^-1 x̄ (the row above); C A T^-1 x̄ = C A x "
