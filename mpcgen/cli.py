@@ -79,8 +79,11 @@ def _warn(message):
 
 
 def _quiet():
+    """No progress display: --quiet, or stderr is not a terminal (a log file, a pipe, a test)."""
     ctx = click.get_current_context(silent=True)
-    return bool(ctx is not None and (ctx.find_root().obj or {}).get("quiet"))
+    if ctx is not None and (ctx.find_root().obj or {}).get("quiet"):
+        return True
+    return not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
 
 
 def _format_matrix(M, rows, cols):
@@ -110,6 +113,10 @@ def _parse_params(items):
 @click.option("--param", "params", multiple=True, metavar="NAME=VALUE", help="Override a model parameter.")
 @click.option("--at", "at", multiple=True, metavar="NAME=VALUE",
               help="Fix a state, input or disturbance at the operating point (a number or a parameter name).")
+@click.option("--release", "release", multiple=True, metavar="NAME",
+              help="Solve for a variable the model's operating point fixes (instead of the automatic choice).")
+@click.option("--guess", "guess", multiple=True, metavar="NAME=VALUE",
+              help="Start Newton's search for a solved variable from VALUE (default: the model's declared value).")
 @click.option("--discretize", "Ts", type=float, default=None, metavar="TS", help="Discretise with sampling time TS.")
 @click.option("--method", type=click.Choice(DISCRETIZATION_METHODS), default="zoh", show_default=True,
               help="Discretisation method.")
@@ -117,7 +124,7 @@ def _parse_params(items):
 @click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
 @click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
 @json_option("Print one JSON object.")
-def linearize(model_path, params, at, Ts, method, prewarp, symbolic, latex, as_json):
+def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbolic, latex, as_json):
     """Find the operating point of MODEL.py, linearise there and print the matrices.
 
     MODEL.py may name another factory than make_model as FILE.py:FUNCTION.
@@ -125,7 +132,12 @@ def linearize(model_path, params, at, Ts, method, prewarp, symbolic, latex, as_j
     import numpy as np
     from .plant.loader import load_model, parse_assignments
     model = load_model(model_path, **_parse_params(params))
-    op = model.equilibrium(at=parse_assignments(at, "--at"), exact=False)
+    guesses = parse_assignments(guess, "--guess")
+    for k, v in guesses.items():
+        if isinstance(v, str):
+            raise MpcgenError(f"--guess {k}={v}: expected a number")
+    op = model.equilibrium(at=parse_assignments(at, "--at"), exact=False, release=list(release) or None,
+                           guess=guesses)
     if not op.is_equilibrium:
         worst = int(np.argmax(np.abs(op.residual)))
         _warn(f"the point is not an exact equilibrium (residual of "
@@ -282,40 +294,109 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
         click.echo(f"  {n:<18s} {v: .9g}   (unconstrained {u0: .6g})")
 
 
+def _with_unit(value, unit):
+    import math
+
+    if value is None:
+        return "-"
+    return f"{value:.6g} {unit}".rstrip() if math.isfinite(value) else f"{value:.6g}"
+
+
+def _simulate_text(built, res, rm):
+    """The lines simulate prints: the run, then the metrics of every output and input (and the aggregate)."""
+    tu = res.time_unit
+    ynames, unames = res.names["y"], res.names["u"]
+    op = ", ".join(f"{n} = {_with_unit(float(v), res.unit('y', j))}" for j, (n, v) in enumerate(zip(ynames, res.op["y"])))
+    op += "; " + ", ".join(f"{n} = {_with_unit(float(v), res.unit('u', i))}"
+                           for i, (n, v) in enumerate(zip(unames, res.op["u"])))
+    lines = [f"problem {built.name}: {len(res.t)} samples of {built.sysd.Ts:g} {tu}, "
+             f"{built.problem.simulation.plant} plant; absolute values (operating point {op})"]
+    units = rm["per_channel_units"]
+    for name, m in rm["outputs"].items():
+        j = ynames.index(name)
+        seg = m["segment"]
+        if seg is None:
+            where = "no set-point step (no step metrics)"
+        else:
+            where = (f"step metrics on {seg['t_start']:g} .. {seg['t_end']:g} {tu}, from the {seg['cause']} "
+                     f"({seg['y0']:.6g} -> {seg['target']:.6g}) to the "
+                     + ("end of the run" if seg["until"] == "end of the run" else seg["until"]))
+            if len(m["segments"]) > 1:
+                where += f"; {len(m['segments'])} set-point segments in all (--json lists them)"
+        lines.append(f"output {name}" + (f" [{res.unit('y', j)}]" if res.unit("y", j) else "") + f": {where}")
+        for k in ("rise_time", "overshoot_pct", "settling_time", "iae", "offset", "abs_offset", "std"):
+            lines.append(f"  {k:<16s} {_with_unit(m[k], units['outputs'][name][k])}")
+        if m.get("y_outside_pct") is not None:
+            lines.append(f"  {'y_outside_pct':<16s} {_with_unit(m['y_outside_pct'], '%')}")
+    for name, m in rm["inputs"].items():
+        i = unames.index(name)
+        lines.append(f"input {name}" + (f" [{res.unit('u', i)}]" if res.unit("u", i) else "") + ":")
+        for k in ("u_min", "u_max", "u_range", "u_at_max_pct", "u_at_min_pct", "du_at_bound_pct", "sum_abs_du",
+                  "max_abs_du"):
+            if k in m and m[k] is not None:
+                lines.append(f"  {k:<16s} {_with_unit(m[k], units['inputs'][name].get(k, ''))}")
+    if len(ynames) > 1 or len(unames) > 1:
+        from .app.scenario import AGGREGATES
+
+        lines.append("aggregate (for ranking):")
+        for k, v in rm["metrics"].items():
+            lines.append(f"  {k:<16s} {_with_unit(v, rm['units'][k]):<22s} {AGGREGATES[k]}")
+    return lines
+
+
 @cli.command()
 @click.argument("problem_path", metavar="PROBLEM.toml")
 @click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None, help="Write a PNG of the run.")
-@click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None, help="Write the trajectories as CSV.")
-@json_option("Print t, y, u, r and metrics as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
+              help="Write a PNG of the run: every output and input, with its bounds.")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
+              help="Write the trajectories as CSV (headers with units).")
+@json_option("Print t, y, u, r, x, units, events and the metrics of every output and input as JSON.")
 def simulate(problem_path, steps, plot_path, csv_path, as_json):
-    """Run the problem's closed-loop scenario and print its metrics."""
+    """Run the problem's closed-loop scenario and print the metrics of every output and input.
+
+    Results are absolute values on the linear and the nonlinear plant alike (the problem file's
+    bounds, set points and disturbances are deviations from the operating point); the step metrics
+    of an output are computed on the segment from its set-point change to the next event.
+    """
     import numpy as np
     from .output import atomic_write_text
     from .app.problem import build, load_problem
-    from .app.scenario import run_problem, scenario_metrics
+    from .app.scenario import AGGREGATES, problem_bounds, run_metrics, run_problem
 
     built = build(load_problem(problem_path))
     res = run_problem(built, steps)
-    metrics = scenario_metrics(res)
+    bounds = problem_bounds(built.problem, res)
+    rm = run_metrics(res, bounds)
+    if res.qp_failures:
+        first = res.qp_failures[0]
+        _warn(f"{problem_path}: the QP was not solved at {len(res.qp_failures)} of {len(res.t)} samples (first at "
+              f"t = {res.t[first['k']]:g} {res.time_unit}: {first['status']}); the controller applied its "
+              "fallback input there")
     if csv_path:
-        cols = ["t"] + [f"y_{n}" for n in res.names["y"]] + [f"r_{n}" for n in res.names["y"]] \
-            + [f"u_{n}" for n in res.names["u"]] + [f"x_{n}" for n in res.names["x"]]
-        rows = np.column_stack([res.t, res.y, res.r, res.u, res.x])
+        def col(prefix, kind):
+            return [f"{prefix}_{n}" + (f" [{res.unit(kind, j)}]" if res.unit(kind, j) else "")
+                    for j, n in enumerate(res.names[kind])]
+
+        cols = [f"t [{res.time_unit}]"] + col("y", "y") + col("r", "y") + col("u", "u") + col("x", "x") \
+            + col("w", "w")
+        rows = np.column_stack([res.t, res.y, res.r, res.u, res.x, res.w])
         text = ",".join(cols) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in row) for row in rows) + "\n"
         atomic_write_text(csv_path, text)
     if plot_path:
         from .app.plots import plot_run
 
-        plot_run(res, title=built.name, path=plot_path)
+        plot_run(res, title=f"{built.name} ({built.problem.simulation.plant} plant)", path=plot_path, bounds=bounds)
     if as_json:
-        echo_json({"t": res.t.tolist(), "y": res.y.tolist(), "u": res.u.tolist(),
-                   "r": res.r.tolist(), "metrics": metrics})
+        echo_json({"t": res.t, "y": res.y, "u": res.u, "r": res.r, "x": res.x, "w": res.w, "names": res.names,
+                   "units": res.units, "time_unit": res.time_unit, "operating_point": res.op, "bounds": bounds,
+                   "events": res.events, "metrics": rm["metrics"], "metric_units": rm["units"],
+                   "aggregates": {k: AGGREGATES[k] for k in rm["metrics"]}, "outputs": rm["outputs"],
+                   "inputs": rm["inputs"], "activity": rm["activity"], "channel_units": rm["per_channel_units"],
+                   "qp_failures": res.qp_failures})
         return
-    click.echo(f"problem {built.name}: {len(res.t)} samples of {built.sysd.Ts:g} s, "
-               f"{built.problem.simulation.plant} plant")
-    for k, v in metrics.items():
-        click.echo(f"  {k:<14s} {v:.6g}")
+    for line in _simulate_text(built, res, rm):
+        click.echo(line)
 
 
 @cli.command()
@@ -342,7 +423,7 @@ def _is_study_file(path):
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return False       # load_problem reports the error with the file's name
     return "base" in data and "sweep" in data
 
@@ -360,6 +441,7 @@ def check(path, as_json):
         model = load_model(path)
         op = model.equilibrium(exact=False)
         info = {"kind": "model", "name": model.name, "time": model.time, "Ts": model.Ts,
+                "time_unit": model.time_unit,
                 "states": model.state_names, "inputs": model.input_names,
                 "disturbances": model.disturbance_names, "outputs": model.output_names,
                 "signals": model.signal_names,
@@ -367,7 +449,7 @@ def check(path, as_json):
                 "equilibrium": op.as_dict()}
     elif Path(text).suffix == ".toml" and _is_study_file(text):
         from .app.problem import build
-        from .app.study import expand_runs, load_study, run_problem_of
+        from .app.study import expand_runs, load_study, run_problem_of, setting_names
 
         st, spath, base_data, base_path = load_study(path)
         runs = expand_runs(st)
@@ -375,7 +457,7 @@ def check(path, as_json):
             build(run_problem_of(base_data, run["overrides"], run["seed"], str(spath)), base_path)
         info = {"kind": "study", "name": st.name, "base": str(base_path), "mode": st.sweep.mode,
                 "fields": {k: len(v) for k, v in st.sweep.fields.items()}, "seeds": st.monte_carlo.seeds,
-                "runs": len(runs), "settings": sorted({r["setting"] for r in runs}),
+                "runs": len(runs), "settings": setting_names(runs),
                 "metrics": list(st.report.metrics), "extra_figures": list(st.report.extra)}
     elif Path(text).suffix == ".toml":
         from .app.problem import build, load_problem
@@ -464,11 +546,14 @@ def verify(folder, problem_path, samples, seed, as_json):
 @click.argument("study_path", metavar="STUDY.toml")
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Output folder (default: ./generated/studies/NAME in the current folder).")
-@click.option("--workers", type=click.IntRange(min=1), default=None, help="Local worker processes.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes (default and at most: the CPU count and the number of runs).")
 @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Run on an existing Dask cluster.")
+@click.option("--connect-timeout", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True,
+              metavar="SECONDS", help="How long to wait for the --scheduler.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-@json_option("Print the runs' metrics as JSON.")
-def study(study_path, out, workers, scheduler, quiet, as_json):
+@json_option("Print the runs' metrics (aggregates, every output and input) as JSON.")
+def study(study_path, out, workers, scheduler, connect_timeout, quiet, as_json):
     """Run a sweep of a problem (grid or list, Monte Carlo seeds) and write tables, plots and a report."""
     from pathlib import Path
 
@@ -477,16 +562,17 @@ def study(study_path, out, workers, scheduler, quiet, as_json):
     st, path, _, _ = load_study(study_path)
     out = Path(out) if out else Path("generated") / "studies" / st.name
     if quiet or as_json or _quiet():
-        st, runs = run_study(study_path, workers=workers, scheduler=scheduler)
+        st, runs = run_study(study_path, workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
     else:
         with _progress(transient=True) as bar:
             task = bar.add_task(f"study {st.name}", total=None)
-            st, runs = run_study(study_path, workers=workers, scheduler=scheduler,
+            st, runs = run_study(study_path, workers=workers, scheduler=scheduler, connect_timeout=connect_timeout,
                                  progress=lambda d, n: bar.update(task, completed=d, total=n))
     write_study_outputs(st, runs, out)
     if as_json:
-        echo_json([{"index": r["index"], "setting": r["setting"], "seed": r["seed"],
-                    "metrics": r["metrics"]} for r in runs], indent=1)
+        echo_json([{"index": r["index"], "setting": r["setting"], "seed": r["seed"], "overrides": r["overrides"],
+                    "metrics": r["metrics"], "outputs": r["outputs"], "inputs": r["inputs"]} for r in runs],
+                  indent=1)
     else:
         click.echo(f"{len(runs)} runs; wrote {out}/report.md, runs.csv and plots")
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import ModelError, ParameterError
 from ..normalize import as_vector
-from ..names import check_identifier
+from ..names import check_identifier, check_text
 
 __all__ = ["Variable", "Parameter", "Model", "ModelBuilder"]
 
@@ -88,6 +88,13 @@ class _OperatingPointSpec:
     guess: dict = field(default_factory=dict)  # name -> SX expression in the parameters
 
 
+def _check_time_unit(unit, name):
+    """A time unit is a non-empty string without surrounding blanks (free text: "s", "min", "h", "ms")."""
+    if not isinstance(unit, str) or not unit.strip() or unit != unit.strip():
+        raise ModelError(f"model {name}: time_unit must be a non-empty string such as 's' or 'min', got {unit!r}")
+    return unit
+
+
 def _as_sx_scalar(value, what):
     """Convert a number or a scalar SX expression into a 1x1 SX; reject MX."""
     if isinstance(value, ca.MX):
@@ -137,14 +144,20 @@ class Model:
         Signal expressions, one entry per signal.
     doc : str
         Where the model comes from.
+    time_unit : str
+        The unit of time of the dynamics (``"s"`` unless the model says
+        otherwise, e.g. ``"min"``): the derivatives are per this unit, and so
+        are the sampling time, the ``at_time`` of problem files and every time
+        in the results.
     """
 
     def __init__(self, name, time, states, inputs, disturbances, parameters, symbols,
-                 f, outputs, h, signals=(), s=None, op_spec=None, Ts=None, doc="", source=None):
+                 f, outputs, h, signals=(), s=None, op_spec=None, Ts=None, doc="", source=None, time_unit="s"):
         self.name = check_identifier(name, "model")
         if time not in ("continuous", "discrete"):
             raise ModelError(f"model {name}: time must be 'continuous' or 'discrete', got {time!r}")
         self.time = time
+        self.time_unit = _check_time_unit(time_unit, name)
         self.source = source
         self.doc = doc
         self.states = tuple(states)
@@ -231,6 +244,41 @@ class Model:
         return [v.name for v in self.signals]
 
     @property
+    def state_units(self):
+        """Units of the states, in order ("" where none was declared)."""
+        return [v.unit for v in self.states]
+
+    @property
+    def input_units(self):
+        """Units of the inputs, in order."""
+        return [v.unit for v in self.inputs]
+
+    @property
+    def disturbance_units(self):
+        """Units of the disturbances, in order."""
+        return [v.unit for v in self.disturbances]
+
+    @property
+    def output_units(self):
+        """Units of the outputs, in order."""
+        return [v.unit for v in self.outputs]
+
+    def unit(self, name):
+        """The unit of a state, input, disturbance, output, signal or parameter by name ("" if none).
+
+        An output that shares the name of a state has its own unit; this gives
+        the state's.
+        """
+        for group in (self.states, self.inputs, self.disturbances, self.outputs, self.signals):
+            for v in group:
+                if v.name == name:
+                    return v.unit
+        for par in self.parameters:
+            if par.name == name:
+                return par.unit
+        raise ModelError(f"model {self.name} has no variable or parameter {name!r}")
+
+    @property
     def parameter_names(self):
         """Names of the parameters, in order."""
         return [p.name for p in self.parameters]
@@ -297,11 +345,11 @@ class Model:
                 f"outputs={self.output_names})")
 
     # ------------------------------------------------------------------ data flow
-    def equilibrium(self, at=None, exact=True, tol=1e-9, release=None):
+    def equilibrium(self, at=None, exact=True, tol=1e-9, release=None, guess=None):
         """Solve for the operating point; see :func:`mpcgen.plant.equilibrium.find_equilibrium`."""
         from .equilibrium import find_equilibrium
 
-        return find_equilibrium(self, at=at, exact=exact, tol=tol, release=release)
+        return find_equilibrium(self, at=at, exact=exact, tol=tol, release=release, guess=guess)
 
     def operating_point(self, x, u, w=None):
         """An operating point at given values, without solving; see
@@ -416,12 +464,18 @@ class ModelBuilder:
         Sampling time, required for discrete models.
     doc : str, optional
         Where the model comes from; defaults to the calling module's docstring.
+    time_unit : str, optional
+        The unit of time of the dynamics, ``"s"`` by default: a model whose
+        derivatives are per minute says ``time_unit="min"``, and its sampling
+        time, the ``at_time`` of its problem files and the times of its
+        results (text, CSV, plots, study reports) are then in minutes.
     """
 
-    def __init__(self, name, time="continuous", Ts=None, doc=None):
+    def __init__(self, name, time="continuous", Ts=None, doc=None, time_unit="s"):
         self.name = check_identifier(name, "model")
         self.time = time
         self.Ts = Ts
+        self.time_unit = _check_time_unit(time_unit, self.name)
         if doc is None:
             frame = inspect.currentframe().f_back
             doc = (frame.f_globals.get("__doc__") or "") if frame else ""
@@ -434,8 +488,13 @@ class ModelBuilder:
         self._s = []
         self._op = _OperatingPointSpec()
 
+    def _check_texts(self, name, unit, doc):
+        check_text(unit, f"model {self.name}: {name}: unit", limit=40)
+        check_text(doc, f"model {self.name}: {name}: doc")
+
     def _declare(self, name, kind, unit, doc):
         check_identifier(name, kind)
+        self._check_texts(name, unit, doc)
         if name in self._symbols or name in [v.name for vs in self._vars.values() for v in vs]:
             raise ModelError(f"model {self.name}: name {name!r} is declared twice")
         var = Variable(name, kind, unit, doc)
@@ -457,6 +516,7 @@ class ModelBuilder:
             Unit and description.
         """
         check_identifier(name, "parameter")
+        self._check_texts(name, unit, doc)
         if name in self._symbols:
             raise ModelError(f"model {self.name}: name {name!r} is declared twice")
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -486,6 +546,7 @@ class ModelBuilder:
     def output(self, name, expr, unit="", doc=""):
         """Declare a measured output ``name = expr``."""
         check_identifier(name, "output")
+        self._check_texts(name, unit, doc)
         if name in [v.name for vs in self._vars.values() for v in vs] or name in [p.name for p in self._params]:
             # An output may share the name of the state it measures.
             if name not in [v.name for v in self._vars["state"]]:
@@ -496,6 +557,7 @@ class ModelBuilder:
     def signal(self, name, expr, unit="", doc=""):
         """Declare a named intermediate expression (linearised and printed with the model)."""
         check_identifier(name, "signal")
+        self._check_texts(name, unit, doc)
         if name in self._symbols or name in [v.name for v in self._vars["signal"]]:
             raise ModelError(f"model {self.name}: signal name {name!r} is declared twice")
         self._vars["signal"].append(Variable(name, "signal", unit, doc))
@@ -545,5 +607,5 @@ class ModelBuilder:
         return Model(
             self.name, self.time, states, self._vars["input"], self._vars["disturbance"],
             self._params, self._symbols, f, self._vars["output"], h, self._vars["signal"], s,
-            spec, self.Ts, self.doc,
+            spec, self.Ts, self.doc, time_unit=self.time_unit,
         )

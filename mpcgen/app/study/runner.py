@@ -2,45 +2,56 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
+from ...errors import StudyError
 from .schema import expand_runs, load_study, run_problem_of
 
-__all__ = ["run_one", "run_study"]
-
-
-def _first(bound):
-    return None if bound is None else float(np.atleast_1d(bound)[0])
+__all__ = ["run_one", "run_study", "local_workers"]
 
 
 def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
     """Build and simulate one run; returns its metrics and trajectories (plain data, picklable).
 
-    Besides the metrics and the first output, input and set point, the result
-    holds the bounds of the first channels, the input and constraint activity
-    (:func:`mpcgen.app.metrics.input_activity`), the disturbances ``w`` (one
-    list per channel) and, for a self-tuning controller, its estimates
-    θ̂(t) after each sample.
+    Everything is in the run's absolute frame (see
+    :func:`mpcgen.app.scenario.run_problem`) and per channel: ``metrics`` (the
+    aggregates of :data:`mpcgen.app.scenario.AGGREGATES`, the numbers the
+    report ranks by), ``outputs`` and ``inputs`` (the metrics of every channel,
+    with the activity of every input and the first set-point segment of every
+    output), ``activity`` (its aggregate), ``t`` and ``y``, ``u``, ``r`` (one
+    list per channel), ``names``, ``units``, ``time_unit``, ``op`` (the
+    operating point), ``bounds`` (:func:`mpcgen.app.scenario.problem_bounds`:
+    absolute amplitude bounds, rate bounds, one pair per channel),
+    ``metric_units`` and ``channel_units``, the disturbances ``w`` (one list
+    per channel) and, for a self-tuning controller, its estimates θ̂(t) after
+    each sample.
     """
     from ..problem import build
-    from ..scenario import run_problem, scenario_metrics
-    from ..metrics import input_activity
     from ..recorder import EstimateRecorder
+    from ..scenario import OUTPUT_METRICS, problem_bounds, run_metrics, run_problem
 
     problem = run_problem_of(base_data, overrides, seed, where)
     built = build(problem, Path(base_path))
     recorder = EstimateRecorder.wrap(built)
     res = run_problem(built, steps)
-    m = scenario_metrics(res)
-    c = problem.constraints
-    bounds = {key: [None, None] if c is None else [_first(getattr(c, f"{key}_min")), _first(getattr(c, f"{key}_max"))]
-              for key in ("u", "du", "y")}
-    out = {"metrics": m, "t": res.t.tolist(), "y": res.y[:, 0].tolist(), "u": res.u[:, 0].tolist(),
-           "r": res.r[:, 0].tolist(), "u_bounds": bounds["u"], "bounds": bounds,
-           "activity": input_activity(res.u[:, 0], bounds, res.y[:, 0]),
-           "w": res.w.T.tolist(), "w_names": list(res.names.get("w", []))}
+    bounds = problem_bounds(problem, res)
+    rm = run_metrics(res, bounds)
+    outputs = {}
+    for name, m in rm["outputs"].items():
+        outputs[name] = {k: m[k] for k in OUTPUT_METRICS + ("y_outside_pct",)}
+        seg = m["segment"]
+        outputs[name]["segment"] = None if seg is None else {
+            k: seg[k] for k in ("t_start", "t_end", "cause", "until", "y0", "target")}
+    out = {"metrics": rm["metrics"], "outputs": outputs, "inputs": rm["inputs"], "activity": rm["activity"],
+           "t": res.t.tolist(), "y": res.y.T.tolist(), "u": res.u.T.tolist(), "r": res.r.T.tolist(),
+           "names": {"y": list(res.names["y"]), "u": list(res.names["u"])},
+           "units": {"y": list(res.units["y"]), "u": list(res.units["u"])}, "time_unit": res.time_unit,
+           "op": {"y": np.asarray(res.op["y"]).tolist(), "u": np.asarray(res.op["u"]).tolist()},
+           "bounds": bounds, "metric_units": rm["units"], "channel_units": rm["per_channel_units"],
+           "qp_failures": len(res.qp_failures), "w": res.w.T.tolist(), "w_names": list(res.names.get("w", []))}
     if recorder is not None:
         out["estimates"] = recorder.estimates
     return out
@@ -50,7 +61,44 @@ def _run_tuple(args):
     return run_one(*args)
 
 
-def run_study(study_path, workers=None, scheduler=None, client=None, progress=None):
+def local_workers(requested, n_runs, cpus=None):
+    """How many local worker processes a study uses.
+
+    At most the number of runs and the CPU count (default: both); a request
+    beyond four times the CPU count is refused rather than silently cut.
+
+    Raises
+    ------
+    StudyError
+        ``requested`` below 1 or beyond four processes per CPU.
+    """
+    cpus = cpus or os.cpu_count() or 1
+    if requested is not None:
+        requested = int(requested)
+        if requested < 1:
+            raise StudyError(f"--workers {requested}: expected at least 1")
+        if requested > 4 * cpus:
+            raise StudyError(f"--workers {requested}: more than four processes per CPU ({cpus} CPUs here); "
+                             f"the runs are CPU bound, so at most {cpus} run at once (limit {4 * cpus})")
+    return max(1, min(requested or cpus, cpus, n_runs))
+
+
+def _dask_client(scheduler, timeout):
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StudyError(f"--scheduler {scheduler}: not a scheduler address ({reason}); expected tcp://HOST:PORT"
+                         ) from None
+    except (OSError, TimeoutError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {timeout:g} s ({reason}); is one "
+                         "running there (dask scheduler)? --connect-timeout waits longer") from None
+
+
+def run_study(study_path, workers=None, scheduler=None, client=None, progress=None, connect_timeout=10.0):
     """Run every run of a study, locally or on a Dask cluster.
 
     Parameters
@@ -58,27 +106,41 @@ def run_study(study_path, workers=None, scheduler=None, client=None, progress=No
     study_path : str or Path
     workers : int, optional
         Local worker processes (default: the CPU count); 1 runs in this process.
+        Capped at the number of runs and the CPU count (:func:`local_workers`).
     scheduler : str, optional
         Address of an existing Dask distributed scheduler (``tcp://HOST:PORT``).
     client : distributed.Client, optional
         An existing client (used by the tests with a LocalCluster).
     progress : callable, optional
         Called with (done, total) after each run.
+    connect_timeout : float, optional
+        Seconds to wait for the scheduler before giving up (10 by default).
 
     Returns
     -------
     (StudyFile, list of dict)
         The study and the runs with their results, ordered by index.
+
+    Raises
+    ------
+    StudyError
+        The study file, a run, an absurd worker count or an unreachable scheduler.
     """
     study, path, base_data, base_path = load_study(study_path)
     runs = expand_runs(study)
+    if not runs:
+        raise StudyError(f"{path}: the sweep defines no run")
+    if scheduler is None and client is None:
+        workers = local_workers(workers, len(runs))
     args = [(base_data, str(base_path), r["overrides"], r["seed"], study.steps, str(path)) for r in runs]
     results = [None] * len(runs)
     if scheduler is not None or client is not None:
-        from distributed import Client, as_completed
+        if not (isinstance(connect_timeout, (int, float)) and connect_timeout > 0):
+            raise StudyError(f"--connect-timeout {connect_timeout!r}: expected a positive number of seconds")
+        from distributed import as_completed
 
         own = client is None
-        client = client or Client(scheduler)
+        client = client or _dask_client(scheduler, connect_timeout)
         try:
             futures = {client.submit(_run_tuple, a, pure=False): i for i, a in enumerate(args)}
             for done, fut in enumerate(as_completed(futures), 1):
@@ -88,7 +150,7 @@ def run_study(study_path, workers=None, scheduler=None, client=None, progress=No
         finally:
             if own:
                 client.close()
-    elif workers == 1 or len(runs) == 1:
+    elif workers == 1:
         for i, a in enumerate(args):
             results[i] = _run_tuple(a)
             if progress:
