@@ -1,12 +1,46 @@
 # CMake build of the generated controller maglev_pd_random (mpcgen 0.1.0).
+#
+# Standalone: cmake -S . -B build && cmake --build build   (the library and the demo)
+# In a firmware: add_subdirectory(path/to/maglev_pd_random) and target_link_libraries(app PRIVATE mpcgen::maglev_pd_random);
+# with a cross toolchain file (e.g. arm-none-eabi-gcc) the demo is left out and warnings are not errors.
+# Options: MAGLEV_PD_RANDOM_BUILD_DEMO (on when this folder is the top-level project), MPCGEN_WARNINGS_AS_ERRORS (the
+# same), MPCGEN_LINK_LIBM (on unless MSVC, whose C library has the math functions).
 cmake_minimum_required(VERSION 3.13)
 project(maglev_pd_random C)
-set(CMAKE_C_STANDARD 99)
-set(CMAKE_C_STANDARD_REQUIRED ON)
-add_library(maglev_pd_random STATIC src/maglev_pd_random.c src/maglev_pd_random_data.c)
-target_include_directories(maglev_pd_random PUBLIC include PRIVATE src)
-if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(maglev_pd_random PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  set(_maglev_pd_random_top ON)
+else()
+  set(_maglev_pd_random_top OFF)
 endif()
-add_executable(maglev_pd_random_demo example/main.c)
-target_link_libraries(maglev_pd_random_demo maglev_pd_random)
+option(MAGLEV_PD_RANDOM_BUILD_DEMO "Build the demo executable maglev_pd_random_demo" ${_maglev_pd_random_top})
+option(MPCGEN_WARNINGS_AS_ERRORS "Compile mpcgen's generated C with -Werror" ${_maglev_pd_random_top})
+if(MSVC)
+  option(MPCGEN_LINK_LIBM "Link the math library m" OFF)
+else()
+  option(MPCGEN_LINK_LIBM "Link the math library m" ON)
+endif()
+set(_maglev_pd_random_warnings "")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_maglev_pd_random_warnings -Wall -Wextra -Wpedantic -Wconversion -Wshadow)
+  if(MPCGEN_WARNINGS_AS_ERRORS)
+    list(APPEND _maglev_pd_random_warnings -Werror)
+  endif()
+endif()
+include(GNUInstallDirs)
+
+add_library(maglev_pd_random STATIC src/maglev_pd_random.c src/maglev_pd_random_data.c)
+add_library(mpcgen::maglev_pd_random ALIAS maglev_pd_random)
+set_target_properties(maglev_pd_random PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                      PUBLIC_HEADER "include/maglev_pd_random.h;include/maglev_pd_random_config.h")
+target_include_directories(maglev_pd_random PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE src)
+target_compile_options(maglev_pd_random PRIVATE ${_maglev_pd_random_warnings})
+install(TARGETS maglev_pd_random ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+if(MAGLEV_PD_RANDOM_BUILD_DEMO)
+  add_executable(maglev_pd_random_demo example/main.c)
+  set_target_properties(maglev_pd_random_demo PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(maglev_pd_random_demo PRIVATE ${_maglev_pd_random_warnings})
+  target_link_libraries(maglev_pd_random_demo PRIVATE maglev_pd_random)
+endif()

@@ -1,12 +1,46 @@
 # CMake build of the generated controller msd_lqr (mpcgen 0.1.0).
+#
+# Standalone: cmake -S . -B build && cmake --build build   (the library and the demo)
+# In a firmware: add_subdirectory(path/to/msd_lqr) and target_link_libraries(app PRIVATE mpcgen::msd_lqr);
+# with a cross toolchain file (e.g. arm-none-eabi-gcc) the demo is left out and warnings are not errors.
+# Options: MSD_LQR_BUILD_DEMO (on when this folder is the top-level project), MPCGEN_WARNINGS_AS_ERRORS (the
+# same), MPCGEN_LINK_LIBM (on unless MSVC, whose C library has the math functions).
 cmake_minimum_required(VERSION 3.13)
 project(msd_lqr C)
-set(CMAKE_C_STANDARD 99)
-set(CMAKE_C_STANDARD_REQUIRED ON)
-add_library(msd_lqr STATIC src/msd_lqr.c src/msd_lqr_data.c)
-target_include_directories(msd_lqr PUBLIC include PRIVATE src)
-if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(msd_lqr PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  set(_msd_lqr_top ON)
+else()
+  set(_msd_lqr_top OFF)
 endif()
-add_executable(msd_lqr_demo example/main.c)
-target_link_libraries(msd_lqr_demo msd_lqr)
+option(MSD_LQR_BUILD_DEMO "Build the demo executable msd_lqr_demo" ${_msd_lqr_top})
+option(MPCGEN_WARNINGS_AS_ERRORS "Compile mpcgen's generated C with -Werror" ${_msd_lqr_top})
+if(MSVC)
+  option(MPCGEN_LINK_LIBM "Link the math library m" OFF)
+else()
+  option(MPCGEN_LINK_LIBM "Link the math library m" ON)
+endif()
+set(_msd_lqr_warnings "")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_msd_lqr_warnings -Wall -Wextra -Wpedantic -Wconversion -Wshadow)
+  if(MPCGEN_WARNINGS_AS_ERRORS)
+    list(APPEND _msd_lqr_warnings -Werror)
+  endif()
+endif()
+include(GNUInstallDirs)
+
+add_library(msd_lqr STATIC src/msd_lqr.c src/msd_lqr_data.c)
+add_library(mpcgen::msd_lqr ALIAS msd_lqr)
+set_target_properties(msd_lqr PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                      PUBLIC_HEADER "include/msd_lqr.h;include/msd_lqr_config.h")
+target_include_directories(msd_lqr PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE src)
+target_compile_options(msd_lqr PRIVATE ${_msd_lqr_warnings})
+install(TARGETS msd_lqr ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+if(MSD_LQR_BUILD_DEMO)
+  add_executable(msd_lqr_demo example/main.c)
+  set_target_properties(msd_lqr_demo PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(msd_lqr_demo PRIVATE ${_msd_lqr_warnings})
+  target_link_libraries(msd_lqr_demo PRIVATE msd_lqr)
+endif()

@@ -1,12 +1,46 @@
 # CMake build of the generated controller tank_clarke (mpcgen 0.1.0).
+#
+# Standalone: cmake -S . -B build && cmake --build build   (the library and the demo)
+# In a firmware: add_subdirectory(path/to/tank_clarke) and target_link_libraries(app PRIVATE mpcgen::tank_clarke);
+# with a cross toolchain file (e.g. arm-none-eabi-gcc) the demo is left out and warnings are not errors.
+# Options: TANK_CLARKE_BUILD_DEMO (on when this folder is the top-level project), MPCGEN_WARNINGS_AS_ERRORS (the
+# same), MPCGEN_LINK_LIBM (on unless MSVC, whose C library has the math functions).
 cmake_minimum_required(VERSION 3.13)
 project(tank_clarke C)
-set(CMAKE_C_STANDARD 99)
-set(CMAKE_C_STANDARD_REQUIRED ON)
-add_library(tank_clarke STATIC src/tank_clarke.c src/tank_clarke_data.c)
-target_include_directories(tank_clarke PUBLIC include PRIVATE src)
-if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(tank_clarke PRIVATE -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow)
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  set(_tank_clarke_top ON)
+else()
+  set(_tank_clarke_top OFF)
 endif()
-add_executable(tank_clarke_demo example/main.c)
-target_link_libraries(tank_clarke_demo tank_clarke)
+option(TANK_CLARKE_BUILD_DEMO "Build the demo executable tank_clarke_demo" ${_tank_clarke_top})
+option(MPCGEN_WARNINGS_AS_ERRORS "Compile mpcgen's generated C with -Werror" ${_tank_clarke_top})
+if(MSVC)
+  option(MPCGEN_LINK_LIBM "Link the math library m" OFF)
+else()
+  option(MPCGEN_LINK_LIBM "Link the math library m" ON)
+endif()
+set(_tank_clarke_warnings "")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_tank_clarke_warnings -Wall -Wextra -Wpedantic -Wconversion -Wshadow)
+  if(MPCGEN_WARNINGS_AS_ERRORS)
+    list(APPEND _tank_clarke_warnings -Werror)
+  endif()
+endif()
+include(GNUInstallDirs)
+
+add_library(tank_clarke STATIC src/tank_clarke.c src/tank_clarke_data.c)
+add_library(mpcgen::tank_clarke ALIAS tank_clarke)
+set_target_properties(tank_clarke PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                      PUBLIC_HEADER "include/tank_clarke.h;include/tank_clarke_config.h")
+target_include_directories(tank_clarke PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE src)
+target_compile_options(tank_clarke PRIVATE ${_tank_clarke_warnings})
+install(TARGETS tank_clarke ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+if(TANK_CLARKE_BUILD_DEMO)
+  add_executable(tank_clarke_demo example/main.c)
+  set_target_properties(tank_clarke_demo PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(tank_clarke_demo PRIVATE ${_tank_clarke_warnings})
+  target_link_libraries(tank_clarke_demo PRIVATE tank_clarke)
+endif()

@@ -151,6 +151,7 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "out_names": ", ".join(model.output_names), "in_names": ", ".join(model.input_names),
         "u_op": ", ".join(format(v, ".10g") for v in model.u_op),
     }
+    ctx["op"] = _operating_point(model, real)
     files = {
         f"include/{prefix}_config.h": env.get_template("config.h.j2").render(ctx),
         f"include/{prefix}.h": env.get_template("header.h.j2").render(ctx),
@@ -173,6 +174,41 @@ def solver_files(real):
     files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(
         real=real, qp_config=solver_config(real, c_number))
     return files
+
+
+def _operating_point(model, real):
+    """The header's operating point: C initialisers of x_op, u_op, y_op, their commented channel lists, Ts."""
+    def init(values):
+        return "{ " + ", ".join(c_number(v, real) for v in values) + " }" if len(values) else None
+
+    return {"x": init(model.x_op), "u": init(model.u_op), "y": init(model.y_op),
+            "x_doc": _doc_lines("the states", model.state_names, model.state_units),
+            "u_doc": _doc_lines("the inputs", model.input_names, model.input_units),
+            "y_doc": _doc_lines("the outputs", model.output_names, model.output_units),
+            "ts": c_number(model.Ts, real) if model.Ts else None, "time_unit": model.time_unit}
+
+
+def c_comment(text):
+    """A string made safe inside a C comment: ``*/`` and ``/*`` broken by a space, newlines and other
+    control characters (and the trigraph start ``??``) turned into spaces.
+
+    Every user-supplied string (names, descriptions, units, docs) goes through it before it reaches a
+    comment of the generated C (the ``c_comment`` filter of the templates).
+    """
+    s = "".join(ch if ch.isprintable() else " " for ch in str(text))
+    while "*/" in s or "/*" in s or "??" in s:
+        s = s.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+    return s
+
+
+def _doc_lines(what, names, units):
+    """One C comment (wrapped at 110 columns) naming the channels and their units."""
+    import textwrap
+
+    units = tuple(units) or ("",) * len(names)
+    channels = ", ".join(f"{n} [{u}]" if u else str(n) for n, u in zip(names, units))
+    lines = textwrap.wrap(c_comment(f"{what}: {channels}"), 104)
+    return ["/* " + "\n * ".join(lines) + " */"] if lines else []
 
 
 def _pad(text, width):

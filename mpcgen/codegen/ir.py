@@ -178,7 +178,11 @@ class ModelContext:
     x_op, u_op, y_op : tuple of float
         The operating point the controller works around (it takes and returns deviations from it).
     Ts : float or None
-        Sampling time (s).
+        Sampling time, in ``time_unit``.
+    state_units, input_units, output_units : tuple of str
+        The channels' units ("" when not given).
+    time_unit : str
+        The unit of time of the model (``Ts`` is in it).
     """
 
     state_names: tuple
@@ -191,6 +195,10 @@ class ModelContext:
     u_op: tuple
     y_op: tuple
     Ts: float | None
+    state_units: tuple = ()
+    input_units: tuple = ()
+    output_units: tuple = ()
+    time_unit: str = "s"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -459,10 +467,16 @@ def model_context(sys, nu=1, ny=1):
         v = [] if op is None else np.asarray(getattr(op, attr), dtype=float).reshape(-1)
         return tuple(float(x) for x in v) if len(v) == n else (0.0,) * n
 
+    def units(attr, n):
+        v = tuple(str(s) for s in (getattr(sys, attr, None) or ()))
+        return v if len(v) == n else ("",) * n
+
     return ModelContext(state_names=tuple(sys.state_names), input_names=tuple(sys.input_names),
                         output_names=tuple(sys.output_names), A=np.atleast_2d(sys.A), B=np.atleast_2d(sys.B),
                         C=np.atleast_2d(sys.C), x_op=point("x", sys.nx), u_op=point("u", sys.nu),
-                        y_op=point("y", sys.ny), Ts=float(sys.Ts) if getattr(sys, "Ts", None) else None)
+                        y_op=point("y", sys.ny), Ts=float(sys.Ts) if getattr(sys, "Ts", None) else None,
+                        state_units=units("state_units", sys.nx), input_units=units("input_units", sys.nu),
+                        output_units=units("output_units", sys.ny), time_unit=str(getattr(sys, "time_unit", "s")))
 
 
 def real_field(name, count, doc, macro=None):

@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "cstr_ogpc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define CSTR_OGPC_NX 2                  /* plant states */
 #define CSTR_OGPC_NU 1                  /* inputs */
 #define CSTR_OGPC_NY 1                  /* outputs */
@@ -27,6 +31,17 @@
 #define CSTR_OGPC_P_SIGMA 43            /* offset in p of sigma: the integrator state sigma(t) */
 #define CSTR_OGPC_P_SIGMA_LEN 1         /* length of sigma in p */
 #define CSTR_OGPC_MEASURES_OUTPUT 1   /* cstr_ogpc_step takes the output */
+
+/* The operating point of the design model: cstr_ogpc_step takes and returns deviations from it
+ * (the absolute input is CSTR_OGPC_U_OP + u).  The macros are initialisers:
+ *     static const cstr_ogpc_real u_op[CSTR_OGPC_NU] = CSTR_OGPC_U_OP; */
+/* the states: CA [mol/L], T [K] */
+#define CSTR_OGPC_X_OP { 0.50001701100937679, 350.0 }
+/* the inputs: Tc [K] */
+#define CSTR_OGPC_U_OP { 300.00170110093768 }
+/* the outputs: T [K] */
+#define CSTR_OGPC_Y_OP { 350.0 }
+#define CSTR_OGPC_TS 0.050000000000000003 /* sampling time in min (the design model's time unit) */
 
 typedef enum {
     CSTR_OGPC_OK = 0,                       /* the input was computed */
@@ -114,5 +129,9 @@ cstr_ogpc_status cstr_ogpc_set_du_bounds(cstr_ogpc_workspace *ws, const cstr_ogp
  * (y_max: outputs [0], y_min: outputs []); the others must be
  * INFINITY / -INFINITY.  Returns CSTR_OGPC_ERR_BOUNDS and changes nothing otherwise or on NaN. */
 cstr_ogpc_status cstr_ogpc_set_y_bounds(cstr_ogpc_workspace *ws, const cstr_ogpc_real *y_min, const cstr_ogpc_real *y_max);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* CSTR_OGPC_H */

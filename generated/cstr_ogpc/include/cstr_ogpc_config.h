@@ -3,9 +3,17 @@
 #ifndef CSTR_OGPC_CONFIG_H
 #define CSTR_OGPC_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double cstr_ogpc_real;
 
 #define CSTR_OGPC_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* CSTR_OGPC_CONFIG_H */

@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "first_order_gpc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define FIRST_ORDER_GPC_NX 1            /* plant states */
 #define FIRST_ORDER_GPC_NU 1            /* inputs */
 #define FIRST_ORDER_GPC_NY 1            /* outputs */
@@ -16,6 +20,17 @@
 #define FIRST_ORDER_GPC_NR 1            /* set points per step: r(t), ..., r(t+N), NY each */
 #define FIRST_ORDER_GPC_NMEAS 1         /* length of the measurement passed to first_order_gpc_step */
 #define FIRST_ORDER_GPC_MEASURES_OUTPUT 1   /* first_order_gpc_step takes the output */
+
+/* The operating point of the design model: first_order_gpc_step takes and returns deviations from it
+ * (the absolute input is FIRST_ORDER_GPC_U_OP + u).  The macros are initialisers:
+ *     static const first_order_gpc_real u_op[FIRST_ORDER_GPC_NU] = FIRST_ORDER_GPC_U_OP; */
+/* the states: x */
+#define FIRST_ORDER_GPC_X_OP { 0.0 }
+/* the inputs: u */
+#define FIRST_ORDER_GPC_U_OP { 0.0 }
+/* the outputs: y */
+#define FIRST_ORDER_GPC_Y_OP { 0.0 }
+#define FIRST_ORDER_GPC_TS 1.0          /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     FIRST_ORDER_GPC_OK = 0,                 /* the input was computed */
@@ -48,5 +63,9 @@ void first_order_gpc_reset(first_order_gpc_workspace *ws, const first_order_gpc_
  * r: r(t), ..., r(t+N) (FIRST_ORDER_GPC_NR values, NY per step); u: out, FIRST_ORDER_GPC_NU values. */
 first_order_gpc_status first_order_gpc_step(first_order_gpc_workspace *ws, const first_order_gpc_real *meas, const first_order_gpc_real *r,
                 first_order_gpc_real *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FIRST_ORDER_GPC_H */

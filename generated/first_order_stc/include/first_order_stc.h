@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "first_order_stc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define FIRST_ORDER_STC_NX 1            /* plant states */
 #define FIRST_ORDER_STC_NU 1            /* inputs */
 #define FIRST_ORDER_STC_NY 1            /* outputs */
@@ -18,6 +22,17 @@
 /* estimated parameters theta = [a_1 ... a_n, b_0 ... b_m] (Yanou et al., eq 58) */
 #define FIRST_ORDER_STC_NTHETA 2
 #define FIRST_ORDER_STC_MEASURES_OUTPUT 1   /* first_order_stc_step takes the output */
+
+/* The operating point of the design model: first_order_stc_step takes and returns deviations from it
+ * (the absolute input is FIRST_ORDER_STC_U_OP + u).  The macros are initialisers:
+ *     static const first_order_stc_real u_op[FIRST_ORDER_STC_NU] = FIRST_ORDER_STC_U_OP; */
+/* the states: x */
+#define FIRST_ORDER_STC_X_OP { 0.0 }
+/* the inputs: u */
+#define FIRST_ORDER_STC_U_OP { 0.0 }
+/* the outputs: y */
+#define FIRST_ORDER_STC_Y_OP { 0.0 }
+#define FIRST_ORDER_STC_TS 1.0          /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     FIRST_ORDER_STC_OK = 0,                 /* the input was computed */
@@ -67,5 +82,9 @@ void first_order_stc_theta(const first_order_stc_workspace *ws, first_order_stc_
 /* on = 0 cuts the feedback path (Yanou et al., Fig. 3): the law sees 0 instead of y while the
  * identifier keeps the measured y; on = 1 (after init and reset) closes it again. */
 void first_order_stc_set_feedback(first_order_stc_workspace *ws, int on);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FIRST_ORDER_STC_H */

@@ -3,9 +3,17 @@
 #ifndef FIRST_ORDER_STC_CONFIG_H
 #define FIRST_ORDER_STC_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double first_order_stc_real;
 
 #define FIRST_ORDER_STC_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* FIRST_ORDER_STC_CONFIG_H */

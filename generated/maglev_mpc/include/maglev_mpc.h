@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "maglev_mpc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define MAGLEV_MPC_NX 3                 /* plant states */
 #define MAGLEV_MPC_NU 1                 /* inputs */
 #define MAGLEV_MPC_NY 1                 /* outputs */
@@ -25,6 +29,17 @@
 #define MAGLEV_MPC_P_U_PREV 4           /* offset in p of u_prev: the previous input u(t-1) */
 #define MAGLEV_MPC_P_U_PREV_LEN 1       /* length of u_prev in p */
 #define MAGLEV_MPC_MEASURES_STATE 1   /* maglev_mpc_step takes the state */
+
+/* The operating point of the design model: maglev_mpc_step takes and returns deviations from it
+ * (the absolute input is MAGLEV_MPC_U_OP + u).  The macros are initialisers:
+ *     static const maglev_mpc_real u_op[MAGLEV_MPC_NU] = MAGLEV_MPC_U_OP; */
+/* the states: z_a [m], v_a [m/s], I_z [A] */
+#define MAGLEV_MPC_X_OP { 0.0, 0.0, 0.49987734344593582 }
+/* the inputs: V [V] */
+#define MAGLEV_MPC_U_OP { 10.297473274986279 }
+/* the outputs: z_a [m] */
+#define MAGLEV_MPC_Y_OP { 0.0 }
+#define MAGLEV_MPC_TS 0.001             /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     MAGLEV_MPC_OK = 0,                      /* the input was computed */
@@ -91,5 +106,9 @@ void maglev_mpc_qp_forget(maglev_mpc_workspace *ws);
 /* Input amplitude bounds u_min <= u <= u_max (MAGLEV_MPC_NU values each; -INFINITY/INFINITY for none).
  * Returns MAGLEV_MPC_ERR_BOUNDS and changes nothing on NaN or u_min > u_max. */
 maglev_mpc_status maglev_mpc_set_u_bounds(maglev_mpc_workspace *ws, const maglev_mpc_real *u_min, const maglev_mpc_real *u_max);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAGLEV_MPC_H */

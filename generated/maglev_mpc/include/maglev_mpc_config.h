@@ -3,9 +3,17 @@
 #ifndef MAGLEV_MPC_CONFIG_H
 #define MAGLEV_MPC_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double maglev_mpc_real;
 
 #define MAGLEV_MPC_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAGLEV_MPC_CONFIG_H */

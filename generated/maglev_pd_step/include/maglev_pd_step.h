@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "maglev_pd_step_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define MAGLEV_PD_STEP_NX 3             /* plant states */
 #define MAGLEV_PD_STEP_NU 1             /* inputs */
 #define MAGLEV_PD_STEP_NY 1             /* outputs */
@@ -16,6 +20,17 @@
 #define MAGLEV_PD_STEP_NR 1             /* set points per step: r(t), ..., r(t+N), NY each */
 #define MAGLEV_PD_STEP_NMEAS 3          /* length of the measurement passed to maglev_pd_step_step */
 #define MAGLEV_PD_STEP_MEASURES_STATE 1   /* maglev_pd_step_step takes the state */
+
+/* The operating point of the design model: maglev_pd_step_step takes and returns deviations from it
+ * (the absolute input is MAGLEV_PD_STEP_U_OP + u).  The macros are initialisers:
+ *     static const maglev_pd_step_real u_op[MAGLEV_PD_STEP_NU] = MAGLEV_PD_STEP_U_OP; */
+/* the states: z_a [m], v_a [m/s], I_z [A] */
+#define MAGLEV_PD_STEP_X_OP { 0.0, 0.0, 0.49987734344593582 }
+/* the inputs: V [V] */
+#define MAGLEV_PD_STEP_U_OP { 10.297473274986279 }
+/* the outputs: z_a [m] */
+#define MAGLEV_PD_STEP_Y_OP { 0.0 }
+#define MAGLEV_PD_STEP_TS 0.00020000000000000001 /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     MAGLEV_PD_STEP_OK = 0,                  /* the input was computed */
@@ -43,5 +58,9 @@ void maglev_pd_step_reset(maglev_pd_step_workspace *ws, const maglev_pd_step_rea
  * r: r(t), ..., r(t+N) (MAGLEV_PD_STEP_NR values, NY per step); u: out, MAGLEV_PD_STEP_NU values. */
 maglev_pd_step_status maglev_pd_step_step(maglev_pd_step_workspace *ws, const maglev_pd_step_real *meas, const maglev_pd_step_real *r,
                 maglev_pd_step_real *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAGLEV_PD_STEP_H */

@@ -3,9 +3,17 @@
 #ifndef MAGLEV_PD_STEP_CONFIG_H
 #define MAGLEV_PD_STEP_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double maglev_pd_step_real;
 
 #define MAGLEV_PD_STEP_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MAGLEV_PD_STEP_CONFIG_H */

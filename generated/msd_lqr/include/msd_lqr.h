@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "msd_lqr_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define MSD_LQR_NX 2                    /* plant states */
 #define MSD_LQR_NU 1                    /* inputs */
 #define MSD_LQR_NY 1                    /* outputs */
@@ -16,6 +20,17 @@
 #define MSD_LQR_NR 1                    /* set points per step: r(t), ..., r(t+N), NY each */
 #define MSD_LQR_NMEAS 2                 /* length of the measurement passed to msd_lqr_step */
 #define MSD_LQR_MEASURES_STATE 1   /* msd_lqr_step takes the state */
+
+/* The operating point of the design model: msd_lqr_step takes and returns deviations from it
+ * (the absolute input is MSD_LQR_U_OP + u).  The macros are initialisers:
+ *     static const msd_lqr_real u_op[MSD_LQR_NU] = MSD_LQR_U_OP; */
+/* the states: y [m], v [m/s] */
+#define MSD_LQR_X_OP { 0.0, 0.0 }
+/* the inputs: u [N] */
+#define MSD_LQR_U_OP { 0.0 }
+/* the outputs: y [m] */
+#define MSD_LQR_Y_OP { 0.0 }
+#define MSD_LQR_TS 0.050000000000000003 /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     MSD_LQR_OK = 0,                         /* the input was computed */
@@ -43,5 +58,9 @@ void msd_lqr_reset(msd_lqr_workspace *ws, const msd_lqr_real *x0);
  * r: r(t), ..., r(t+N) (MSD_LQR_NR values, NY per step); u: out, MSD_LQR_NU values. */
 msd_lqr_status msd_lqr_step(msd_lqr_workspace *ws, const msd_lqr_real *meas, const msd_lqr_real *r,
                 msd_lqr_real *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MSD_LQR_H */

@@ -3,9 +3,17 @@
 #ifndef MSD_LQR_CONFIG_H
 #define MSD_LQR_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double msd_lqr_real;
 
 #define MSD_LQR_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* MSD_LQR_CONFIG_H */

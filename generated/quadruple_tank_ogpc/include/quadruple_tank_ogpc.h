@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "quadruple_tank_ogpc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define QUADRUPLE_TANK_OGPC_NX 4        /* plant states */
 #define QUADRUPLE_TANK_OGPC_NU 2        /* inputs */
 #define QUADRUPLE_TANK_OGPC_NY 2        /* outputs */
@@ -27,6 +31,17 @@
 #define QUADRUPLE_TANK_OGPC_P_SIGMA 66  /* offset in p of sigma: the integrator state sigma(t) */
 #define QUADRUPLE_TANK_OGPC_P_SIGMA_LEN 2 /* length of sigma in p */
 #define QUADRUPLE_TANK_OGPC_MEASURES_OUTPUT 1   /* quadruple_tank_ogpc_step takes the output */
+
+/* The operating point of the design model: quadruple_tank_ogpc_step takes and returns deviations from it
+ * (the absolute input is QUADRUPLE_TANK_OGPC_U_OP + u).  The macros are initialisers:
+ *     static const quadruple_tank_ogpc_real u_op[QUADRUPLE_TANK_OGPC_NU] = QUADRUPLE_TANK_OGPC_U_OP; */
+/* the states: h1 [cm], h2 [cm], h3 [cm], h4 [cm] */
+#define QUADRUPLE_TANK_OGPC_X_OP { 12.262967519550701, 12.783158403008972, 1.6339411322567796, 1.4090447025337369 }
+/* the inputs: v1 [V], v2 [V] */
+#define QUADRUPLE_TANK_OGPC_U_OP { 3.0, 3.0 }
+/* the outputs: y1 [V], y2 [V] */
+#define QUADRUPLE_TANK_OGPC_Y_OP { 6.1314837597753504, 6.3915792015044861 }
+#define QUADRUPLE_TANK_OGPC_TS 5.0      /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     QUADRUPLE_TANK_OGPC_OK = 0,             /* the input was computed */
@@ -117,5 +132,9 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_du_bounds(quadruple_tank_ogpc
  * (y_max: outputs [0, 1], y_min: outputs []); the others must be
  * INFINITY / -INFINITY.  Returns QUADRUPLE_TANK_OGPC_ERR_BOUNDS and changes nothing otherwise or on NaN. */
 quadruple_tank_ogpc_status quadruple_tank_ogpc_set_y_bounds(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *y_min, const quadruple_tank_ogpc_real *y_max);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QUADRUPLE_TANK_OGPC_H */

@@ -3,9 +3,17 @@
 #ifndef QUADRUPLE_TANK_OGPC_CONFIG_H
 #define QUADRUPLE_TANK_OGPC_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double quadruple_tank_ogpc_real;
 
 #define QUADRUPLE_TANK_OGPC_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* QUADRUPLE_TANK_OGPC_CONFIG_H */

@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "tank_clarke_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define TANK_CLARKE_NX 2                /* plant states */
 #define TANK_CLARKE_NU 1                /* inputs */
 #define TANK_CLARKE_NY 1                /* outputs */
@@ -16,6 +20,17 @@
 #define TANK_CLARKE_NR 31               /* set points per step: r(t), ..., r(t+N), NY each */
 #define TANK_CLARKE_NMEAS 1             /* length of the measurement passed to tank_clarke_step */
 #define TANK_CLARKE_MEASURES_OUTPUT 1   /* tank_clarke_step takes the output */
+
+/* The operating point of the design model: tank_clarke_step takes and returns deviations from it
+ * (the absolute input is TANK_CLARKE_U_OP + u).  The macros are initialisers:
+ *     static const tank_clarke_real u_op[TANK_CLARKE_NU] = TANK_CLARKE_U_OP; */
+/* the states: x1 [V], x2 [V] */
+#define TANK_CLARKE_X_OP { 0.0, 0.0 }
+/* the inputs: u [V] */
+#define TANK_CLARKE_U_OP { 0.0 }
+/* the outputs: y [V] */
+#define TANK_CLARKE_Y_OP { 0.0 }
+#define TANK_CLARKE_TS 2.0              /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     TANK_CLARKE_OK = 0,                     /* the input was computed */
@@ -49,5 +64,9 @@ void tank_clarke_reset(tank_clarke_workspace *ws, const tank_clarke_real *x0);
  * r: r(t), ..., r(t+N) (TANK_CLARKE_NR values, NY per step); u: out, TANK_CLARKE_NU values. */
 tank_clarke_status tank_clarke_step(tank_clarke_workspace *ws, const tank_clarke_real *meas, const tank_clarke_real *r,
                 tank_clarke_real *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* TANK_CLARKE_H */

@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "tank_clarke_constrained_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define TANK_CLARKE_CONSTRAINED_NX 2    /* plant states */
 #define TANK_CLARKE_CONSTRAINED_NU 1    /* inputs */
 #define TANK_CLARKE_CONSTRAINED_NY 1    /* outputs */
@@ -27,6 +31,17 @@
 #define TANK_CLARKE_CONSTRAINED_P_U_PREV 34 /* offset in p of u_prev: the previous input u(t-1) */
 #define TANK_CLARKE_CONSTRAINED_P_U_PREV_LEN 1 /* length of u_prev in p */
 #define TANK_CLARKE_CONSTRAINED_MEASURES_OUTPUT 1   /* tank_clarke_constrained_step takes the output */
+
+/* The operating point of the design model: tank_clarke_constrained_step takes and returns deviations from it
+ * (the absolute input is TANK_CLARKE_CONSTRAINED_U_OP + u).  The macros are initialisers:
+ *     static const tank_clarke_constrained_real u_op[TANK_CLARKE_CONSTRAINED_NU] = TANK_CLARKE_CONSTRAINED_U_OP; */
+/* the states: x1 [V], x2 [V] */
+#define TANK_CLARKE_CONSTRAINED_X_OP { 0.0, 0.0 }
+/* the inputs: u [V] */
+#define TANK_CLARKE_CONSTRAINED_U_OP { 0.0 }
+/* the outputs: y [V] */
+#define TANK_CLARKE_CONSTRAINED_Y_OP { 0.0 }
+#define TANK_CLARKE_CONSTRAINED_TS 2.0  /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     TANK_CLARKE_CONSTRAINED_OK = 0,         /* the input was computed */
@@ -105,5 +120,9 @@ tank_clarke_constrained_status tank_clarke_constrained_set_u_bounds(tank_clarke_
 /* Input rate bounds du_min <= u(t+k) - u(t+k-1) <= du_max (TANK_CLARKE_CONSTRAINED_NU values each).
  * Returns TANK_CLARKE_CONSTRAINED_ERR_BOUNDS and changes nothing on NaN, du_min > 0 or du_max < 0. */
 tank_clarke_constrained_status tank_clarke_constrained_set_du_bounds(tank_clarke_constrained_workspace *ws, const tank_clarke_constrained_real *du_min, const tank_clarke_constrained_real *du_max);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* TANK_CLARKE_CONSTRAINED_H */

@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "tank_ogpc_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define TANK_OGPC_NX 2                  /* plant states */
 #define TANK_OGPC_NU 1                  /* inputs */
 #define TANK_OGPC_NY 1                  /* outputs */
@@ -16,6 +20,17 @@
 #define TANK_OGPC_NR 31                 /* set points per step: r(t), ..., r(t+N), NY each */
 #define TANK_OGPC_NMEAS 1               /* length of the measurement passed to tank_ogpc_step */
 #define TANK_OGPC_MEASURES_OUTPUT 1   /* tank_ogpc_step takes the output */
+
+/* The operating point of the design model: tank_ogpc_step takes and returns deviations from it
+ * (the absolute input is TANK_OGPC_U_OP + u).  The macros are initialisers:
+ *     static const tank_ogpc_real u_op[TANK_OGPC_NU] = TANK_OGPC_U_OP; */
+/* the states: x1 [V], x2 [V] */
+#define TANK_OGPC_X_OP { 0.0, 0.0 }
+/* the inputs: u [V] */
+#define TANK_OGPC_U_OP { 0.0 }
+/* the outputs: y [V] */
+#define TANK_OGPC_Y_OP { 0.0 }
+#define TANK_OGPC_TS 2.0                /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     TANK_OGPC_OK = 0,                       /* the input was computed */
@@ -51,5 +66,9 @@ void tank_ogpc_reset(tank_ogpc_workspace *ws, const tank_ogpc_real *x0);
  * r: r(t), ..., r(t+N) (TANK_OGPC_NR values, NY per step); u: out, TANK_OGPC_NU values. */
 tank_ogpc_status tank_ogpc_step(tank_ogpc_workspace *ws, const tank_ogpc_real *meas, const tank_ogpc_real *r,
                 tank_ogpc_real *u);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* TANK_OGPC_H */

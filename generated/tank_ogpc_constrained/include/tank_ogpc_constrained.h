@@ -9,6 +9,10 @@
 #include <stddef.h>
 #include "tank_ogpc_constrained_config.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define TANK_OGPC_CONSTRAINED_NX 2      /* plant states */
 #define TANK_OGPC_CONSTRAINED_NU 1      /* inputs */
 #define TANK_OGPC_CONSTRAINED_NY 1      /* outputs */
@@ -25,6 +29,17 @@
 #define TANK_OGPC_CONSTRAINED_P_SIGMA 32 /* offset in p of sigma: the integrator state sigma(t) */
 #define TANK_OGPC_CONSTRAINED_P_SIGMA_LEN 1 /* length of sigma in p */
 #define TANK_OGPC_CONSTRAINED_MEASURES_STATE 1   /* tank_ogpc_constrained_step takes the state */
+
+/* The operating point of the design model: tank_ogpc_constrained_step takes and returns deviations from it
+ * (the absolute input is TANK_OGPC_CONSTRAINED_U_OP + u).  The macros are initialisers:
+ *     static const tank_ogpc_constrained_real u_op[TANK_OGPC_CONSTRAINED_NU] = TANK_OGPC_CONSTRAINED_U_OP; */
+/* the states: x1 [V], x2 [V] */
+#define TANK_OGPC_CONSTRAINED_X_OP { 0.0, 0.0 }
+/* the inputs: u [V] */
+#define TANK_OGPC_CONSTRAINED_U_OP { 0.0 }
+/* the outputs: y [V] */
+#define TANK_OGPC_CONSTRAINED_Y_OP { 0.0 }
+#define TANK_OGPC_CONSTRAINED_TS 2.0    /* sampling time in s (the design model's time unit) */
 
 typedef enum {
     TANK_OGPC_CONSTRAINED_OK = 0,           /* the input was computed */
@@ -104,5 +119,9 @@ void tank_ogpc_constrained_qp_forget(tank_ogpc_constrained_workspace *ws);
 /* Input amplitude bounds u_min <= u <= u_max (TANK_OGPC_CONSTRAINED_NU values each; -INFINITY/INFINITY for none).
  * Returns TANK_OGPC_CONSTRAINED_ERR_BOUNDS and changes nothing on NaN or u_min > u_max. */
 tank_ogpc_constrained_status tank_ogpc_constrained_set_u_bounds(tank_ogpc_constrained_workspace *ws, const tank_ogpc_constrained_real *u_min, const tank_ogpc_constrained_real *u_max);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* TANK_OGPC_CONSTRAINED_H */

@@ -3,9 +3,17 @@
 #ifndef TANK_OGPC_CONSTRAINED_CONFIG_H
 #define TANK_OGPC_CONSTRAINED_CONFIG_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Floating-point type of every number in the controller. */
 typedef double tank_ogpc_constrained_real;
 
 #define TANK_OGPC_CONSTRAINED_PRECISION_DOUBLE 1
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* TANK_OGPC_CONSTRAINED_CONFIG_H */
