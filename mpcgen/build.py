@@ -11,7 +11,6 @@ the same ``step`` as the Python controller, and for the QP controllers
 from __future__ import annotations
 
 import ctypes
-import json
 import shutil
 import subprocess
 import tempfile
@@ -49,10 +48,10 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
         The shared library.
     """
     folder = Path(folder)
-    metas = [p for p in folder.glob("*.json")]
-    if not metas:
-        raise BuildError(f"{folder}: not a generated folder (no NAME.json)")
-    meta = json.loads(metas[0].read_text())
+    try:
+        meta = controller_metadata(folder)[1]
+    except MpcgenError as exc:
+        raise BuildError(str(exc)) from None
     prefix = meta["prefix"]
     if shutil.which(cc) is None:
         raise BuildError(f"C compiler {cc!r} not found")

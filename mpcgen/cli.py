@@ -7,7 +7,6 @@ traceback).
 from __future__ import annotations
 
 import functools
-import json
 import sys
 
 import click
@@ -421,7 +420,9 @@ def generate(problem_path, out, precision, prefix, target):
     from .codegen import generate_problem
 
     folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target)
-    for w in json.loads(next(folder.glob("*.json")).read_text()).get("warnings", []):
+    from .folders import controller_metadata
+
+    for w in controller_metadata(folder)[1].get("warnings", []):
         _warn(w)
     click.echo(f"wrote {folder}")
 

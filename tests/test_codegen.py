@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, require_tool
+from mpcgen.folders import controller_metadata
 from textcompare import differences
 from mpcgen.build import STRICT_FLAGS, CController, build_library
 from mpcgen.reference import tolerance
@@ -310,7 +311,7 @@ def test_nan_input_returns_error_and_last_input(generated):
 
 
 def _objects(folder, tmp_path, flags=()):
-    prefix = json.loads(next(folder.glob("*.json")).read_text())["prefix"]
+    prefix = json.loads(controller_metadata(folder)[0].read_text())["prefix"]
     objs = []
     for src in sorted(p.name for p in (folder / "src").glob("*.c")):
         obj = tmp_path / (src[:-2] + ".o")

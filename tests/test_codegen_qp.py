@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, require_tool
+from mpcgen.folders import controller_metadata
 from mpcgen.reference import tolerance
 from mpcgen.build import STRICT_FLAGS, CController, build_library
 from mpcgen.codegen import generate
@@ -141,11 +142,11 @@ def test_float_with_an_ill_conditioned_hessian_is_flagged(tmp_path):
     res = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(path), "-o", str(tmp_path / "f"),
                           "--precision", "float"], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0 and "warning: the QP Hessian has condition number" in res.stderr
-    meta = json.loads(next((tmp_path / "f").glob("*.json")).read_text())
+    meta = json.loads(controller_metadata((tmp_path / "f"))[0].read_text())
     assert len(meta["warnings"]) == 1 and f"condition number {cond:.3g}" in meta["warnings"][0]
     assert "## Warnings" in (tmp_path / "f" / "README.md").read_text()
     double = generate(path, out=tmp_path / "d")
-    assert json.loads(next(double.glob("*.json")).read_text())["warnings"] == []
+    assert json.loads(controller_metadata(double)[0].read_text())["warnings"] == []
 
 
 @pytest.mark.parametrize("name", SOFT)
@@ -154,9 +155,9 @@ def test_float_with_soft_output_bounds_is_flagged(folders, name):
     slack scaling, so that warning is not given."""
     path, f = folders[name]
     assert np.linalg.cond(build(load_problem(path)).controller.qp.H) < 1e4
-    meta = json.loads(next(f["float"].glob("*.json")).read_text())
+    meta = json.loads(controller_metadata(f["float"])[0].read_text())
     assert len(meta["warnings"]) == 1 and meta["warnings"][0].startswith("soft output bounds in float")
-    assert json.loads(next(f["double"].glob("*.json")).read_text())["warnings"] == []
+    assert json.loads(controller_metadata(f["double"])[0].read_text())["warnings"] == []
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
@@ -228,7 +229,7 @@ def test_iteration_cap_gives_status_and_the_clamped_fallback(folders, name, tmp_
     """Built with -DNAME_QP_MAX_ITER=1: status MAX_ITER and the Python fallback (the unconstrained
     minimiser within the first move's rate bounds, then the amplitude bounds)."""
     path, f = folders[name]
-    prefix = next(f["double"].glob("*.json")).stem
+    prefix = controller_metadata(f["double"])[0].stem
     lib = build_library(f["double"], out_dir=tmp_path, extra_flags=[f"-D{prefix.upper()}_QP_MAX_ITER=1"])
     c = CController(f["double"], lib=lib)
     py = (_reference(path))
@@ -346,7 +347,7 @@ def test_fuzz_with_setters_under_asan_ubsan(folders, name, tmp_path):
     NaN through the setter, under -fsanitize=address,undefined: no report, no NaN output."""
     _, f = folders[name]
     folder = f["double"]
-    prefix = next(folder.glob("*.json")).stem
+    prefix = controller_metadata(folder)[0].stem
     src = tmp_path / "fuzz.c"
     src.write_text(FUZZ.replace("SET_U", f"{prefix}_set_u_bounds").replace("PFX_", prefix.upper() + "_")
                    .replace("pfx", prefix))

@@ -14,6 +14,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from ..folders import controller_metadata
 from .native import BenchError
 
 __all__ = ["shipped_problems", "footprints"]
@@ -66,7 +67,7 @@ def footprints(paths, precisions=("float", "double")):
                                   name=built.name)
                 files = {str(p.relative_to(folder)): p.read_text() for p in folder.rglob("*")
                          if p.is_file() and p.suffix in (".c", ".h")}
-                prefix = next(folder.glob("*.json")).stem
+                prefix = controller_metadata(folder)[1]["prefix"]
                 row.update(m4_footprint(prefix, files, ir, "double" if precision == "double" else "float"))
                 rows.append(row)
     return rows

@@ -13,9 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import keyword
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import jinja2
@@ -223,6 +220,7 @@ def _commented(code, doc, column, width=110):
 
     if not doc:
         return code
+    doc = c_comment(doc)
     head = _pad(code, column)
     if len(head) + len(doc) + 6 <= width:
         return f"{head}/* {doc} */"
@@ -243,6 +241,7 @@ def _env():
                              finalize=_chomp)
     env.filters["pad"] = _pad
     env.filters["commented"] = _commented
+    env.filters["c_comment"] = c_comment
     return env
 
 
@@ -274,42 +273,30 @@ def _is_mpcgen_folder(path):
 def write_folder(out, files, meta):
     """Write ``files`` (relative path -> text) and ``NAME.json`` into ``out`` atomically.
 
+    Through :func:`mpcgen.folders.install_folder`: a temporary folder moved into place, a
+    manifest (``.mpcgen-manifest.json``) of the files mpcgen wrote; regenerating replaces those
+    and keeps every file the user added (build outputs, notes, ...); a non-empty folder without a
+    manifest is refused unless it is a generated folder from before manifests (it has a
+    ``NAME.json`` written by mpcgen).
+
     Raises
     ------
     CodegenError
         If ``out`` exists and was not made by mpcgen, or a write fails.
     """
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise CodegenError(f"{out}: exists and is not a folder")
-    if out.exists() and any(out.iterdir()) and not _is_mpcgen_folder(out):
-        raise CodegenError(f"{out}: the folder exists and was not made by mpcgen; refusing to overwrite it")
-    parent = out.parent if str(out.parent) else Path(".")
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    except OSError as exc:
-        raise CodegenError(f"{out}: cannot create a folder there: {exc.strerror}") from None
-    try:
+    from ..folders import FolderError, install_folder
+
+    def write(tmp):
         for rel, text in sorted(files.items()):
             target = tmp / rel
             target.parent.mkdir(parents=True, exist_ok=True)
             target.write_text(text)
         (tmp / f"{meta['prefix']}.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
-        os.chmod(tmp, 0o755)
-        backup = None
-        if out.exists():
-            backup = parent / f".{out.name}.old"
-            if backup.exists():
-                shutil.rmtree(backup)
-            os.replace(out, backup)
-        os.replace(tmp, out)
-        if backup is not None:
-            shutil.rmtree(backup)
-    except OSError as exc:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise CodegenError(f"{out}: writing the generated folder failed: {exc}") from None
-    return out
+
+    try:
+        return install_folder(out, write, "controller", legacy=_is_mpcgen_folder)
+    except FolderError as exc:
+        raise CodegenError(str(exc)) from None
 
 
 def inputs_hash(*texts):

@@ -17,9 +17,11 @@ static const cstr_ogpc_real plant_C[2] = {
     0.0, 1.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static cstr_ogpc_workspace ws;
+
 int main(void)
 {
-    cstr_ogpc_workspace ws;
     cstr_ogpc_real x[CSTR_OGPC_NX] = {0};
     cstr_ogpc_real xn[CSTR_OGPC_NX];
     cstr_ogpc_real y[CSTR_OGPC_NY];

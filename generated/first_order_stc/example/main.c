@@ -17,9 +17,11 @@ static const first_order_stc_real plant_C[1] = {
     1.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static first_order_stc_workspace ws;
+
 int main(void)
 {
-    first_order_stc_workspace ws;
     first_order_stc_real x[FIRST_ORDER_STC_NX] = {0};
     first_order_stc_real xn[FIRST_ORDER_STC_NX];
     first_order_stc_real y[FIRST_ORDER_STC_NY];

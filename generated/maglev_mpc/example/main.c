@@ -19,9 +19,11 @@ static const maglev_mpc_real plant_C[3] = {
     1.0, 0.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static maglev_mpc_workspace ws;
+
 int main(void)
 {
-    maglev_mpc_workspace ws;
     maglev_mpc_real x[MAGLEV_MPC_NX] = {0};
     maglev_mpc_real xn[MAGLEV_MPC_NX];
     maglev_mpc_real y[MAGLEV_MPC_NY];

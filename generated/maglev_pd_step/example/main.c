@@ -19,9 +19,11 @@ static const maglev_pd_step_real plant_C[3] = {
     1.0, 0.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static maglev_pd_step_workspace ws;
+
 int main(void)
 {
-    maglev_pd_step_workspace ws;
     maglev_pd_step_real x[MAGLEV_PD_STEP_NX] = {0};
     maglev_pd_step_real xn[MAGLEV_PD_STEP_NX];
     maglev_pd_step_real y[MAGLEV_PD_STEP_NY];

@@ -17,9 +17,11 @@ static const msd_lqr_real plant_C[2] = {
     1.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static msd_lqr_workspace ws;
+
 int main(void)
 {
-    msd_lqr_workspace ws;
     msd_lqr_real x[MSD_LQR_NX] = {0};
     msd_lqr_real xn[MSD_LQR_NX];
     msd_lqr_real y[MSD_LQR_NY];

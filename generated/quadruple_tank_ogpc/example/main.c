@@ -22,9 +22,11 @@ static const quadruple_tank_ogpc_real plant_C[8] = {
     0.0, 0.5, 0.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static quadruple_tank_ogpc_workspace ws;
+
 int main(void)
 {
-    quadruple_tank_ogpc_workspace ws;
     quadruple_tank_ogpc_real x[QUADRUPLE_TANK_OGPC_NX] = {0};
     quadruple_tank_ogpc_real xn[QUADRUPLE_TANK_OGPC_NX];
     quadruple_tank_ogpc_real y[QUADRUPLE_TANK_OGPC_NY];

@@ -17,9 +17,11 @@ static const tank_clarke_constrained_real plant_C[2] = {
     1.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static tank_clarke_constrained_workspace ws;
+
 int main(void)
 {
-    tank_clarke_constrained_workspace ws;
     tank_clarke_constrained_real x[TANK_CLARKE_CONSTRAINED_NX] = {0};
     tank_clarke_constrained_real xn[TANK_CLARKE_CONSTRAINED_NX];
     tank_clarke_constrained_real y[TANK_CLARKE_CONSTRAINED_NY];

@@ -17,9 +17,11 @@ static const tank_ogpc_real plant_C[2] = {
     1.0, 0.0
 };
 
+/* the workspace in static storage (not on the stack: a long horizon makes it large) */
+static tank_ogpc_workspace ws;
+
 int main(void)
 {
-    tank_ogpc_workspace ws;
     tank_ogpc_real x[TANK_OGPC_NX] = {0};
     tank_ogpc_real xn[TANK_OGPC_NX];
     tank_ogpc_real y[TANK_OGPC_NY];
