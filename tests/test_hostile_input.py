@@ -331,3 +331,14 @@ def test_verify_finds_the_recorded_problem_from_another_folder(tmp_path):
     res = cli("verify", ROOT / "generated" / "tank_ogpc", "--samples", "5", cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().endswith(": ok")
+
+
+@pytest.mark.parametrize("controller", ['type = "pd"\ngains = { x1 = 1.0, x2 = 0.5 }',
+                                        'type = "lqr"\nQ = [1.0, 1.0]\nR = 1.0'])
+def test_constraints_a_controller_would_ignore_are_refused(tmp_path, controller):
+    text = TANK.split("[controller]")[0] + f"[controller]\n{controller}\n\n[constraints]\nu_max = 0.8\n"
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(ProblemError) as err:
+        mpcgen.build(load_problem(path))
+    assert "constraints: the " in str(err.value) and "would ignore them" in str(err.value)

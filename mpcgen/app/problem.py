@@ -611,6 +611,9 @@ def _pd(c, ctx):
     return ctrl
 
 
+#: The controller types that take ``[constraints]`` (the others would ignore them, so they refuse them).
+CONSTRAINED_TYPES = ("ogpc", "clarke", "mpc")
+
 #: The controller factory of problem files: ``[controller] type`` -> builder(section, DesignContext).
 #: Adding a controller type is one schema in :data:`CONTROLLER_SCHEMAS` and one builder here.
 CONTROLLER_BUILDERS = {"ogpc": _ogpc, "clarke": _clarke, "strong": _strong, "stc": _stc, "lqr": _lqr,
@@ -679,6 +682,10 @@ def build(problem, path=None):
         cons = Constraints(**values)
         cons = cons if cons.any else None
     c = problem.controller
+    if cons is not None and c.type not in CONSTRAINED_TYPES:
+        raise ProblemError(f"{where}: constraints: the {c.type!r} controller has no constraint handling and would "
+                           f"ignore them; bounds are supported by {', '.join(CONSTRAINED_TYPES)} (remove [constraints] "
+                           "or choose one of those)")
     check_size(c, sysd.nx, sysd.nu, sysd.ny, problem.constraints, SizeLimits(**problem.limits.model_dump()),
                None if problem.simulation is None else problem.simulation.steps, where)
     ctx = DesignContext(sysd, cons, problem.solver.backend, where, model.name, linear)
