@@ -12,6 +12,10 @@ qpsolvers rebuilds its solver on each call, which costs milliseconds):
 * ``"mpcgen"`` (the default): mpcgen's own dense dual active-set solver
   (:mod:`mpcgen.qp`), the reference of the generated C, hot-started from the
   previous active set and factors;
+* ``"mpcgen-box"``: mpcgen's bound-row method (:mod:`mpcgen.qp.box`:
+  primal-dual active sets on the box rows, an exact range-space dual stage),
+  hot-started likewise (Python only for now: the generated C is the
+  ``"mpcgen"`` method);
 * any other name: :func:`qpsolvers.solve_qp` with that solver.
 
 A backend that is not installed raises :class:`QPBackendError`, whose message
@@ -50,7 +54,7 @@ def backend_available(name):
     """Whether the backend ``name`` can be made here (its package is installed)."""
     import importlib.util
 
-    if name in ("mpcgen",):
+    if name in ("mpcgen", "mpcgen-box"):
         return True
     try:
         if name in ("osqp", "quadprog", "daqp"):
@@ -212,6 +216,36 @@ class _Mpcgen(QPBackend):
                           res.status.name.lower(), res.iterations, res.active)
 
 
+class _MpcgenBox(QPBackend):
+    """mpcgen.qp.box, parametric and hot-started: ``x0 = -(K p + k0)`` and the final working set and factor
+    of the previous solve (:meth:`forget` makes the next solve cold)."""
+
+    name = "mpcgen-box"
+
+    def __init__(self, qp):
+        from .box import BoxQPWorkspace, solve_box
+
+        super().__init__(qp)
+        self._qp_solve = solve_box
+        self.ws = BoxQPWorkspace(qp.H, qp.Ac)
+        self.K, self.k0 = qp.parametric_solution()
+
+    def forget(self):
+        """Make the next solve a cold start."""
+        self.ws.forget()
+
+    def unconstrained(self, p):
+        """The unconstrained minimiser ``-(K p + k0)``."""
+        return -(self.K @ np.asarray(p, dtype=float) + self.k0)
+
+    def solve(self, f, lo, hi, p=None):
+        x0 = None if p is None else self.unconstrained(p)
+        res = self._qp_solve(self.ws, lo, hi, x0=x0, f=f, keep=True)
+        ok = int(res.status) == 0
+        return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
+                          res.status.name.lower(), res.iterations, res.active)
+
+
 class _Qpsolvers(QPBackend):
     """:func:`qpsolvers.solve_qp` with a named solver (rebuilt on each call)."""
 
@@ -234,7 +268,7 @@ class _Qpsolvers(QPBackend):
         return self._failed("failed") if z is None else QPSolution(np.asarray(z), True, "solved")
 
 
-_BACKENDS = {"quadprog": _Quadprog, "daqp": _Daqp, "osqp": _Osqp, "mpcgen": _Mpcgen}
+_BACKENDS = {"quadprog": _Quadprog, "daqp": _Daqp, "osqp": _Osqp, "mpcgen": _Mpcgen, "mpcgen-box": _MpcgenBox}
 
 
 def make_solver(qp, backend=DEFAULT_QP_BACKEND):
@@ -244,7 +278,8 @@ def make_solver(qp, backend=DEFAULT_QP_BACKEND):
     ----------
     qp : DenseQP
     backend : str
-        ``"mpcgen"`` (default), ``"quadprog"``, ``"daqp"``, ``"osqp"`` or any qpsolvers solver name.
+        ``"mpcgen"`` (default), ``"mpcgen-box"``, ``"quadprog"``, ``"daqp"``, ``"osqp"`` or any qpsolvers
+        solver name.
 
     Raises
     ------
