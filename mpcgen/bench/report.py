@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["host_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
+__all__ = ["host_table", "worst_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
            "print_report", "write_report", "summary_lines"]
 
 _DASH = "—"
@@ -113,6 +113,47 @@ def host_table(problem):
     return title, headers, cells, notes + list(problem.notes)
 
 
+def _spread(st, scale=1.0, fmt=",.0f"):
+    """``median / p95 / max`` of a Stats."""
+    if st is None:
+        return _DASH
+    f = lambda v: _DASH if v is None else format(v * scale, fmt)  # noqa: E731
+    return f"{f(st.median)} / {f(st.p95)} / {f(st.max)}"
+
+
+def worst_table(problem):
+    """(title, headers, cells, notes) of a problem's worst case: median / p95 / max of the instructions and
+    times per solve, warm and cold, and the warm maximum after the first QP (None without such rows)."""
+    headers = ["solver", "setting", "build", "instr warm med / p95 / max", "warm max after QP 0",
+               "instr cold med / p95 / max", "us warm med / p95 / max", "us warm max after QP 0",
+               "us cold med / p95 / max"]
+    cells = []
+    for r in problem.rows:
+        if not r.available or r.build != "gcc -O2":
+            continue
+        w, c = r.warm, r.cold
+        wi = None if w is None else w.instructions
+        ci = None if c is None else c.instructions
+        wt = None if w is None else w.time
+        ct = None if c is None else c.time
+        if wi is None and ci is None and r.solver not in _WORST_ALWAYS:
+            continue
+        cells.append([r.solver, r.setting, r.build, _spread(wi), _int(None if wi is None else wi.max_after_first),
+                      _spread(ci), _spread(wt, 1e6, ".3g"),
+                      _DASH if wt is None else f"{wt.max_after_first * 1e6:.3g}", _spread(ct, 1e6, ".3g")])
+    if not cells:
+        return None
+    s = problem.sequence
+    title = f"{problem.name}: worst case per solve over the {s['K']} QPs (gcc -O2)"
+    notes = ["instructions: callgrind, one dump per solve; times: per QP the fastest repeat; warm = the closed-loop "
+             "order after one forget, cold = a forget before every solve; 'max after QP 0' leaves out the first "
+             "warm solve (a cold start); the targets are stated on the maximum"]
+    return title, headers, cells, notes
+
+
+_WORST_ALWAYS = ("mpcgen", "daqp-c", "floor-active")
+
+
 def m4_table(problem):
     """(title, headers, cell rows, footnotes) of a problem's Cortex-M4F table (None without rows)."""
     if not problem.m4:
@@ -192,7 +233,9 @@ def _target_value(t):
 def targets_table(targets):
     """(title, headers, cell rows, footnotes) of the targets."""
     cells = [[t.problem, t.what, _target_value(t), t.verdict] for t in targets]
-    return "speed and size targets (gcc -O2, double; medians)", ["problem", "target", "value", "verdict"], cells, []
+    return ("speed and size targets (gcc -O2, double; medians, and maxima for the worst case)",
+            ["problem", "target", "value", "verdict"], cells,
+            [f"{t.problem}: {t.what}: {t.note}" for t in targets if t.note and "max instructions" in t.what])
 
 
 def summary_lines(result):
@@ -223,6 +266,9 @@ def _tables(result):
     out = []
     for p in result.problems:
         out.append(host_table(p))
+        t = worst_table(p)
+        if t is not None:
+            out.append(t)
         t = m4_table(p)
         if t is not None:
             out.append(t)

@@ -4,8 +4,9 @@ A :class:`Row` is one solver in one configuration (build, precision,
 tolerance) on one problem; it holds a :class:`ModeResult` for the warm-started
 closed-loop sequence and one for the same parameters solved cold.  Timed runs
 are repeated: :func:`mode_result` takes, for every QP of the sequence, the
-fastest of the repeats (the least disturbed), then the median and min-max
-over the sequence, so the headline is robust to a noisy machine.
+fastest of the repeats (the least disturbed), then the median, 95th
+percentile, min-max and the maximum after the first QP over the sequence, so
+the headline is robust to a noisy machine and the worst case is reported too.
 """
 
 from __future__ import annotations
@@ -19,32 +20,42 @@ __all__ = ["Stats", "ModeResult", "Row", "RunData", "mode_result", "unavailable_
 
 @dataclass
 class Stats:
-    """Median, minimum and maximum of a sample.
+    """Median, 95th percentile, minimum and maximum of a sample in sequence order, and its maximum
+    after the first entry (the worst warm solve once the start has been made).
 
     Attributes
     ----------
     median, min, max : float
     n : int
         Number of values.
+    p95 : float
+        95th percentile (linear interpolation, numpy's default).
+    max_after_first : float
+        Maximum over the entries after the first (the maximum when there is one).
     """
 
     median: float
     min: float
     max: float
     n: int
+    p95: float = None
+    max_after_first: float = None
 
     @classmethod
     def of(cls, values):
-        """The statistics of finite values (None when there are none)."""
+        """The statistics of the finite values, in sequence order (None when there are none)."""
         v = np.asarray(values, dtype=float).reshape(-1)
+        rest = v[1:][np.isfinite(v[1:])]
         v = v[np.isfinite(v)]
         if v.size == 0:
             return None
-        return cls(float(np.median(v)), float(np.min(v)), float(np.max(v)), int(v.size))
+        return cls(float(np.median(v)), float(np.min(v)), float(np.max(v)), int(v.size),
+                   float(np.percentile(v, 95)), float(np.max(rest)) if rest.size else float(np.max(v)))
 
     def as_dict(self):
         """Plain numbers for JSON."""
-        return {"median": self.median, "min": self.min, "max": self.max, "n": self.n}
+        return {"median": self.median, "p95": self.p95, "min": self.min, "max": self.max,
+                "max_after_first": self.max_after_first, "n": self.n}
 
 
 @dataclass

@@ -7,7 +7,8 @@ at is recorded in order; that order is what a warm-started solver sees on
 the target.  :func:`qp_sequence` turns the parameters into the QP data each
 solver receives, (f, lo, hi) = ``qp.at(p)`` with the amplitude-over-rate
 relaxation of the controllers applied, and adds the reference solution of
-each QP (DAQP at primal_tol 1e-12, quadprog where DAQP fails or is absent)
+each QP (DAQP at primal_tol 1e-12 where it exits optimal, flag 1; quadprog
+otherwise or where DAQP is absent)
 and the unconstrained minimiser z = K p + k (the floor every solver is
 measured against).
 """
@@ -23,7 +24,7 @@ import numpy as np
 
 from ..errors import MpcgenError, NoQPError
 
-__all__ = ["QPSequence", "record_run", "record_parameters", "qp_sequence", "problem_sequence", "reference_solutions",
+__all__ = ["QPSequence", "record_run", "record_parameters", "qp_sequence", "problem_sequence", "reference_solutions", "active_rows",
            "unconstrained_gain", "NoQPError"]
 
 _BIG = 1e30
@@ -51,7 +52,8 @@ class QPSequence:
         The unconstrained minimiser is ``gain @ p + offset``.
     z_unc : ndarray (K, nz)
     active : ndarray (K,) of int
-        Rows of the reference solution within 1e-8 of a bound.
+        Rows of the reference solution within 1e-8 of a bound, not counting
+        ``slack >= 0`` rows (a slack at zero bounds nothing).
     relaxed : ndarray (K,) of bool
         Whether the rate/amplitude relaxation changed a bound.
     source : str
@@ -203,14 +205,32 @@ def unconstrained_gain(qp):
     return -Hinv_F[:, :-1], -Hinv_F[:, -1]
 
 
-def _active(qp, z, lo, hi, tol=1e-8):
+def _slack_rows(qp):
+    """Rows that only say ``slack >= 0`` (:attr:`mpcgen.qp.dense.RowKind.SLACK`)."""
+    from ..qp.dense import RowKind
+
+    kinds = getattr(qp, "row_kinds", None)
+    if kinds is None or len(kinds) != qp.nc:
+        return np.zeros(qp.nc, dtype=bool)
+    return np.array([RowKind(k) == RowKind.SLACK for k in kinds], dtype=bool)
+
+
+def active_rows(qp, z, lo, hi, tol=1e-8):
+    """Mask of the rows of ``qp`` within ``tol`` (relative) of a bound at ``z``."""
     Az = qp.Ac @ z
     scale = np.maximum(1.0, np.abs(Az))
-    return int(np.sum((np.abs(Az - lo) <= tol * scale) | (np.abs(Az - hi) <= tol * scale)))
+    return (np.abs(Az - lo) <= tol * scale) | (np.abs(Az - hi) <= tol * scale)
+
+
+def _active(qp, z, lo, hi, tol=1e-8):
+    """Active rows at ``z`` that bound something: a slack at zero (``slack >= 0`` active, the soft bound
+    not violated) is not an active bound."""
+    return int(np.sum(active_rows(qp, z, lo, hi, tol) & ~_slack_rows(qp)))
 
 
 def reference_solutions(qp, f, lo, hi):
-    """The exact solution of every QP: DAQP at primal_tol 1e-12, quadprog where DAQP fails.
+    """The exact solution of every QP: DAQP at primal_tol 1e-12 where it exits with flag 1 (optimal),
+    quadprog otherwise (DAQP's flag 4, "solved with constraint violation", is not a reference).
 
     Returns
     -------
@@ -233,7 +253,7 @@ def reference_solutions(qp, f, lo, hi):
             x, _, flag, _ = daqp.solve(H, np.ascontiguousarray(f[k]), A,
                                        np.ascontiguousarray(np.minimum(hi[k], _BIG)),
                                        np.ascontiguousarray(np.maximum(lo[k], -_BIG)), sense, primal_tol=1e-12)
-            if flag >= 1 and np.all(np.isfinite(x)):
+            if flag == 1 and np.all(np.isfinite(x)):     # 2 soft optimal, 4 solved with violation: no reference
                 z[k] = x
                 used["daqp"] += 1
                 continue

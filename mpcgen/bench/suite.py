@@ -36,7 +36,10 @@ __all__ = ["BenchOptions", "ProblemResult", "ScalingResult", "BenchResult", "ALL
            "generate_folders", "bench_sequence", "bench_problem", "bench_scaling", "run_bench"]
 
 ALL_AGAINST = ("osqp", "osqp-codegen", "daqp", "quadprog", "proxsuite")
-DEFAULT_PROBLEMS = ("problems/tank_ogpc_constrained.toml", "problems/maglev_mpc.toml")
+#: The shipped problems of the median targets, then the hard sequences of issue 13 (worst case).
+DEFAULT_PROBLEMS = ("problems/tank_ogpc_constrained.toml", "problems/maglev_mpc.toml",
+                    "mpcgen/bench/problems/tank_square.toml", "mpcgen/bench/problems/maglev_6v5.toml",
+                    "mpcgen/bench/problems/random_m2_n100_tight.toml")
 
 
 @dataclass
@@ -59,6 +62,8 @@ class BenchOptions:
         Also time qpsolvers.solve_qp per selected solver.
     callgrind, qemu : bool
         Count instructions / run on the emulated Cortex-M4F when the tools exist.
+    daqp_c : bool
+        With ``daqp`` in ``against``: also DAQP's own C (:mod:`~mpcgen.bench.daqp_c`, built from its sdist).
     steps : int or None
         Override the scenarios' number of samples.
     workdir : str or None
@@ -76,6 +81,7 @@ class BenchOptions:
     qpsolvers: bool = True
     callgrind: bool = True
     qemu: bool = True
+    daqp_c: bool = True
     steps: int = None
     workdir: str = None
     progress: object = None
@@ -89,7 +95,7 @@ class BenchOptions:
         """The options for the JSON report."""
         return {"against": list(self.against), "repeat": self.repeat, "builds": list(self.builds),
                 "precisions": list(self.precisions), "osqp_eps": list(self.osqp_eps), "qpsolvers": self.qpsolvers,
-                "callgrind": self.callgrind, "qemu": self.qemu, "steps": self.steps}
+                "callgrind": self.callgrind, "qemu": self.qemu, "daqp_c": self.daqp_c, "steps": self.steps}
 
 
 @dataclass
@@ -273,6 +279,21 @@ def _timed_benches(seq, folders, options, work):
     benches.append(CDriver(floor, seq, "floor", options.builds, work,
                            note="the unconstrained law z = K p + k as a matrix-vector product (all of z); "
                                 "deviation against the unconstrained minimiser"))
+    try:
+        from .floor_active import FloorActive
+
+        benches.append(FloorActive(seq, options.builds, work))
+    except (BenchError, MpcgenError, np.linalg.LinAlgError) as exc:
+        missing += [unavailable_row("floor-active", "double", b, f"not available: {_short(exc)}")
+                    for b in options.builds]
+    if "daqp" in options.against and options.daqp_c:
+        from .daqp_c import DaqpC
+
+        try:
+            benches.append(DaqpC(seq, options.builds, work))
+        except (BenchError, MpcgenError, OSError) as exc:
+            missing += [unavailable_row("daqp-c", "defaults", b, f"not available: {_short(exc)}")
+                        for b in options.builds]
     if "osqp-codegen" in options.against:
         for eps in options.osqp_eps:
             try:
@@ -315,7 +336,7 @@ def _finish_rows(benches, runs, z_ref, z_unc):
     return rows
 
 
-_ORDER = ["mpcgen", "floor", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
+_ORDER = ["mpcgen", "floor", "floor-active", "daqp-c", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
 
 
 def _sort_rows(rows):
@@ -329,16 +350,15 @@ def _sort_rows(rows):
 
 
 def _callgrind(benches, rows, seq, notes):
-    from .c_driver import CDriver
     from .callgrind import count_instructions, valgrind_available
-    from .osqp_codegen import OsqpCodegen
+    from .native import CompiledDriver
 
     if not valgrind_available():
         notes.append("instructions per solve: not installed (valgrind)")
         return
     by_key = {r.key: r for r in rows}
     for bench in benches:
-        if not isinstance(bench, (CDriver, OsqpCodegen)) or "gcc -O2" not in bench.exes:
+        if not isinstance(bench, CompiledDriver) or "gcc -O2" not in bench.exes:
             continue
         row = by_key.get(bench.key("gcc -O2"))
         if row is None:

@@ -8,12 +8,15 @@ On this machine, gcc -O2, double, exact to 1e-9, for the tank problem of seed
   least 50x faster than OSQP's generated code at eps 1e-5, in the same run;
 * exact: max |z - z_ref| <= 1e-9;
 * scaling N = 100, m = 2 (200 variables): warm <= 15 us;
+* worst case (issue 13), on every bench problem, warm and cold: the maximum
+  instructions per solve <= 3x the floor's maximum and <= 1/5 of DAQP's own
+  C's maximum (1/10 on ``random_m2_n100_tight``);
 * float build of the tank controller on the Cortex-M4F: <= 8 KiB flash and
   <= 2 KiB RAM;
 * start-up: ``mpcgen --help`` <= 0.5 s and ``import mpcgen`` <= 1 s (the
   maximum over fresh interpreters).
 
-Times are medians over the sequence.  Each :class:`Target` is met, missed
+Times are medians over the sequence; the worst-case targets are on the maximum.  Each :class:`Target` is met, missed
 (with the factor by which) or not measured (with the reason).
 """
 
@@ -21,7 +24,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Target", "evaluate_targets", "exactness_failures", "TARGET_PROBLEMS"]
+__all__ = ["Target", "evaluate_targets", "worst_case_targets", "exactness_failures", "TARGET_PROBLEMS"]
 
 TARGET_PROBLEMS = ("tank_ogpc_constrained", "maglev_mpc")
 _REF = ("mpcgen", "double", "gcc -O2")
@@ -159,12 +162,47 @@ def _problem_targets(p):
     return out
 
 
+def _max(row, mode, attr="instructions"):
+    res = None if row is None or not row.available else row.mode(mode)
+    stat = None if res is None else getattr(res, attr)
+    return None if stat is None else stat.max
+
+
+def worst_case_targets(p):
+    """Issue 13's targets on the worst case of one bench problem, warm and cold: the maximum instructions
+    per solve of mpcgen's generated C (double, gcc -O2) <= 3x the floor's maximum (``floor-active``) and
+    <= 1/5 of DAQP's own C's maximum (1/10 for the m = 2, N = 100 problem)."""
+    out = []
+    me = _find(p.rows, *_REF)
+    floor = _find(p.rows, "floor-active", "double", "gcc -O2")
+    daqp = next((r for r in p.rows if r.solver == "daqp-c" and r.build == "gcc -O2"), None)
+    share = 10.0 if p.name == "random_m2_n100_tight" else 5.0
+    for mode in ("warm", "cold"):
+        mine = _max(me, mode)
+        why = _why(me, "mpcgen double gcc -O2 row") if mine is None and (me is None or not me.available) \
+            else "callgrind did not run"
+        fl = _max(floor, mode)
+        out.append(_check(p.name, f"{mode}: max instructions per solve <= 3x the floor's max", 3.0,
+                          None if mine is None or not fl else mine / fl, "x",
+                          reason=why if mine is None else _why(floor, "floor-active row")))
+        dq = _max(daqp, mode)
+        t = _check(p.name, f"{mode}: max instructions per solve <= 1/{share:g} of DAQP C's max", 1.0 / share,
+                   None if mine is None or not dq else mine / dq, "x",
+                   reason=why if mine is None else _why(daqp, "daqp-c row"))
+        if mine is not None and dq:
+            t.note = f"mpcgen {mine:,.0f}, DAQP C {dq:,.0f}" + (f", floor {fl:,.0f}" if fl else "")
+        out.append(t)
+    return out
+
+
 def evaluate_targets(result):
-    """The targets of a :class:`~mpcgen.bench.suite.BenchResult` (problems not named there are skipped)."""
+    """The targets of a :class:`~mpcgen.bench.suite.BenchResult`: the median targets on
+    :data:`TARGET_PROBLEMS`, the worst-case targets (:func:`worst_case_targets`) on every problem."""
     out = []
     for p in result.problems:
         if p.name in TARGET_PROBLEMS:
             out += _problem_targets(p)
+        out += worst_case_targets(p)
     startup = getattr(result, "startup", None) or {}
     for label, limit in (("mpcgen --help", 0.5), ("import mpcgen", 1.0)):
         if label in startup:

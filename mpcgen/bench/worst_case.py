@@ -15,8 +15,9 @@ sequence: median, 95th percentile, maximum, and the warm maximum after the
 first QP.  The answers are checked against the reference solutions of the
 sequence and against each other.
 
-Not wired into ``mpcgen bench`` yet: ``python -m mpcgen.bench.worst_case``
-prints the table (``--json`` writes the numbers too).
+``python -m mpcgen.bench.worst_case`` prints the table (``--json`` writes
+the numbers too); ``mpcgen bench`` measures the same sequences in C (the
+hard ones are its bench problems, :data:`HARD_DIR`).
 """
 
 from __future__ import annotations
@@ -29,26 +30,17 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SHIPPED", "HARD", "sequences", "hard_sequence", "shipped_sequence", "SequenceCosts", "measure",
+__all__ = ["SHIPPED", "HARD", "HARD_DIR", "sequences", "hard_sequence", "shipped_sequence", "SequenceCosts", "measure",
            "markdown", "main"]
 
 ROOT = Path(__file__).resolve().parents[2]
 
 #: The shipped problems with a QP.
 SHIPPED = ("tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc", "quadruple_tank_ogpc", "cstr_ogpc")
-#: The hard sequences of issue 13.
+#: The hard sequences of issue 13 (bench problems in :data:`HARD_DIR`).
 HARD = ("tank_square", "maglev_6v5", "random_m2_n100_tight")
-
-
-def _built(name, **updates):
-    from ..app.problem import build, load_problem
-
-    prob = load_problem(ROOT / "problems" / f"{name}.toml")
-    path = prob.path
-    for section, values in updates.items():
-        cur = getattr(prob, section)
-        prob = prob.model_copy(update={section: cur.model_copy(update=values) if cur is not None else values})
-    return build(prob, path)
+#: Where the hard bench problems are.
+HARD_DIR = Path(__file__).resolve().parent / "problems"
 
 
 def shipped_sequence(name):
@@ -59,64 +51,22 @@ def shipped_sequence(name):
 
 
 def hard_sequence(name):
-    """One of :data:`HARD`.
+    """One of :data:`HARD`: the closed loop of the bench problem ``mpcgen/bench/problems/NAME.toml``.
 
     * ``tank_square``: ``tank_ogpc_constrained`` with a square-wave set point of
       amplitude 1 and period 100 samples (the pump limit 0 <= u <= 0.8 binds
       at both ends, and the set point reverses);
     * ``maglev_6v5``: ``maglev_mpc`` at the tightest feasible amplifier limit
       -6.5 <= u <= 6.5 V;
-    * ``random_m2_n100_tight``: :func:`random_tight_sequence`.
+    * ``random_m2_n100_tight``: a random stable plant with m = 2 under MPC with
+      N = 100 (200 variables), square-wave set points of opposite signs and
+      input bounds at 0.8 times the steady-state input they need.
     """
-    from ..app.problem import SignalSpec
-    from .sequences import qp_sequence, record_parameters
+    from .sequences import problem_sequence
 
-    if name == "tank_square":
-        built = _built("tank_ogpc_constrained")
-        sim = built.problem.simulation.model_copy(
-            update={"setpoint": SignalSpec(type="square", amplitude=1.0, period=100), "input_disturbance": None})
-        prob = built.problem.model_copy(update={"simulation": sim})
-        from ..app.problem import build
-
-        built = build(prob, built.path)
-    elif name == "maglev_6v5":
-        built = _built("maglev_mpc", constraints={"u_min": -6.5, "u_max": 6.5})
-    elif name == "random_m2_n100_tight":
-        return random_tight_sequence()
-    else:
+    if name not in HARD:
         raise KeyError(f"no hard sequence {name!r}; there are {', '.join(HARD)}")
-    P = record_parameters(built)
-    return qp_sequence(built.controller.qp, P, name, f"{built.path} ({name})")
-
-
-def random_tight_sequence(seed=0, factor=0.8, steps=40, period=20, N=100):
-    """A random stable plant with m = 2 inputs (:func:`mpcgen.bench.scaling.random_plant`) under MPC
-    with N = 100 (200 variables, Q = I, R = 0.1 I), tracking square-wave set points of opposite signs
-    on its two outputs (amplitude 1, period 20 samples) from a random initial state, under
-    |u| <= ``factor`` times the largest steady-state input the set point needs: the set point cannot
-    be reached, the bounds are active over most of the horizon and flip with the set point."""
-    from ..app.sim import LinearPlant, simulate
-    from ..control.mpc import MPC
-    from ..qp.rows import Constraints
-    from .scaling import NX, Q_WEIGHT, R_WEIGHT, random_plant
-    from .sequences import qp_sequence, record_run
-
-    rng = np.random.default_rng([int(seed), 2, int(N), 13])
-    sysd = random_plant(rng, 2)
-    x0 = rng.standard_normal(NX)
-
-    def r(k):
-        s = 1.0 if (k // (period // 2)) % 2 == 0 else -1.0
-        return np.array([s, -s])
-
-    G1 = sysd.C @ np.linalg.solve(np.eye(NX) - sysd.A, sysd.B)
-    u_ss = np.linalg.solve(G1, r(0))
-    bound = np.full(2, factor * float(np.max(np.abs(u_ss))))
-    mpc = MPC(sysd, N, Q_WEIGHT, R_WEIGHT, constraints=Constraints(u_min=-bound, u_max=bound), solver="daqp")
-    P = record_run(mpc, lambda: simulate(LinearPlant(sysd), mpc, steps, r=r, x0=x0))
-    return qp_sequence(mpc.qp, P, "random_m2_n100_tight",
-                       f"random plant (m = 2, N = {N}, seed {seed}), |u| <= {factor} x steady-state |u|, "
-                       f"square-wave set points")
+    return problem_sequence(HARD_DIR / f"{name}.toml")[1]
 
 
 def sequences(names=None):
