@@ -233,3 +233,42 @@ def test_worst_table_has_median_p95_max_and_the_warm_max_after_the_first():
     md = markdown(res)
     assert "worst case per solve" in md and "max instructions per solve <= 3x" in md
     json.dumps(res.as_dict(), allow_nan=False)
+
+
+def test_opcounts_of_the_python_methods_and_their_table(seq):
+    from mpcgen.bench.report import opcount_table
+    from mpcgen.bench.suite import ProblemResult, opcount_summary
+
+    ops = opcount_summary(seq)
+    for m in ("gi", "box", "floor"):
+        for mode in ("warm", "cold"):
+            st = ops["methods"][m][mode]
+            assert 0 < st["median"] <= st["p95"] <= st["max"] and st["max_after_first"] <= st["max"]
+    assert ops["error"]["box/warm"] < 1e-12 and ops["error"]["box/cold"] < 1e-12
+    assert ops["methods"]["box"]["warm"]["max"] < ops["methods"]["gi"]["warm"]["max"]
+    json.dumps(ops, allow_nan=False)
+    title, headers, cells, notes = opcount_table(ProblemResult(seq.name, "x", seq.summary(), [], opcounts=ops))
+    assert len(cells) == 6 and all(len(c) == len(headers) for c in cells) and "a model" in title
+
+
+def _no_constant(name):
+    raise ValueError(f"not strict JSON: {name}")
+
+
+def test_cli_bench_json_is_strict_and_has_the_worst_case(capsys):
+    from mpcgen.cli import main
+
+    code = main(["bench", str(TANK), "--repeat", "1", "--steps", "8", "--no-scaling", "--no-footprint",
+                 "--against", "daqp", "--json"])
+    out = json.loads(capsys.readouterr().out, parse_constant=_no_constant)
+    assert code in (0, None)
+    (p,) = out["problems"]
+    rows = {r["solver"]: r for r in p["rows"] if r["build"] == "gcc -O2"}
+    assert {"mpcgen", "floor", "floor-active", "daqp-c"} <= set(rows)
+    assert rows["floor-active"]["available"]
+    w = rows["mpcgen"]["warm"]["time"]
+    assert w["median"] <= w["p95"] <= w["max"] and w["max_after_first"] <= w["max"]
+    if not rows["daqp-c"]["available"]:
+        assert rows["daqp-c"]["reason"].startswith("not available: DAQP C") and "\n" not in rows["daqp-c"]["reason"]
+    assert p["opcounts"]["methods"]["box"]["warm"]["max"] > 0
+    assert any("max instructions per solve" in t["what"] for t in out["targets"])

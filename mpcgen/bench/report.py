@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["host_table", "worst_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
+__all__ = ["host_table", "worst_table", "opcount_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
            "print_report", "write_report", "summary_lines"]
 
 _DASH = "—"
@@ -153,6 +153,38 @@ def worst_table(problem):
 
 _WORST_ALWAYS = ("mpcgen", "daqp-c", "floor-active")
 
+_METHODS = {"gi": "dual method (the generated C's, mpcgen.qp.solver)", "box": "bound-row method (mpcgen.qp.box)",
+            "floor": "floor (one reduced solve on the final set, the check)"}
+
+
+def opcount_table(problem):
+    """(title, headers, cells, notes) of the Python QP methods' weighted operation counts (None without them)."""
+    ops = getattr(problem, "opcounts", None)
+    if not ops:
+        return None
+    if "error" in ops and "methods" not in ops:
+        return (None, None, None, [f"{problem.name}, operation counts of the Python QP methods: {ops['error']}"])
+    headers = ["method", "mode", "median", "p95", "max", "max after QP 0", "max iterations", "max rel. dev."]
+    cells = []
+    for m, label in _METHODS.items():
+        for mode in ("warm", "cold"):
+            st = ops["methods"][m][mode]
+            it = ops.get("iterations", {}).get(m, {}).get(mode)
+            dev = ops.get("error", {}).get(f"{m}/{mode}")
+            cells.append([label, mode, _int(st["median"]), _int(st["p95"]), _int(st["max"]),
+                          _int(st["max_after_first"]), _DASH if it is None else f"{it:.0f}",
+                          _DASH if dev is None else f"{dev:.2g}"])
+    title = f"{problem.name}: weighted operations per solve of the Python QP methods (a model, not instructions)"
+    d = ops.get("detail", {})
+    notes = ["mpcgen.qp.opcount: multiply-adds, divisions, square roots, comparisons and moves, weighted "
+             "(mpcgen.qp.box.OP_WEIGHTS), plus forming x_u = -(K p + k0); the dual method counted through its "
+             "helpers as its C runs them; deviation relative to max(1, |z_ref|)"]
+    if d:
+        notes.append(f"bound-row method: fallbacks to the dual stage warm {d.get('fallbacks_warm', 0)}, cold "
+                     f"{d.get('fallbacks_cold', 0)}; {d.get('work_doubles_box', '?')} work and "
+                     f"{d.get('const_doubles_box', '?')} constant doubles")
+    return title, headers, cells, notes
+
 
 def m4_table(problem):
     """(title, headers, cell rows, footnotes) of a problem's Cortex-M4F table (None without rows)."""
@@ -267,6 +299,9 @@ def _tables(result):
     for p in result.problems:
         out.append(host_table(p))
         t = worst_table(p)
+        if t is not None:
+            out.append(t)
+        t = opcount_table(p)
         if t is not None:
             out.append(t)
         t = m4_table(p)

@@ -32,7 +32,7 @@ from ..errors import MpcgenError
 from .native import BUILDS, BenchError
 from .rows import Row, RunData, Stats, mode_result, unavailable_row
 
-__all__ = ["BenchOptions", "ProblemResult", "ScalingResult", "BenchResult", "ALL_AGAINST", "DEFAULT_PROBLEMS",
+__all__ = ["BenchOptions", "ProblemResult", "opcount_summary", "ScalingResult", "BenchResult", "ALL_AGAINST", "DEFAULT_PROBLEMS",
            "generate_folders", "bench_sequence", "bench_problem", "bench_scaling", "run_bench"]
 
 ALL_AGAINST = ("osqp", "osqp-codegen", "daqp", "quadprog", "proxsuite")
@@ -64,6 +64,9 @@ class BenchOptions:
         Count instructions / run on the emulated Cortex-M4F when the tools exist.
     daqp_c : bool
         With ``daqp`` in ``against``: also DAQP's own C (:mod:`~mpcgen.bench.daqp_c`, built from its sdist).
+    opcounts : bool
+        Also the operation counts of the Python QP methods (:func:`mpcgen.bench.worst_case.measure`: the
+        dual method of the generated C, the bound-row method :mod:`mpcgen.qp.box`, the floor).
     steps : int or None
         Override the scenarios' number of samples.
     workdir : str or None
@@ -82,6 +85,7 @@ class BenchOptions:
     callgrind: bool = True
     qemu: bool = True
     daqp_c: bool = True
+    opcounts: bool = True
     steps: int = None
     workdir: str = None
     progress: object = None
@@ -95,7 +99,7 @@ class BenchOptions:
         """The options for the JSON report."""
         return {"against": list(self.against), "repeat": self.repeat, "builds": list(self.builds),
                 "precisions": list(self.precisions), "osqp_eps": list(self.osqp_eps), "qpsolvers": self.qpsolvers,
-                "callgrind": self.callgrind, "qemu": self.qemu, "daqp_c": self.daqp_c, "steps": self.steps}
+                "callgrind": self.callgrind, "qemu": self.qemu, "daqp_c": self.daqp_c, "opcounts": self.opcounts, "steps": self.steps}
 
 
 @dataclass
@@ -114,6 +118,8 @@ class ProblemResult:
     python_side : dict
         Seconds from problem file to generated folder and to a loaded library, per precision.
     notes : list of str
+    opcounts : dict or None
+        :func:`opcount_summary` of the sequence (None when not asked for), or ``{"error": reason}``.
     """
 
     name: str
@@ -123,6 +129,7 @@ class ProblemResult:
     m4: list = field(default_factory=list)
     python_side: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    opcounts: dict = None
 
     def row(self, solver, setting=None, build=None):
         """The first row matching solver (and setting, build), or None."""
@@ -135,7 +142,24 @@ class ProblemResult:
         """Nested dicts for JSON."""
         return {"name": self.name, "source": self.source, "sequence": self.sequence,
                 "rows": [r.as_dict() for r in self.rows], "m4": [r.as_dict() for r in self.m4],
-                "python_side": self.python_side, "notes": self.notes}
+                "python_side": self.python_side, "notes": self.notes, "opcounts": self.opcounts}
+
+
+def opcount_summary(seq):
+    """Weighted operations per solve of the Python QP methods on ``seq`` (:func:`mpcgen.bench.worst_case.measure`):
+    ``{"methods": {"gi|box|floor": {"warm|cold": {median, p95, max, max_after_first, argmax}}},
+    "iterations": {...: {mode: max}}, "error": {...: max relative deviation}, "detail": {...}}``."""
+    from .worst_case import measure
+
+    try:
+        c = measure(seq)
+    except (RuntimeError, ValueError, MpcgenError, np.linalg.LinAlgError) as exc:
+        return {"error": _short(exc)}
+    methods = {m: {mode: c.stats(m, mode) for mode in ("warm", "cold")} for m in ("gi", "box", "floor")}
+    iters = {m: {mode: float(np.max(c.iterations[(m, mode)])) for mode in ("warm", "cold")} for m in ("gi", "box")}
+    return {"methods": methods, "iterations": iters,
+            "error": {f"{k[0]}/{k[1]}": float(v) for k, v in c.error.items()},
+            "detail": {k: (int(v) if isinstance(v, (int, np.integer)) else v) for k, v in c.detail.items()}}
 
 
 @dataclass
@@ -468,7 +492,11 @@ def bench_problem(path, options=None):
         folders, side = generate_folders(path, options.precisions, work)
         options.say(f"{built.name}: building drivers")
         rows, m4, notes = bench_sequence(seq, folders, options, work)
-        return ProblemResult(built.name, str(path), seq.summary(), rows, m4, side, notes)
+        ops = None
+        if options.opcounts:
+            options.say(f"{built.name}: operation counts of the Python QP methods")
+            ops = opcount_summary(seq)
+        return ProblemResult(built.name, str(path), seq.summary(), rows, m4, side, notes, ops)
     finally:
         if temp:
             shutil.rmtree(root, ignore_errors=True)
