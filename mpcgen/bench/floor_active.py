@@ -70,26 +70,30 @@ DRIVER_TEMPLATE = r"""/* driver.c: the floor of each QP of a sequence (written b
 #define NPA (NP > 0 ? NP : 1)
 #define NMA (NM > 0 ? NM : 1)
 @DATA@
-static double xu[NV], x[NV], lam[NMA], bw[NMA], S[NMA > NV ? NMA * NMA : NV * NV], y[NV > NMA ? NV : NMA];
+static double xu[NV], x[NV], dx[NV], lam[NMA], bw[NMA], S[NMA > NV ? NMA * NMA : NV * NV], y[NV > NMA ? NV : NMA];
 static int W[NMA], F[NV], fixedc[NV];
 static double bench_p[NPA], bench_lo[NMA], bench_hi[NMA];
 static int bench_st[NMA];
 static double bench_check;
 
+static double dot(const double *a, const double *b, int n)   /* four accumulators: the floor is not loop-bound */
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int k = 0;
+    for (; k + 4 <= n; k += 4) { s0 += a[k] * b[k]; s1 += a[k + 1] * b[k + 1]; s2 += a[k + 2] * b[k + 2]; s3 += a[k + 3] * b[k + 3]; }
+    for (; k < n; ++k) { s0 += a[k] * b[k]; }
+    return (s0 + s1) + (s2 + s3);
+}
+
 static int chol(double *a, int q)          /* in place, lower triangle, row-major q x q */
 {
-    int i, j, k;
+    int i, j;
     for (j = 0; j < q; ++j) {
-        double d = a[j * q + j];
-        for (k = 0; k < j; ++k) { d -= a[j * q + k] * a[j * q + k]; }
+        double d = a[j * q + j] - dot(a + j * q, a + j * q, j);
         if (!(d > 0.0)) { return -1; }
         d = sqrt(d);
         a[j * q + j] = d;
-        for (i = j + 1; i < q; ++i) {
-            double s = a[i * q + j];
-            for (k = 0; k < j; ++k) { s -= a[i * q + k] * a[j * q + k]; }
-            a[i * q + j] = s / d;
-        }
+        for (i = j + 1; i < q; ++i) { a[i * q + j] = (a[i * q + j] - dot(a + i * q, a + j * q, j)) / d; }
     }
     return 0;
 }
@@ -97,27 +101,20 @@ static int chol(double *a, int q)          /* in place, lower triangle, row-majo
 static void chol_solve(const double *a, int q, double *b)
 {
     int i, k;
-    for (i = 0; i < q; ++i) { double s = b[i]; for (k = 0; k < i; ++k) { s -= a[i * q + k] * b[k]; } b[i] = s / a[i * q + i]; }
+    for (i = 0; i < q; ++i) { b[i] = (b[i] - dot(a + i * q, b, i)) / a[i * q + i]; }
     for (i = q - 1; i >= 0; --i) { double s = b[i]; for (k = i + 1; k < q; ++k) { s -= a[k * q + i] * b[k]; } b[i] = s / a[i * q + i]; }
 }
 
 static double row_dot(int i, const double *v)
 {
-    int j;
-    double s = 0.0;
     if (bcol[i] >= 0) { return bcoef[i] * v[bcol[i]]; }
-    for (j = 0; j < NV; ++j) { s += A[i * NV + j] * v[j]; }
-    return s;
+    return dot(A + (size_t)i * NV, v, NV);
 }
 
 __attribute__((noinline)) int bench_solve(const double *p, const double *lo, const double *hi, const int *st, double *z)
 {
     int i, j, k, q = 0, ng = 0, allbox = 1, nf = 0, bad = 0;
-    for (i = 0; i < NV; ++i) {
-        double s = k0[i];
-        for (j = 0; j < NP; ++j) { s += K[i * NPA + j] * p[j]; }
-        xu[i] = s;
-    }
+    for (i = 0; i < NV; ++i) { xu[i] = k0[i] + dot(K + (size_t)i * NPA, p, NP); }
     for (i = 0; i < NM; ++i) {
         if (st[i]) { W[q] = i; bw[q] = (st[i] == 2) ? hi[i] : lo[i]; ++q; if (bcol[i] < 0) { allbox = 0; ++ng; } }
     }
@@ -126,21 +123,17 @@ __attribute__((noinline)) int bench_solve(const double *p, const double *lo, con
     } else if (allbox && (long)(NV - q) * (NV - q) * (NV - q) / 6 + (long)(NV - q) * NV < (long)q * q * q / 6 + (long)q * NV) {
         for (i = 0; i < NV; ++i) { fixedc[i] = -1; x[i] = xu[i]; }
         for (k = 0; k < q; ++k) { fixedc[bcol[W[k]]] = k; x[bcol[W[k]]] = bw[k] / bcoef[W[k]]; }
-        for (i = 0; i < NV; ++i) { if (fixedc[i] < 0) { F[nf++] = i; } }
+        for (i = 0; i < NV; ++i) { if (fixedc[i] < 0) { F[nf++] = i; } dx[i] = fixedc[i] < 0 ? xu[i] : xu[i] - x[i]; }
         for (i = 0; i < nf; ++i) {
-            double s = 0.0;
-            for (j = 0; j < NV; ++j) { s += H[F[i] * NV + j] * (fixedc[j] < 0 ? xu[j] : xu[j] - x[j]); }
-            y[i] = s;
+            y[i] = dot(H + (size_t)F[i] * NV, dx, NV);
             for (j = 0; j <= i; ++j) { S[i * nf + j] = H[F[i] * NV + F[j]]; }
         }
         if (chol(S, nf) != 0) { bad = 1; }
         chol_solve(S, nf, y);
         for (i = 0; i < nf; ++i) { x[F[i]] = y[i]; }
-        for (k = 0; k < q; ++k) {          /* multipliers (H (x - x_u))_c / coef */
-            int c = bcol[W[k]];
-            double s = 0.0;
-            for (j = 0; j < NV; ++j) { s += H[c * NV + j] * (xu[j] - x[j]); }
-            lam[k] = s / bcoef[W[k]];
+        for (i = 0; i < NV; ++i) { dx[i] = xu[i] - x[i]; }
+        for (k = 0; k < q; ++k) {          /* multipliers (H (x_u - x))_c / coef */
+            lam[k] = dot(H + (size_t)bcol[W[k]] * NV, dx, NV) / bcoef[W[k]];
         }
     } else {
         for (k = 0; k < q; ++k) {
