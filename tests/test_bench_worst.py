@@ -272,3 +272,16 @@ def test_cli_bench_json_is_strict_and_has_the_worst_case(capsys):
         assert rows["daqp-c"]["reason"].startswith("not available: DAQP C") and "\n" not in rows["daqp-c"]["reason"]
     assert p["opcounts"]["methods"]["box"]["warm"]["max"] > 0
     assert any("max instructions per solve" in t["what"] for t in out["targets"])
+
+
+def test_daqp_sources_from_a_given_sdist_extract_only_csrc(tmp_path, monkeypatch):
+    from mpcgen.bench.daqp_c import cache_dir, daqp_sources
+
+    have = sorted(cache_dir().glob("daqp-*.tar.gz"))
+    if not have:
+        pytest.skip("no DAQP sdist in the cache")
+    monkeypatch.setenv("MPCGEN_DAQP_SDIST", str(have[-1]))
+    csrc = daqp_sources(tmp_path / "cache")
+    assert (csrc / "src" / "daqp.c").is_file() and (csrc / "include" / "api.h").is_file()
+    assert {p.name for p in csrc.iterdir()} <= {"src", "include", "CMakeLists.txt"}
+    assert daqp_sources(tmp_path / "cache") == csrc                      # cached

@@ -87,9 +87,11 @@ def _extract_csrc(tarball, dest):
                 out.parent.mkdir(parents=True, exist_ok=True)
                 with tf.extractfile(mem) as src, open(out, "wb") as fh:
                     shutil.copyfileobj(src, fh)
-        if dest.exists():
-            shutil.rmtree(dest)
-        tmp.rename(dest)
+        try:
+            tmp.rename(dest)
+        except OSError:          # another run extracted it meanwhile
+            if not (dest / "src" / "daqp.c").is_file():
+                raise
     except (tarfile.TarError, OSError) as exc:
         raise BenchError(f"{tarball}: cannot extract DAQP's csrc/: {exc}") from None
     finally:
@@ -167,9 +169,11 @@ def daqp_library(csrc, build, cache=None):
         res = subprocess.run(["ar", "rcs", str(tmp / "libdaqp.a"), *objs], capture_output=True, text=True)
         if res.returncode != 0:
             raise BenchError(f"DAQP C: ar failed: {res.stderr.strip()}")
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
+        try:
+            tmp.rename(out)
+        except OSError:          # another run built it meanwhile
+            if not lib.is_file():
+                raise BenchError(f"DAQP C: cannot install {out}") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return lib
