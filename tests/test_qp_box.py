@@ -460,3 +460,19 @@ def test_public_names_have_numpydoc_docstrings():
             assert obj.__doc__ and len(obj.__doc__.strip()) > 20, name
     assert "Parameters" in solve_box.__doc__ and "Returns" in solve_box.__doc__
     assert AT_LOWER == 1
+
+
+def test_an_unusable_solved_answer_is_numeric_as_in_the_reference():
+    """|x| = 1e300 in one column hides a violation of 0.1 in another from a tolerance relative to |x|:
+    both solvers report NUMERIC (mpcgen.qp.solver.ACCEPT_TOL), and agree where the scale is fine."""
+    from mpcgen.qp.solver import QPStatus
+
+    H, A = np.eye(2), np.array([[1.0, 0.0]])
+    lo, hi = np.array([-0.8]), np.array([0.8])
+    for f, status in (([-0.9, -1e300], QPStatus.NUMERIC), ([-0.9, -1e3], QPStatus.SOLVED)):
+        f = np.array(f)
+        ref = solve(QPWorkspace(H, A), f, lo, hi)
+        res = solve_box(BoxQPWorkspace(H, A), lo, hi, f=f)
+        assert ref.status == res.status == status
+        assert np.array_equal(ref.x, res.x)
+        assert res.message.startswith("numeric: row 0") == (status == QPStatus.NUMERIC)

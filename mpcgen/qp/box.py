@@ -113,7 +113,7 @@ import numpy as np
 
 from ..errors import DimensionError, QPError
 from ..normalize import as_float_array, as_shaped_vector
-from .solver import DEFAULT_TOL, DUAL_TOL, EQUAL, LOWER, UPPER, QPResult, QPStatus
+from .solver import ACCEPT_TOL, DEFAULT_TOL, DUAL_TOL, EQUAL, LOWER, UPPER, QPResult, QPStatus
 
 __all__ = ["BoxQPWorkspace", "solve_box", "floor_ops", "OP_WEIGHTS", "DEFAULT_PDAS_MAX", "FREE", "AT_LOWER", "AT_UPPER", "AT_EQUAL",
            "ROW_ZERO", "ROW_BOX", "ROW_PAIR", "ROW_DENSE", "OPS", "F_NONE", "F_RANGE", "F_FREE"]
@@ -1625,17 +1625,44 @@ def solve_box(ws, lo, hi, x0=None, f=None, max_iter=None, tol=DEFAULT_TOL, *, ke
     return _result(ws, fv, lo, hi, status, it, active, y, message)
 
 
+def _unacceptable(x, ax, lo, hi):
+    """Why a solved answer is not usable (:attr:`QPStatus.NUMERIC`, as :mod:`mpcgen.qp.solver`: ``x`` not
+    finite, or a row violated by more than :data:`~mpcgen.qp.solver.ACCEPT_TOL` of ``max(1, |bound|)``),
+    or ``None``."""
+    if not np.all(np.isfinite(x)):
+        return "numeric: the answer is not finite (the data overflowed)"
+    if ax is None:
+        return None
+    with np.errstate(all="ignore"):
+        scale_lo = np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo, 0.0)))
+        scale_hi = np.maximum(1.0, np.abs(np.where(np.isfinite(hi), hi, 0.0)))
+        rel = np.maximum((lo - ax) / scale_lo, (ax - hi) / scale_hi)
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    i = int(np.argmax(rel))
+    if rel[i] > ACCEPT_TOL:
+        return (f"numeric: row {i} is violated by {rel[i]:.3g} of its bound's scale (more than {ACCEPT_TOL:g}): "
+                "the data's scale is beyond what the arithmetic resolves")
+    return None
+
+
 def _result(ws, f, lo, hi, status, it, active, y, message):
-    """The :class:`QPResult` (Python only: the objective and the violation are for the caller)."""
+    """The :class:`QPResult` (Python only: the objective and the violation are for the caller); a solved
+    answer that is not usable becomes :attr:`QPStatus.NUMERIC` (:func:`_unacceptable`)."""
     x = ws.x.copy()
-    if f is None:
-        f = -(ws.H @ ws.xu)
-    obj = float(0.5 * x @ (ws.H @ x) + f @ x)
-    if ws.m:
-        ax = ws.A @ x
-        max_viol = float(np.max(np.maximum(np.maximum(lo - ax, ax - hi), 0.0)))
-    else:
-        max_viol = 0.0
+    ax = None
+    with np.errstate(all="ignore"):      # an overflowed answer is reported by its status, not a warning
+        if f is None:
+            f = -(ws.H @ ws.xu)
+        obj = float(0.5 * x @ (ws.H @ x) + f @ x)
+        if ws.m:
+            ax = ws.A @ x
+            max_viol = float(np.max(np.maximum(np.maximum(lo - ax, ax - hi), 0.0)))
+        else:
+            max_viol = 0.0
+    if status == QPStatus.SOLVED:
+        bad = _unacceptable(x, ax, lo, hi)
+        if bad is not None:
+            status, message = QPStatus.NUMERIC, bad
     return QPResult(x=x, status=status, iterations=int(it), active=active, multipliers=y, objective=obj,
                     max_violation=max_viol, message=message)
 
