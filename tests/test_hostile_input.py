@@ -13,7 +13,7 @@ import pytest
 from conftest import MODELS, ROOT
 
 import mpcgen
-from mpcgen.app.problem import load_problem
+from mpcgen.app.problem import build, load_problem
 from mpcgen.errors import ModelError, MpcgenError, ProblemError, StudyError
 
 TANK = (ROOT / "problems" / "tank_ogpc.toml").read_text().replace("../models", str(MODELS))
@@ -340,5 +340,5 @@ def test_constraints_a_controller_would_ignore_are_refused(tmp_path, controller)
     path = tmp_path / "p.toml"
     path.write_text(text)
     with pytest.raises(ProblemError) as err:
-        mpcgen.build(load_problem(path))
+        build(load_problem(path))
     assert "constraints: the " in str(err.value) and "would ignore them" in str(err.value)
