@@ -29,3 +29,23 @@ def tank():
     import mpcgen
 
     return mpcgen.load_model(MODELS / "two_tank.py").linearize().discretize(2.0)
+
+
+#: Modules whose every test compiles generated C or runs it under QEMU: slow as a whole.
+SLOW_MODULES = ("test_codegen", "test_qemu", "test_firmware")
+
+
+def _slow_tests():
+    path = Path(__file__).with_name("slow_tests.txt")
+    lines = (ln.strip() for ln in path.read_text().splitlines())
+    return {ln for ln in lines if ln and not ln.startswith("#")}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the slow tests (``-m "not slow"`` runs the rest in under two minutes; CI runs everything)."""
+    slow = _slow_tests()
+    for item in items:
+        module = Path(str(item.fspath)).name
+        name = f"{module}::{item.originalname or item.name}"
+        if module.startswith(SLOW_MODULES) or name in slow:
+            item.add_marker(pytest.mark.slow)
