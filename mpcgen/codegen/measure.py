@@ -47,12 +47,17 @@ def compile_sources(files, tmp, compiler, what):
     return objs, frames
 
 
+#: The solver's entry point in each precision (``mpcgen_qp_solve`` with the suffix of mpcgen_qp_config.h).
+SOLVER_ENTRIES = ("mpcgen_qp_solve_d", "mpcgen_qp_solve_f")
+
+
 def worst_stack(prefix, frames):
     """``NAME_step``'s frame plus, with a QP, those of ``NAME_solve_qp``, the solver and its largest helper."""
     stack = frames.get(f"{prefix}_step", 0)
     if f"{prefix}_solve_qp" in frames:
-        stack += frames[f"{prefix}_solve_qp"] + frames.get(f"{prefix}_qp_solve", 0)
-        stack += max((v for k, v in frames.items() if not k.startswith(prefix)), default=0)
+        stack += frames[f"{prefix}_solve_qp"] + max(frames.get(e, 0) for e in SOLVER_ENTRIES)
+        stack += max((v for k, v in frames.items() if not k.startswith(prefix) and k not in SOLVER_ENTRIES),
+                     default=0)
     return stack
 
 
@@ -95,7 +100,7 @@ def m4_footprint(prefix, files, ir, real):
     import subprocess
     import tempfile
 
-    from .emit import workspace_bytes
+    from .ir import workspace_bytes
 
     if shutil.which("arm-none-eabi-gcc") is None or shutil.which("arm-none-eabi-size") is None:
         return None
@@ -126,5 +131,5 @@ def m4_report(prefix, files, ir, real):
     return (head + how + "\n| what | bytes |\n| --- | --- |\n"
             f"| flash (code + constant data: text + data) | {fp['flash']} |\n"
             f"| RAM (workspace {fp['workspace']} + data + bss) | {fp['ram']} |\n"
-            f"| stack of `{prefix}_step` (-fstack-usage{', with the QP solver' if ir.qp is not None and ir.qp['nc'] else ''}) "
+            f"| stack of `{prefix}_step` (-fstack-usage{', with the QP solver' if ir.qp is not None and ir.qp.nc else ''}) "
             f"| {fp['stack']} |\n")

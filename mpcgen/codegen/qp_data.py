@@ -11,21 +11,92 @@ computed once here:
   sign and norm;
 * ``K = H⁻¹F`` and ``k0 = H⁻¹f0``, so that the unconstrained minimiser is
   ``x0 = -(K p + k0)`` on line (no triangular solves, ``f`` is never formed);
-* ``L`` and ``U`` as compressed rows (they are mostly zero), the constant
-  bounds ``l0``, ``u0`` and, for the bound setters, each row's group
-  (amplitude, rate, soft output max/min, slack) and channel;
+* ``L`` and ``U`` as compressed rows (they are mostly zero), and their
+  distinct rows (:func:`bound_shifts`: each product with p is computed once),
+  the constant bounds ``l0``, ``u0`` and, for the bound setters, each row's
+  group (amplitude, rate, soft output max/min, slack) and channel;
 * the (rate row, amplitude row) pairs of the first move, relaxed on line as
   :meth:`mpcgen.qp.dense.DenseQP.bounds_at` does.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
+from pathlib import Path
+
 import numpy as np
 
+from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
-from ..qp.solver import ROW_BOX, ROW_GENERAL
+from ..qp.solver import DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+from .ir import ParamSegment, QPData, SparseRows
 
-__all__ = ["qp_solver_data", "row_groups"]
+__all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
+           "FLOAT_TOLERANCES"]
+
+#: The fixed C sources of the solver, shipped in the package and copied unchanged into ``src/``.
+SOLVER_SOURCES = tuple(Path(__file__).parent / "c" / name for name in ("mpcgen_qp.h", "mpcgen_qp.c"))
+#: The generated header that configures them (one text per precision).
+SOLVER_CONFIG = "mpcgen_qp_config.h"
+
+#: The solver's tolerances in float (eps 1.2e-7 leaves no room for those of double): primal
+#: feasibility, linear dependence (squared), ratio test, ties, dual feasibility of a hot start.
+FLOAT_TOLERANCES = {"tol": 1e-6, "dep_tol2": 1e-10, "r_tol": 1e-6, "tie": 1e-5, "dual_tol": 1e-3}
+
+#: The setter groups of the constraint rows (:attr:`mpcgen.qp.dense.RowKind.group`): (C name, code).
+ROW_GROUPS = tuple((name, code) for code, name in sorted({
+    RowKind.AMPLITUDE.group: "AMPLITUDE", RowKind.RATE.group: "RATE", RowKind.Y_MAX.group: "Y_MAX",
+    RowKind.Y_MIN.group: "Y_MIN", RowKind.SLACK.group: "SLACK"}.items()))
+
+#: One macro of ``mpcgen_qp_config.h``.
+ConfigMacro = namedtuple("ConfigMacro", "name value doc")
+
+
+def solver_work_sizes(n, m):
+    """Lengths of the solver's real and int work arrays (``MPCGEN_QP_REAL_WORK``, ``MPCGEN_QP_INT_WORK``).
+
+    Jt and R (n x n), d, z, r, u, w, tmp (n), the scaled bounds (2 m); the
+    active set (3 n), the row flags (3 m) and the solver's state (4 ints): the
+    fields of :class:`mpcgen.qp.QPWorkspace` (x0 and the iterate x are the caller's).
+    """
+    return 2 * n * n + 6 * n + 2 * m, 3 * n + 3 * m + 4
+
+
+def solver_config(real, number):
+    """The macros of ``mpcgen_qp_config.h`` for a precision.
+
+    The tolerances are those of :mod:`mpcgen.qp.solver` in double
+    (``DEFAULT_TOL``, ``DEFAULT_DEP_TOL`` squared as the reference squares it,
+    ``_R_TOL``, ``_TIE``, ``DUAL_TOL``) and :data:`FLOAT_TOLERANCES` in float;
+    ``number(value, real)`` writes a C literal.
+    """
+    if real == "double":
+        tol = {"tol": DEFAULT_TOL, "dep_tol2": DEFAULT_DEP_TOL * DEFAULT_DEP_TOL, "r_tol": qp_solver._R_TOL,
+               "tie": qp_solver._TIE, "dual_tol": DUAL_TOL}
+        where = "mpcgen.qp.solver"
+    else:
+        tol = FLOAT_TOLERANCES
+        where = "mpcgen.codegen.qp_data.FLOAT_TOLERANCES"
+    return [
+        ConfigMacro("MPCGEN_QP_SYMBOL(name)", "name##" + ("_d" if real == "double" else "_f"),
+                    "the external symbols carry the suffix of the precision (a float and a double "
+                    "controller link together)"),
+        ConfigMacro("MPCGEN_QP_SQRT", "sqrt" if real == "double" else "sqrtf", "the square root of <math.h>"),
+        ConfigMacro("MPCGEN_QP_ZERO", number(0.0, real), "0 in the solver's type"),
+        ConfigMacro("MPCGEN_QP_ONE", number(1.0, real), "1 in the solver's type"),
+        ConfigMacro("MPCGEN_QP_TOL", number(tol["tol"], real),
+                    f"primal feasibility, relative ({where}: {'DEFAULT_TOL' if real == 'double' else 'tol'})"),
+        ConfigMacro("MPCGEN_QP_DEP_TOL2", number(tol["dep_tol2"], real),
+                    f"linear dependence, squared ({where}: "
+                    f"{'DEFAULT_DEP_TOL * DEFAULT_DEP_TOL' if real == 'double' else 'dep_tol2'})"),
+        ConfigMacro("MPCGEN_QP_R_TOL", number(tol["r_tol"], real),
+                    f"ratio test threshold on r, relative ({where}: {'_R_TOL' if real == 'double' else 'r_tol'})"),
+        ConfigMacro("MPCGEN_QP_TIE", number(tol["tie"], real),
+                    f"relative tie tolerance of the choices ({where}: {'_TIE' if real == 'double' else 'tie'})"),
+        ConfigMacro("MPCGEN_QP_DUAL_TOL", number(tol["dual_tol"], real),
+                    f"dual feasibility of the final active set, relative ({where}: "
+                    f"{'DUAL_TOL' if real == 'double' else 'dual_tol'})"),
+    ]
 
 
 def _packed_lower(M):
@@ -43,18 +114,44 @@ def row_groups(qp, nu, ny):
     return (np.array([k.group for k in qp.row_kinds], dtype=int), np.array(qp.row_channels, dtype=int))
 
 
-def _csr(M):
+def bound_shifts(L, U):
+    """The distinct nonzero rows of L and U, and which of them each row's bounds add.
+
+    ``L p`` and ``U p`` are mostly zero and repeat (the input bounds all move
+    with the same integrator state), so the C computes each distinct row's
+    product with p once; each is the same sum in column order as the row's own.
+
+    Returns
+    -------
+    shifts : SparseRows
+    lo_shift, hi_shift : ndarray of int
+        The row of ``shifts`` of each row of L and of U, -1 for an empty row.
+    """
+    table, dense = {}, []
+    index = []
+    for M in (L, U):
+        idx = np.full(M.ptr.size - 1, -1, dtype=int)
+        for i in range(M.ptr.size - 1):
+            a, b = int(M.ptr[i]), int(M.ptr[i + 1])
+            if b == a:
+                continue
+            key = (tuple(int(c) for c in M.col[a:b]), tuple(float(v) for v in M.val[a:b]))
+            if key not in table:
+                table[key] = len(dense)
+                dense.append(key)
+            idx[i] = table[key]
+        index.append(idx)
     ptr, col, val = [0], [], []
-    for row in M:
-        nz = np.flatnonzero(row)
-        col.extend(int(j) for j in nz)
-        val.extend(float(row[j]) for j in nz)
+    for cols, vals in dense:
+        col.extend(cols)
+        val.extend(vals)
         ptr.append(len(col))
-    return np.array(ptr, dtype=int), np.array(col, dtype=int), np.array(val, dtype=float)
+    shifts = SparseRows(ptr=np.array(ptr, dtype=int), col=np.array(col, dtype=int), val=np.array(val, dtype=float))
+    return shifts, index[0], index[1]
 
 
 def qp_solver_data(qp, solver_ws, nu, ny):
-    """Everything the C templates need for a QP controller.
+    """Everything the C needs for a QP controller.
 
     Parameters
     ----------
@@ -66,10 +163,7 @@ def qp_solver_data(qp, solver_ws, nu, ny):
 
     Returns
     -------
-    dict
-        ``n, m, ng, max_iter``; real arrays ``J0, H, As, norm, sign, K, k0,
-        L_val, U_val, l0, u0``; integer arrays ``kind, ref, L_ptr, L_col,
-        U_ptr, U_col, group, channel, du0_row, rate_row, amp_row``.
+    QPData
     """
     ws = solver_ws
     K, k0 = qp.parametric_solution()
@@ -80,8 +174,6 @@ def qp_solver_data(qp, solver_ws, nu, ny):
             ref[i] = ws.box_col[i]
         elif ws.kind[i] == ROW_GENERAL:
             ref[i] = general.index(i)
-    L_ptr, L_col, L_val = _csr(qp.L)
-    U_ptr, U_col, U_val = _csr(qp.U)
     group, channel = row_groups(qp, nu, ny) if qp.nc else (np.zeros(0, int), np.zeros(0, int))
     pairs = qp.rate_amplitude_pairs
     sign = np.where(ws.kind == ROW_BOX, ws.box_sign, 1.0)
@@ -89,13 +181,29 @@ def qp_solver_data(qp, solver_ws, nu, ny):
     for i, kind in enumerate(qp.row_kinds):
         if kind is RowKind.RATE_FIRST:
             du0_row[int(channel[i])] = i
-    return {
-        "n": ws.n, "m": ws.m, "ng": len(general), "max_iter": ws.max_iter_default,
-        "J0": _packed_lower(ws.J0), "H": _packed_lower(ws.H),
-        "As": ws.As[general] if general else np.zeros((0, ws.n)),
-        "norm": ws.row_norm.copy(), "sign": sign, "kind": ws.kind.astype(int), "ref": ref,
-        "K": K, "k0": k0, "L_ptr": L_ptr, "L_col": L_col, "L_val": L_val,
-        "U_ptr": U_ptr, "U_col": U_col, "U_val": U_val, "l0": qp.l0.copy(), "u0": qp.u0.copy(),
-        "group": group, "channel": channel,
-        "du0_row": du0_row, "rate_row": np.array([a for a, _ in pairs], dtype=int), "amp_row": np.array([b for _, b in pairs], dtype=int),
-    }
+    cons = qp.constraints
+    L, U = SparseRows.from_dense(qp.L), SparseRows.from_dense(qp.U)
+    shifts, lo_shift, hi_shift = bound_shifts(L, U)
+    layout, off = [], 0
+    for seg in qp.layout:
+        layout.append(ParamSegment(name=seg.name, offset=off, size=seg.size))
+        off += seg.size
+    return QPData(
+        n=ws.n, m=ws.m, ng=len(general), max_iter=ws.max_iter_default, nz=qp.nz, np=qp.np, nc=qp.nc,
+        J0=_packed_lower(ws.J0), H=_packed_lower(ws.H), As=ws.As[general] if general else np.zeros((0, ws.n)),
+        norm=ws.row_norm.copy(), sign=sign, kind=ws.kind.astype(int), ref=ref, K=K, k0=k0,
+        L=L, U=U, shifts=shifts, lo_shift=lo_shift, hi_shift=hi_shift, l0=qp.l0.copy(), u0=qp.u0.copy(),
+        group=group, channel=channel, du0_row=du0_row, rate_row=np.array([a for a, _ in pairs], dtype=int),
+        amp_row=np.array([b for _, b in pairs], dtype=int),
+        u_min=cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),
+        u_max=cons.u_max if cons.u_max is not None else np.full(nu, np.inf),
+        has_u=cons.u_min is not None or cons.u_max is not None, has_du=bool(cons.has_rate),
+        has_y=bool(cons.has_output), cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout))
+
+
+def qp_ir_data(qp, nu, ny):
+    """The :class:`~mpcgen.codegen.ir.QPData` of a controller's :class:`~mpcgen.qp.dense.DenseQP`
+    (the numbers of the Python reference's own :class:`~mpcgen.qp.QPWorkspace`)."""
+    from ..qp import QPWorkspace
+
+    return qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny)

@@ -414,7 +414,7 @@ class MPC(QPControllerMixin, Controller):
         return {**out, **self.qp_gains()}
 
     def to_ir(self):
-        """The IR of the QP controller (:func:`mpcgen.codegen.ir.mpc_ir`).
+        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.mpc_ir`).
 
         Raises
         ------
@@ -422,7 +422,7 @@ class MPC(QPControllerMixin, Controller):
             For the offset-free estimator, state bounds and hard output bounds, which
             the MPC template does not generate yet.
         """
-        from ..codegen.ir import mpc_ir
+        from ..codegen.ir_qp import mpc_ir
 
         c = self.constraints
         missing = [what for what, yes in (("the offset-free estimator", self.estimator is not None),

@@ -4,9 +4,35 @@
 #include <math.h>
 #include "maglev_mpc.h"
 #include "maglev_mpc_data.h"
+#include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (maglev_mpc_row_group, mpcgen.qp.dense.RowKind.group) */
+#define MAGLEV_MPC_ROW_AMPLITUDE 0
+#define MAGLEV_MPC_ROW_RATE 1
+#define MAGLEV_MPC_ROW_Y_MAX 2
+#define MAGLEV_MPC_ROW_Y_MIN 3
+#define MAGLEV_MPC_ROW_SLACK 4
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+#define MAGLEV_MPC_QP_N 20           /* decision variables */
+#define MAGLEV_MPC_QP_M 20           /* constraint rows */
+#ifndef MAGLEV_MPC_QP_MAX_ITER
+#define MAGLEV_MPC_QP_MAX_ITER 450  /* iteration cap: 10 (n + m) + 50 (-DMAGLEV_MPC_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in maglev_mpc_real */
+typedef char maglev_mpc_check_qp_real[sizeof(maglev_mpc_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char maglev_mpc_check_qp_real_work[sizeof(((const maglev_mpc_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M) * sizeof(maglev_mpc_real) ? 1 : -1];
+typedef char maglev_mpc_check_qp_int_work[sizeof(((const maglev_mpc_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (maglev_mpc_data.c) */
+static const mpcgen_qp_data maglev_mpc_qp = {
+    MAGLEV_MPC_QP_N, MAGLEV_MPC_QP_M, 0, maglev_mpc_qp_J0, maglev_mpc_qp_H, 0,
+    maglev_mpc_qp_kind, maglev_mpc_qp_ref, maglev_mpc_qp_sign, maglev_mpc_qp_norm
+};
+
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int maglev_mpc_all_finite(const maglev_mpc_real *v, int n)
 {
     int i;
@@ -57,11 +83,9 @@ void maglev_mpc_reset(maglev_mpc_workspace *ws, const maglev_mpc_real *x0)
     for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = MAGLEV_MPC_OK;
 }
 
@@ -72,7 +96,7 @@ int maglev_mpc_qp_iterations(const maglev_mpc_workspace *ws)
 
 void maglev_mpc_qp_forget(maglev_mpc_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc_real *p, maglev_mpc_real *z)
@@ -80,10 +104,10 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
     int i, j;
     int st;
     maglev_mpc_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!maglev_mpc_all_finite(p, MAGLEV_MPC_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return MAGLEV_MPC_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -107,58 +131,23 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = ws->lo0[0];
-    ws->hi[0] = ws->hi0[0];
-    ws->lo[1] = ws->lo0[1];
-    ws->hi[1] = ws->hi0[1];
-    ws->lo[2] = ws->lo0[2];
-    ws->hi[2] = ws->hi0[2];
-    ws->lo[3] = ws->lo0[3];
-    ws->hi[3] = ws->hi0[3];
-    ws->lo[4] = ws->lo0[4];
-    ws->hi[4] = ws->hi0[4];
-    ws->lo[5] = ws->lo0[5];
-    ws->hi[5] = ws->hi0[5];
-    ws->lo[6] = ws->lo0[6];
-    ws->hi[6] = ws->hi0[6];
-    ws->lo[7] = ws->lo0[7];
-    ws->hi[7] = ws->hi0[7];
-    ws->lo[8] = ws->lo0[8];
-    ws->hi[8] = ws->hi0[8];
-    ws->lo[9] = ws->lo0[9];
-    ws->hi[9] = ws->hi0[9];
-    ws->lo[10] = ws->lo0[10];
-    ws->hi[10] = ws->hi0[10];
-    ws->lo[11] = ws->lo0[11];
-    ws->hi[11] = ws->hi0[11];
-    ws->lo[12] = ws->lo0[12];
-    ws->hi[12] = ws->hi0[12];
-    ws->lo[13] = ws->lo0[13];
-    ws->hi[13] = ws->hi0[13];
-    ws->lo[14] = ws->lo0[14];
-    ws->hi[14] = ws->hi0[14];
-    ws->lo[15] = ws->lo0[15];
-    ws->hi[15] = ws->hi0[15];
-    ws->lo[16] = ws->lo0[16];
-    ws->hi[16] = ws->hi0[16];
-    ws->lo[17] = ws->lo0[17];
-    ws->hi[17] = ws->hi0[17];
-    ws->lo[18] = ws->lo0[18];
-    ws->hi[18] = ws->hi0[18];
-    ws->lo[19] = ws->lo0[19];
-    ws->hi[19] = ws->hi0[19];
-    st = maglev_mpc_qp_solve(&ws->qp, ws->lo, ws->hi, MAGLEV_MPC_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
-    ws->qp_status = st;
-    for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
-        z[i] = st == MAGLEV_MPC_QP_SOLVED ? ws->qp.x[i] : x0[i];
+    /* bounds lo = lo0, hi = hi0 (L = U = 0: they do not depend on p) */
+    for (i = 0; i < MAGLEV_MPC_NC; ++i) {
+        ws->lo[i] = ws->lo0[i];
+        ws->hi[i] = ws->hi0[i];
     }
-    if (st == MAGLEV_MPC_QP_SOLVED) {
+    st = mpcgen_qp_solve(&maglev_mpc_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         MAGLEV_MPC_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
+    ws->qp_status = st;
+    if (st == MPCGEN_QP_SOLVED) {
         return MAGLEV_MPC_OK;
     }
-    return st == MAGLEV_MPC_QP_MAX_ITER_REACHED ? MAGLEV_MPC_ERR_QP_MAX_ITER
-         : st == MAGLEV_MPC_QP_INFEASIBLE ? MAGLEV_MPC_ERR_QP_INFEASIBLE : MAGLEV_MPC_ERR_NUMERIC;
+    for (i = 0; i < MAGLEV_MPC_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? MAGLEV_MPC_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? MAGLEV_MPC_ERR_QP_INFEASIBLE : MAGLEV_MPC_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */
@@ -223,7 +212,7 @@ maglev_mpc_status maglev_mpc_set_u_bounds(maglev_mpc_workspace *ws, const maglev
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < MAGLEV_MPC_NC; ++i) {
-        if (maglev_mpc_row_group[i] == 0) {
+        if (maglev_mpc_row_group[i] == MAGLEV_MPC_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[maglev_mpc_row_channel[i]];
             ws->hi0[i] = u_max[maglev_mpc_row_channel[i]];
         }

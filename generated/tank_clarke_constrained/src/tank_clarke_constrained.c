@@ -5,9 +5,37 @@
 #include <math.h>
 #include "tank_clarke_constrained.h"
 #include "tank_clarke_constrained_data.h"
+#include "mpcgen_qp.h"
 
+/* the setter groups of the constraint rows (tank_clarke_constrained_row_group, mpcgen.qp.dense.RowKind.group) */
+#define TANK_CLARKE_CONSTRAINED_ROW_AMPLITUDE 0
+#define TANK_CLARKE_CONSTRAINED_ROW_RATE 1
+#define TANK_CLARKE_CONSTRAINED_ROW_Y_MAX 2
+#define TANK_CLARKE_CONSTRAINED_ROW_Y_MIN 3
+#define TANK_CLARKE_CONSTRAINED_ROW_SLACK 4
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf. */
+#define TANK_CLARKE_CONSTRAINED_QP_N 10           /* decision variables */
+#define TANK_CLARKE_CONSTRAINED_QP_M 20           /* constraint rows */
+#define TANK_CLARKE_CONSTRAINED_NSHIFT 1          /* distinct nonzero rows of L and U */
+#define TANK_CLARKE_CONSTRAINED_NPAIRS 1          /* (rate, amplitude) row pairs of the first move */
+#ifndef TANK_CLARKE_CONSTRAINED_QP_MAX_ITER
+#define TANK_CLARKE_CONSTRAINED_QP_MAX_ITER 350  /* iteration cap: 10 (n + m) + 50 (-DTANK_CLARKE_CONSTRAINED_QP_MAX_ITER=k lowers it) */
+#endif
+
+/* the workspace holds the solver's work arrays, and the solver works in tank_clarke_constrained_real */
+typedef char tank_clarke_constrained_check_qp_real[sizeof(tank_clarke_constrained_real) == sizeof(mpcgen_qp_real) ? 1 : -1];
+typedef char tank_clarke_constrained_check_qp_real_work[sizeof(((const tank_clarke_constrained_workspace *)0)->qp_real_work)
+                                        == MPCGEN_QP_REAL_WORK(TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M) * sizeof(tank_clarke_constrained_real) ? 1 : -1];
+typedef char tank_clarke_constrained_check_qp_int_work[sizeof(((const tank_clarke_constrained_workspace *)0)->qp_int_work)
+                                       == MPCGEN_QP_INT_WORK(TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M) * sizeof(int) ? 1 : -1];
+
+/* the QP's constant data (tank_clarke_constrained_data.c) */
+static const mpcgen_qp_data tank_clarke_constrained_qp = {
+    TANK_CLARKE_CONSTRAINED_QP_N, TANK_CLARKE_CONSTRAINED_QP_M, 0, tank_clarke_constrained_qp_J0, tank_clarke_constrained_qp_H, tank_clarke_constrained_qp_As,
+    tank_clarke_constrained_qp_kind, tank_clarke_constrained_qp_ref, tank_clarke_constrained_qp_sign, tank_clarke_constrained_qp_norm
+};
+
+/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
 static int tank_clarke_constrained_all_finite(const tank_clarke_constrained_real *v, int n)
 {
     int i;
@@ -64,11 +92,9 @@ void tank_clarke_constrained_reset(tank_clarke_constrained_workspace *ws, const 
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
         ws->z[i] = 0.0;
     }
-    ws->has_prev = 0;
     ws->qp_iter = 0;
     ws->qp_status = 0;
-    ws->qp.kept = 0;
-    ws->qp.q = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
     ws->status = TANK_CLARKE_CONSTRAINED_OK;
 }
 
@@ -79,7 +105,7 @@ int tank_clarke_constrained_qp_iterations(const tank_clarke_constrained_workspac
 
 void tank_clarke_constrained_qp_forget(tank_clarke_constrained_workspace *ws)
 {
-    ws->qp.kept = 0;
+    mpcgen_qp_forget(ws->qp_int_work);
 }
 
 tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_constrained_workspace *ws, const tank_clarke_constrained_real *p, tank_clarke_constrained_real *z)
@@ -87,10 +113,10 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
     int i, j;
     int st;
     tank_clarke_constrained_real *x0;
-    x0 = ws->qp.x0;
+    x0 = ws->qp_x0;
     if (!tank_clarke_constrained_all_finite(p, TANK_CLARKE_CONSTRAINED_NP)) {
         ws->qp_iter = 0;
-        ws->qp_status = 3;
+        ws->qp_status = MPCGEN_QP_INVALID;
         return TANK_CLARKE_CONSTRAINED_ERR_INPUT;
     }
     /* unconstrained minimiser x0 = -(H^-1 F p + H^-1 f0), both precomputed; column by column
@@ -114,56 +140,29 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
         x0[i + 2] = a2;
         x0[i + 3] = a3;
     }
-    for (i = 8; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
+    for (i = TANK_CLARKE_CONSTRAINED_NZ - TANK_CLARKE_CONSTRAINED_NZ % 4; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {   /* the last NZ % 4 entries */
         tank_clarke_constrained_real a0 = -tank_clarke_constrained_Hif0[i];
         for (j = 0; j < TANK_CLARKE_CONSTRAINED_NP; ++j) {
             a0 -= tank_clarke_constrained_HiFt[j * TANK_CLARKE_CONSTRAINED_NZ + i] * p[j];
         }
         x0[i] = a0;
     }
-    /* bounds lo = L p + lo0, hi = U p + hi0 (the nonzeros of L and U, written out) */
-    ws->lo[0] = ws->lo0[0];
-    ws->hi[0] = ws->hi0[0];
-    ws->lo[1] = ws->lo0[1];
-    ws->hi[1] = ws->hi0[1];
-    ws->lo[2] = ws->lo0[2];
-    ws->hi[2] = ws->hi0[2];
-    ws->lo[3] = ws->lo0[3];
-    ws->hi[3] = ws->hi0[3];
-    ws->lo[4] = ws->lo0[4];
-    ws->hi[4] = ws->hi0[4];
-    ws->lo[5] = ws->lo0[5];
-    ws->hi[5] = ws->hi0[5];
-    ws->lo[6] = ws->lo0[6];
-    ws->hi[6] = ws->hi0[6];
-    ws->lo[7] = ws->lo0[7];
-    ws->hi[7] = ws->hi0[7];
-    ws->lo[8] = ws->lo0[8];
-    ws->hi[8] = ws->hi0[8];
-    ws->lo[9] = ws->lo0[9];
-    ws->hi[9] = ws->hi0[9];
-    ws->lo[10] = (-1.0 * p[34]) + ws->lo0[10];
-    ws->hi[10] = (-1.0 * p[34]) + ws->hi0[10];
-    ws->lo[11] = (-1.0 * p[34]) + ws->lo0[11];
-    ws->hi[11] = (-1.0 * p[34]) + ws->hi0[11];
-    ws->lo[12] = (-1.0 * p[34]) + ws->lo0[12];
-    ws->hi[12] = (-1.0 * p[34]) + ws->hi0[12];
-    ws->lo[13] = (-1.0 * p[34]) + ws->lo0[13];
-    ws->hi[13] = (-1.0 * p[34]) + ws->hi0[13];
-    ws->lo[14] = (-1.0 * p[34]) + ws->lo0[14];
-    ws->hi[14] = (-1.0 * p[34]) + ws->hi0[14];
-    ws->lo[15] = (-1.0 * p[34]) + ws->lo0[15];
-    ws->hi[15] = (-1.0 * p[34]) + ws->hi0[15];
-    ws->lo[16] = (-1.0 * p[34]) + ws->lo0[16];
-    ws->hi[16] = (-1.0 * p[34]) + ws->hi0[16];
-    ws->lo[17] = (-1.0 * p[34]) + ws->lo0[17];
-    ws->hi[17] = (-1.0 * p[34]) + ws->hi0[17];
-    ws->lo[18] = (-1.0 * p[34]) + ws->lo0[18];
-    ws->hi[18] = (-1.0 * p[34]) + ws->hi0[18];
-    ws->lo[19] = (-1.0 * p[34]) + ws->lo0[19];
-    ws->hi[19] = (-1.0 * p[34]) + ws->hi0[19];
+    /* bounds lo = L p + lo0, hi = U p + hi0: the distinct rows S of L and U times p, each once
+     * (the sum of row k's values in column order), then each bound adds its row of S p */
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NSHIFT; ++i) {
+        tank_clarke_constrained_real s = 0.0;
+        for (j = tank_clarke_constrained_shift_ptr[i]; j < tank_clarke_constrained_shift_ptr[i + 1]; ++j) {
+            s += tank_clarke_constrained_shift_val[j] * p[tank_clarke_constrained_shift_col[j]];
+        }
+        ws->shift[i] = s;
+    }
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
+        const int lk = tank_clarke_constrained_lo_shift[i], hk = tank_clarke_constrained_hi_shift[i];
+        ws->lo[i] = lk < 0 ? ws->lo0[i] : ws->shift[lk] + ws->lo0[i];
+        ws->hi[i] = hk < 0 ? ws->hi0[i] : ws->shift[hk] + ws->hi0[i];
+    }
     /* amplitude bounds win over the first move's rate bounds */
-    for (i = 0; i < 1; ++i) {
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NPAIRS; ++i) {
         const int ri = tank_clarke_constrained_rate_row[i], ai = tank_clarke_constrained_amp_row[i];
         if (ws->lo[ri] > ws->hi[ai]) {
             ws->lo[ri] = ws->hi[ai];
@@ -172,17 +171,18 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
             ws->hi[ri] = ws->lo[ai];
         }
     }
-    st = tank_clarke_constrained_qp_solve(&ws->qp, ws->lo, ws->hi, TANK_CLARKE_CONSTRAINED_QP_MAX_ITER, 1);
-    ws->qp_iter = ws->qp.iter;
+    st = mpcgen_qp_solve(&tank_clarke_constrained_qp, ws->qp_real_work, ws->qp_int_work, x0, ws->lo, ws->hi,
+                         TANK_CLARKE_CONSTRAINED_QP_MAX_ITER, 1, z);
+    ws->qp_iter = mpcgen_qp_iterations(ws->qp_int_work);
     ws->qp_status = st;
-    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
-        z[i] = st == TANK_CLARKE_CONSTRAINED_QP_SOLVED ? ws->qp.x[i] : x0[i];
-    }
-    if (st == TANK_CLARKE_CONSTRAINED_QP_SOLVED) {
+    if (st == MPCGEN_QP_SOLVED) {
         return TANK_CLARKE_CONSTRAINED_OK;
     }
-    return st == TANK_CLARKE_CONSTRAINED_QP_MAX_ITER_REACHED ? TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER
-         : st == TANK_CLARKE_CONSTRAINED_QP_INFEASIBLE ? TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NZ; ++i) {
+        z[i] = x0[i];
+    }
+    return st == MPCGEN_QP_MAX_ITER_REACHED ? TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER
+         : st == MPCGEN_QP_INFEASIBLE ? TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
 }
 
 /* the safe output: the last valid input, clamped to the bounds */
@@ -222,22 +222,24 @@ tank_clarke_constrained_status tank_clarke_constrained_step(tank_clarke_constrai
     }
     ws->p[34] = ws->u_prev[0];
     st = tank_clarke_constrained_solve_qp(ws, ws->p, ws->z);
-    un = ws->u_prev[0] + ws->z[0];
-    if (st != TANK_CLARKE_CONSTRAINED_OK) {   /* no QP solution: the rate bounds, then the amplitude bounds */
-        un = tank_clarke_constrained_clamp(un, ws->u_prev[0] + ws->lo0[tank_clarke_constrained_du0_row[0]], ws->u_prev[0] + ws->hi0[tank_clarke_constrained_du0_row[0]]);
+    for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
+        un = ws->u_prev[i] + ws->z[i];
+        if (st != TANK_CLARKE_CONSTRAINED_OK) {   /* no QP solution: the first move's rate bounds, then the amplitude bounds */
+            const int rr = tank_clarke_constrained_du0_row[i];
+            un = tank_clarke_constrained_clamp(un, ws->u_prev[i] + ws->lo0[rr], ws->u_prev[i] + ws->hi0[rr]);
+        }
+        u[i] = tank_clarke_constrained_clamp(un, ws->u_min[i], ws->u_max[i]);
     }
-    un = tank_clarke_constrained_clamp(un, ws->u_min[0], ws->u_max[0]);
-    if (!tank_clarke_constrained_all_finite(&un, 1)) {
+    if (!tank_clarke_constrained_all_finite(u, TANK_CLARKE_CONSTRAINED_NU)) {
         tank_clarke_constrained_safe_output(ws, u);
         ws->status = TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
         return TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
     }
-    du = un - ws->u_prev[0];
+    du = u[0] - ws->u_prev[0];
     for (i = 1 - 1; i > 0; --i) {
         ws->vhist[i] = ws->vhist[i - 1];
     }
     ws->vhist[0] = du;
-    u[0] = un;
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
         ws->u_prev[i] = u[i];
         ws->u_last[i] = u[i];
@@ -260,7 +262,7 @@ tank_clarke_constrained_status tank_clarke_constrained_set_u_bounds(tank_clarke_
         ws->u_max[i] = u_max[i];
     }
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
-        if (tank_clarke_constrained_row_group[i] == 0) {
+        if (tank_clarke_constrained_row_group[i] == TANK_CLARKE_CONSTRAINED_ROW_AMPLITUDE) {
             ws->lo0[i] = u_min[tank_clarke_constrained_row_channel[i]];
             ws->hi0[i] = u_max[tank_clarke_constrained_row_channel[i]];
         }
@@ -277,7 +279,7 @@ tank_clarke_constrained_status tank_clarke_constrained_set_du_bounds(tank_clarke
         }
     }
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NC; ++i) {
-        if (tank_clarke_constrained_row_group[i] == 1) {
+        if (tank_clarke_constrained_row_group[i] == TANK_CLARKE_CONSTRAINED_ROW_RATE) {
             ws->lo0[i] = du_min[tank_clarke_constrained_row_channel[i]];
             ws->hi0[i] = du_max[tank_clarke_constrained_row_channel[i]];
         }
