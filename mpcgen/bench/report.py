@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["host_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
+__all__ = ["host_table", "worst_table", "opcount_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
            "print_report", "write_report", "summary_lines"]
 
 _DASH = "—"
@@ -113,6 +113,79 @@ def host_table(problem):
     return title, headers, cells, notes + list(problem.notes)
 
 
+def _spread(st, scale=1.0, fmt=",.0f"):
+    """``median / p95 / max`` of a Stats."""
+    if st is None:
+        return _DASH
+    f = lambda v: _DASH if v is None else format(v * scale, fmt)  # noqa: E731
+    return f"{f(st.median)} / {f(st.p95)} / {f(st.max)}"
+
+
+def worst_table(problem):
+    """(title, headers, cells, notes) of a problem's worst case: median / p95 / max of the instructions and
+    times per solve, warm and cold, and the warm maximum after the first QP (None without such rows)."""
+    headers = ["solver", "setting", "build", "instr warm med / p95 / max", "warm max after QP 0",
+               "instr cold med / p95 / max", "us warm med / p95 / max", "us warm max after QP 0",
+               "us cold med / p95 / max"]
+    cells = []
+    for r in problem.rows:
+        if not r.available or r.build != "gcc -O2":
+            continue
+        w, c = r.warm, r.cold
+        wi = None if w is None else w.instructions
+        ci = None if c is None else c.instructions
+        wt = None if w is None else w.time
+        ct = None if c is None else c.time
+        if wi is None and ci is None and r.solver not in _WORST_ALWAYS:
+            continue
+        cells.append([r.solver, r.setting, r.build, _spread(wi), _int(None if wi is None else wi.max_after_first),
+                      _spread(ci), _spread(wt, 1e6, ".3g"),
+                      _DASH if wt is None else f"{wt.max_after_first * 1e6:.3g}", _spread(ct, 1e6, ".3g")])
+    if not cells:
+        return None
+    s = problem.sequence
+    title = f"{problem.name}: worst case per solve over the {s['K']} QPs (gcc -O2)"
+    notes = ["instructions: callgrind, one dump per solve; times: per QP the fastest repeat; warm = the closed-loop "
+             "order after one forget, cold = a forget before every solve; 'max after QP 0' leaves out the first "
+             "warm solve (a cold start); the targets are stated on the maximum"]
+    return title, headers, cells, notes
+
+
+_WORST_ALWAYS = ("mpcgen", "daqp-c", "floor-active")
+
+_METHODS = {"gi": "dual method (the generated C's, mpcgen.qp.solver)", "box": "bound-row method (mpcgen.qp.box)",
+            "floor": "floor (one reduced solve on the final set, the check)"}
+
+
+def opcount_table(problem):
+    """(title, headers, cells, notes) of the Python QP methods' weighted operation counts (None without them)."""
+    ops = getattr(problem, "opcounts", None)
+    if not ops:
+        return None
+    if "error" in ops and "methods" not in ops:
+        return (None, None, None, [f"{problem.name}, operation counts of the Python QP methods: {ops['error']}"])
+    headers = ["method", "mode", "median", "p95", "max", "max after QP 0", "max iterations", "max rel. dev."]
+    cells = []
+    for m, label in _METHODS.items():
+        for mode in ("warm", "cold"):
+            st = ops["methods"][m][mode]
+            it = ops.get("iterations", {}).get(m, {}).get(mode)
+            dev = ops.get("error", {}).get(f"{m}/{mode}")
+            cells.append([label, mode, _int(st["median"]), _int(st["p95"]), _int(st["max"]),
+                          _int(st["max_after_first"]), _DASH if it is None else f"{it:.0f}",
+                          _DASH if dev is None else f"{dev:.2g}"])
+    title = f"{problem.name}: weighted operations per solve of the Python QP methods (a model, not instructions)"
+    d = ops.get("detail", {})
+    notes = ["mpcgen.qp.opcount: multiply-adds, divisions, square roots, comparisons and moves, weighted "
+             "(mpcgen.qp.box.OP_WEIGHTS), plus forming x_u = -(K p + k0); the dual method counted through its "
+             "helpers as its C runs them; deviation relative to max(1, |z_ref|)"]
+    if d:
+        notes.append(f"bound-row method: fallbacks to the dual stage warm {d.get('fallbacks_warm', 0)}, cold "
+                     f"{d.get('fallbacks_cold', 0)}; {d.get('work_doubles_box', '?')} work and "
+                     f"{d.get('const_doubles_box', '?')} constant doubles")
+    return title, headers, cells, notes
+
+
 def m4_table(problem):
     """(title, headers, cell rows, footnotes) of a problem's Cortex-M4F table (None without rows)."""
     if not problem.m4:
@@ -192,7 +265,9 @@ def _target_value(t):
 def targets_table(targets):
     """(title, headers, cell rows, footnotes) of the targets."""
     cells = [[t.problem, t.what, _target_value(t), t.verdict] for t in targets]
-    return "speed and size targets (gcc -O2, double; medians)", ["problem", "target", "value", "verdict"], cells, []
+    return ("speed and size targets (gcc -O2, double; medians, and maxima for the worst case)",
+            ["problem", "target", "value", "verdict"], cells,
+            [f"{t.problem}: {t.what}: {t.note}" for t in targets if t.note and "max instructions" in t.what])
 
 
 def summary_lines(result):
@@ -223,6 +298,12 @@ def _tables(result):
     out = []
     for p in result.problems:
         out.append(host_table(p))
+        t = worst_table(p)
+        if t is not None:
+            out.append(t)
+        t = opcount_table(p)
+        if t is not None:
+            out.append(t)
         t = m4_table(p)
         if t is not None:
             out.append(t)
