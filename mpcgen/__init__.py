@@ -37,7 +37,7 @@ _EXPORTS = {
     # problems, simulation, code generation
     "load_problem": "app.problem", "build": "app.problem",
     "LinearPlant": "app.sim", "NonlinearPlant": "app.sim", "SimResult": "app.sim", "simulate": "app.sim",
-    "generate": "codegen", "generate_problem": "codegen", "CController": "build", "build_library": "build",
+    "generate": "codegen", "generate_problem": "codegen", "CController": "compiled", "build_library": "compiled",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -528,7 +528,7 @@ def verify(folder, problem_path, samples, seed, as_json):
     from pathlib import Path
 
     from .app.problem import build, load_problem
-    from .build import CController
+    from .compiled import CController
     from .reference import compare
 
     from .folders import controller_metadata

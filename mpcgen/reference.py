@@ -103,7 +103,7 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
 
     Parameters
     ----------
-    c_controller : mpcgen.build.CController
+    c_controller : mpcgen.compiled.CController
     controller : Controller
         The Python controller the folder was generated from (it is copied, not changed).
     samples : int

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import ROOT, require_tool
 from textcompare import differences
-from mpcgen.build import STRICT_FLAGS, CController, build_library
+from mpcgen.compiled import STRICT_FLAGS, CController, build_library
 from mpcgen.reference import tolerance
 from mpcgen.codegen import MEASURED_BEGIN, MEASURED_END, CodegenError, generate
 from mpcgen.app.problem import build, load_problem

@@ -13,7 +13,7 @@ import pytest
 
 from conftest import ROOT, require_tool
 from mpcgen.reference import tolerance
-from mpcgen.build import STRICT_FLAGS, CController, build_library
+from mpcgen.compiled import STRICT_FLAGS, CController, build_library
 from mpcgen.codegen import generate
 from mpcgen.app.problem import build, load_problem
 from mpcgen.qp.backends import make_solver

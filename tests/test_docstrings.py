@@ -11,7 +11,7 @@ MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.plant.model", "mpcgen.plant.equili
            "mpcgen.control.strong_stability", "mpcgen.control.rls", "mpcgen.control.constrained",
            "mpcgen.control.constrained_clarke", "mpcgen.control.mpc", "mpcgen.qp.dense", "mpcgen.qp.backends", "mpcgen.app.sim", "mpcgen.app.metrics",
            "mpcgen.app.problem", "mpcgen.app.scenario", "mpcgen.output", "mpcgen.app.plots", "mpcgen.cli",
-           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.ir_polynomial", "mpcgen.codegen.emit", "mpcgen.build", "mpcgen.app.reproduce", "mpcgen.app.study", "mpcgen.app.study.figures", "mpcgen.qp", "mpcgen.qp.solver"]
+           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.ir_polynomial", "mpcgen.codegen.emit", "mpcgen.compiled", "mpcgen.app.reproduce", "mpcgen.app.study", "mpcgen.app.study.figures", "mpcgen.qp", "mpcgen.qp.solver"]
 MODULES += ["mpcgen.bench", "mpcgen.bench.rows", "mpcgen.bench.machine", "mpcgen.bench.native",
             "mpcgen.bench.sequences", "mpcgen.bench.python_backends", "mpcgen.bench.osqp_codegen",
             "mpcgen.bench.c_driver", "mpcgen.bench.callgrind", "mpcgen.bench.qemu_cost", "mpcgen.bench.scaling",

@@ -45,3 +45,12 @@ def test_generate_does_not_change_the_callers_controller(tmp_path):
                                   solver="osqp")
     mpcgen.generate(ctrl, tmp_path / "g", name="g", target="cortex-m4-qemu")
     assert ctrl.solver_name == "osqp" and "_solver" not in ctrl.__dict__
+
+
+def test_build_stays_the_function_after_the_compiled_module_is_imported():
+    """mpcgen.build is the problem-file builder, whatever submodules were imported before (no module of that name)."""
+    import mpcgen
+    import mpcgen.compiled  # noqa: F401
+
+    assert callable(mpcgen.build) and mpcgen.build.__module__ == "mpcgen.app.problem"
+    assert mpcgen.CController.__module__ == "mpcgen.compiled"

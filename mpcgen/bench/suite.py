@@ -270,7 +270,7 @@ def generate_folders(problem_path, precisions, work):
         folders[prec] = Path(folder)
         side[prec] = {"generate_s": t1 - t0}
         try:
-            from ..build import CController, build_library
+            from ..compiled import CController, build_library
 
             lib_dir = Path(work) / f"lib_{prec}"      # one per precision: never overwrite a loaded library
             lib_dir.mkdir(parents=True, exist_ok=True)

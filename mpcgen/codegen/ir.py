@@ -405,7 +405,7 @@ class ControllerIR:
 
     @property
     def json_sizes(self):
-        """The sizes recorded in ``NAME.json`` (what :class:`mpcgen.build.CController` reads)."""
+        """The sizes recorded in ``NAME.json`` (what :class:`mpcgen.compiled.CController` reads)."""
         d = self.dims
         out = {"nx": d.nx, "nu": d.nu, "ny": d.ny, "N": d.N, "nr": d.nr, "nmeas": d.nmeas}
         out.update({s.json: s.value for s in self.sizes if s.json})
