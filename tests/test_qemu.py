@@ -31,7 +31,8 @@ def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
                           str(folder / "qemu" / "runner.elf")], capture_output=True, text=True, timeout=120)
     lines = run.stdout.strip().splitlines()
     assert run.returncode == 0 and lines[-1] == "done", run.stdout[-500:] + run.stderr
-    got = np.array([[float(v) for v in line.split()[1:]] for line in lines[:-1]])
+    assert lines[-2].startswith("# max relative error ") and lines[-2].endswith(": ok"), lines[-2]
+    got = np.array([[float(v) for v in line.split()[1:]] for line in lines if line[0].isdigit()])
     expected = np.array(json.loads((folder / "qemu" / "expected.json").read_text())["u"])
     assert got.shape == expected.shape
     rel = np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected)))
@@ -46,3 +47,23 @@ def test_readme_reports_flash_and_ram(tmp_path):
     flash = int(text.split("| flash (code + constant data: text + data) | ")[1].split(" ")[0])
     ram = int(text.split("| RAM (workspace ")[1].split("| ")[1].split(" ")[0])
     assert 0 < flash <= 8 * 1024 and 0 < ram <= 2 * 1024     # the targets of the benchmark issue
+
+
+def test_the_runner_compares_with_python_and_fails_on_a_mismatch(tmp_path):
+    """make -C qemu run checks the board's inputs against the Python reference itself: exit status 1 and
+    MISMATCH when they differ (here: one expected value edited in vectors.h)."""
+    for tool in ("arm-none-eabi-gcc", "qemu-system-arm", "make"):
+        require_tool(tool)
+    folder = generate(ROOT / "problems" / "tank_ogpc.toml", out=tmp_path / "t", target="cortex-m4-qemu")
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0 and ": ok" in run.stdout, run.stdout[-300:] + run.stderr
+    vectors = folder / "qemu" / "vectors.h"
+    text = vectors.read_text()
+    head, tail = text.split("vec_expected[", 1)
+    body, rest = tail.split("= {\n", 1)
+    first, after = rest.split(",", 1)
+    vectors.write_text(head + "vec_expected[" + body + "= {\n    1e3," + after)
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode != 0 and "MISMATCH" in run.stdout, run.stdout[-300:]

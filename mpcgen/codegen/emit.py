@@ -210,12 +210,13 @@ def _env():
     return env
 
 
-def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False):
-    """The files of ``qemu/`` (start-up, linker script, runner, vectors, Makefile)."""
+def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False, expected_body="    0.0", tol=1e-12):
+    """The files of ``qemu/`` (start-up, linker script, runner, vectors with the expected inputs, Makefile)."""
     env = _env()
     sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if has_solver else [])
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
-           "fmt": "%.17g" if real == "double" else "%.9g", "sources": sources}
+           "fmt": "%.17g" if real == "double" else "%.9g", "sources": sources, "expected": expected_body,
+           "tol": repr(float(tol))}
     return {
         "qemu/startup.c": env.get_template("qemu_startup.c.j2").render(ctx),
         "qemu/link.ld": env.get_template("qemu_link.ld.j2").render(ctx),

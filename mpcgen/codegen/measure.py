@@ -124,7 +124,9 @@ def m4_report(prefix, files, ir, real):
     head = "\n## Cortex-M4F (QEMU mps2-an386)\n\n"
     how = ("`make -C qemu run` cross-compiles with `arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
            "-mfloat-abi=hard -mfpu=fpv4-sp-d16 -O2` and runs the test vectors under "
-           "`qemu-system-arm -M mps2-an386 -nographic -semihosting`.\n")
+           "`qemu-system-arm -M mps2-an386 -nographic -semihosting`; the runner compares its inputs with the "
+           "Python reference's (in `qemu/vectors.h` and `qemu/expected.json`) to the tolerance of `mpcgen verify`, "
+           "prints the largest relative error and exits with status 1 on a mismatch.\n")
     fp = m4_footprint(prefix, files, ir, real)
     if fp is None:
         return head + how + "\nFlash and RAM: not measured (arm-none-eabi-gcc was not installed at generation).\n"
