@@ -518,12 +518,13 @@ def verify(folder, problem_path, samples, seed, as_json):
     """Compile a generated folder and compare it with the Python reference on random inputs.
 
     The reference is the problem's controller running what the C runs (mpcgen's own QP
-    solver, hot-started).  The C passes when every input is within the tolerance of the
-    reference, relative to the largest reference input (1e-12 in double, 1e-4 in float, times
-    max(1, cond(H) 1e-4) for a QP controller), and, in double, every QP takes the same number
-    of iterations; the worst sample, its channel and the iterations there are printed.  A
-    self-tuning controller, and a float build of Clarke's GPC, are compared in closed loop on
-    their own copies of the design plant (see mpcgen.reference).  Exit code 1 on a mismatch.
+    solver, hot-started).  The C passes when every input is within tol * max(1, max |u_ref|) of
+    the reference, tol = max(1e-12, 10 eps cond(H)) in double and max(1e-4, 10 eps cond(H)) in
+    float (cond(H) = 1 for a closed-form law; mpcgen.reference.tolerance), and, in double, every
+    QP takes the same number of iterations; the worst sample, its channel and the iterations
+    there are printed.  A self-tuning controller, and a float build of Clarke's GPC, are
+    compared in closed loop on their own copies of the design plant (see mpcgen.reference).
+    Exit code 1 on a mismatch.
     """
     from pathlib import Path
 
