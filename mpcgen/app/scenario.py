@@ -146,8 +146,7 @@ def scenario_signals(built, steps=None):
 
 
 def run_problem(built, steps=None):
-    """Simulate a problem's scenario.
-
+    """Simulate a problem's scenario (:func:`scenario_signals`, then :func:`mpcgen.sim.simulate`).
 
     Parameters
     ----------
