@@ -37,7 +37,7 @@ from ..errors import CodegenError
 
 __all__ = ["ControllerIR", "Dimensions", "ConstArray", "WorkspaceField", "Status", "SizeMacro", "ModelContext",
            "ParamSegment", "SparseRows", "QPData", "OGPCSettings", "ClarkeQPSettings", "C_TYPES", "model_context",
-           "workspace_bytes", "ogpc_ir", "state_feedback_ir", "common_statuses", "QP_STATUSES", "ogpc_arrays",
+           "workspace_bytes", "ogpc_ir", "state_feedback_ir", "common_statuses", "QP_STATUSES", "NUMERIC_STATUS", "ogpc_arrays",
            "ogpc_comment_parts", "ogpc_fields", "has_prev_field", "real_field", "int_field", "status_field",
            "sized_fields"]
 
@@ -427,8 +427,13 @@ QP_STATUSES = (
     Status(name="ERR_QP_INFEASIBLE", value=3, doc="the bounds admit no solution: the unconstrained minimiser, clamped"),
     Status(name="ERR_BOUNDS", value=4, doc="a bound setter got NaN, lo > hi or a bound the problem has no rows "
                                            "for; nothing was changed"),
-    Status(name="ERR_NUMERIC", value=5, doc="the data overflowed (huge inputs): the last valid input, clamped"),
+    Status(name="ERR_NUMERIC", value=5, doc="the QP's answer is unusable (its fallback), or the numbers overflowed: "
+                                            "everything reset, u = 0 clamped"),
 )
+
+#: The status of an overflow in a closed-form law (the value and name of the QP controllers' one).
+NUMERIC_STATUS = Status(name="ERR_NUMERIC", value=5, doc="the numbers overflowed (a non-finite input or state): "
+                                                         "everything is reset, u = 0 (the operating input)")
 
 
 def workspace_bytes(ir, real):
@@ -558,7 +563,7 @@ def ogpc_ir(g):
     fields = (ogpc_fields(settings) + [real_field("u_last", None, "last valid input", "NU")] + has_prev_field(settings)
               + [status_field()])
     return ControllerIR(kind="ogpc", comment=comment, dims=dims, measures=g.measures, model=model_context(sysd),
-                        arrays=tuple(ogpc_arrays(g)), workspace=sized_fields(fields, dims), statuses=common_statuses(),
+                        arrays=tuple(ogpc_arrays(g)), workspace=sized_fields(fields, dims), statuses=common_statuses() + (NUMERIC_STATUS,),
                         settings=settings)
 
 
@@ -576,4 +581,4 @@ def state_feedback_ir(c):
     fields = [real_field("u_last", None, "last valid input", "NU"), status_field()]
     return ControllerIR(kind="state_feedback", comment="static state feedback u = Kr r(t) - K x", dims=dims,
                         measures="state", model=model_context(sysd), arrays=arrays, workspace=sized_fields(fields, dims),
-                        statuses=common_statuses())
+                        statuses=common_statuses() + (NUMERIC_STATUS,))

@@ -137,8 +137,8 @@ class STCSettings:
 
 
 #: The status a polynomial law adds.
-POLY_STATUS = Status(name="ERR_NUMERIC", value=5, doc="the numbers overflowed (huge inputs): the last valid input is "
-                                                      "returned, the state is not updated")
+POLY_STATUS = Status(name="ERR_NUMERIC", value=5, doc="the numbers overflowed (a non-finite input or state): "
+                                                      "everything is reset, u = 0 (the operating input)")
 
 
 def _sys(c):

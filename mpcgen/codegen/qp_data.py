@@ -28,7 +28,7 @@ import numpy as np
 
 from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
-from ..qp.solver import DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+from ..qp.solver import ACCEPT_TOL, DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
 from .ir import ParamSegment, QPData, SparseRows
 
 __all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
@@ -40,8 +40,11 @@ SOLVER_SOURCES = tuple(Path(__file__).parent / "c" / name for name in ("mpcgen_q
 SOLVER_CONFIG = "mpcgen_qp_config.h"
 
 #: The solver's tolerances in float (eps 1.2e-7 leaves no room for those of double): primal
-#: feasibility, linear dependence (squared), ratio test, ties, dual feasibility of a hot start.
-FLOAT_TOLERANCES = {"tol": 1e-6, "dep_tol2": 1e-10, "r_tol": 1e-6, "tie": 1e-5, "dual_tol": 1e-3}
+#: feasibility, linear dependence (squared), ratio test, ties, dual feasibility of a hot start, and the
+#: acceptance of a solved answer (no row violated by more than accept_tol of its bound's scale,
+#: mpcgen.qp.solver.ACCEPT_TOL in double; beyond it the status is MPCGEN_QP_NUMERIC).
+FLOAT_TOLERANCES = {"tol": 1e-6, "dep_tol2": 1e-10, "r_tol": 1e-6, "tie": 1e-5, "dual_tol": 1e-3,
+                    "accept_tol": 1e-2}
 
 #: The setter groups of the constraint rows (:attr:`mpcgen.qp.dense.RowKind.group`): (C name, code).
 ROW_GROUPS = tuple((name, code) for code, name in sorted({
@@ -72,7 +75,7 @@ def solver_config(real, number):
     """
     if real == "double":
         tol = {"tol": DEFAULT_TOL, "dep_tol2": DEFAULT_DEP_TOL * DEFAULT_DEP_TOL, "r_tol": qp_solver._R_TOL,
-               "tie": qp_solver._TIE, "dual_tol": DUAL_TOL}
+               "tie": qp_solver._TIE, "dual_tol": DUAL_TOL, "accept_tol": ACCEPT_TOL}
         where = "mpcgen.qp.solver"
     else:
         tol = FLOAT_TOLERANCES
@@ -96,6 +99,9 @@ def solver_config(real, number):
         ConfigMacro("MPCGEN_QP_DUAL_TOL", number(tol["dual_tol"], real),
                     f"dual feasibility of the final active set, relative ({where}: "
                     f"{'DUAL_TOL' if real == 'double' else 'dual_tol'})"),
+        ConfigMacro("MPCGEN_QP_ACCEPT_TOL", number(tol["accept_tol"], real),
+                    f"acceptance of a solved answer: no row violated by more than this times max(1, |bound|) "
+                    f"({where}: {'ACCEPT_TOL' if real == 'double' else 'accept_tol'})"),
     ]
 
 

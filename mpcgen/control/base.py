@@ -28,6 +28,21 @@ A controller works in deviations from the operating point of its design model
 
 Subclasses implement ``_step(meas, window)`` with the checked measurement and
 window (and may override ``step`` to handle ``feedback`` themselves).
+
+Numeric faults
+--------------
+After each sample :meth:`Controller.step` checks the input and the state the
+controller carries forward (:meth:`Controller.numeric_state`): a value that is
+not finite, or beyond :attr:`Controller.numeric_limit` (the range of the
+generated C's precision: unlimited for double, the float maximum for a float
+reference), is an overflow.  Then everything is reset (:meth:`reset`: the
+estimate, the integrator, the past, the RLS estimate, the QP's warm start), the
+input is the operating input (u = 0 in deviations, clamped into the amplitude
+bounds where the controller has them, :meth:`Controller.safe_output`) and
+``last_info["status"]`` is ``"numeric"`` with ``overflow`` true: what the
+generated C does with ``NAME_ERR_NUMERIC`` (5).  A QP whose unconstrained
+minimiser is not finite (status ``"invalid"``) is an overflow too.  The normal
+path is unchanged.
 """
 
 from __future__ import annotations
@@ -39,7 +54,22 @@ import numpy as np
 from ..choices import DEFAULT_QP_BACKEND
 from ..errors import CodegenError, DimensionError
 
-__all__ = ["Controller", "QPControllerMixin", "complex_list"]
+__all__ = ["Controller", "QPControllerMixin", "complex_list", "c_status", "FLOAT_LIMIT"]
+
+#: The largest finite float (a float build's range): the :attr:`Controller.numeric_limit` of a float reference.
+FLOAT_LIMIT = float(np.finfo(np.float32).max)
+
+#: The generated C's status for each Python QP status (``last_info["status"]``).
+_C_STATUS = {"solved": 0, "max_iter": 2, "infeasible": 3, "invalid": 5, "numeric": 5}
+
+
+def c_status(controller):
+    """The status the generated C returns for the last :meth:`Controller.step` of ``controller``
+    (``NAME_OK`` 0, ``NAME_ERR_QP_MAX_ITER`` 2, ``NAME_ERR_QP_INFEASIBLE`` 3, ``NAME_ERR_NUMERIC`` 5)."""
+    info = getattr(controller, "last_info", None) or {}
+    if info.get("overflow"):
+        return 5
+    return _C_STATUS.get(str(info.get("status", "solved")).lower(), 5)
 
 
 def complex_list(values):
@@ -65,6 +95,9 @@ class Controller:
     measures = "state"
     horizon = 0
     sys = None
+    #: Beyond this magnitude a value is an overflow (see the module): unlimited (double); a float
+    #: reference has :data:`FLOAT_LIMIT`.
+    numeric_limit = float("inf")
 
     # ---------------------------------------------------------------- sizes
     @property
@@ -97,10 +130,49 @@ class Controller:
         m = self.measurement(meas)
         if not feedback:
             m = np.zeros_like(m)
-        return np.asarray(self._step(m, self.window(r_future)), dtype=float).reshape(self.nu)
+        with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported by the status
+            u = np.asarray(self._step(m, self.window(r_future)), dtype=float).reshape(self.nu)
+            return self.checked(u)
 
     def _step(self, meas, window):
         raise NotImplementedError
+
+    # ---------------------------------------------------------------- numeric faults
+    def numeric_state(self):
+        """The arrays this controller carries to the next sample (checked with the input after each step)."""
+        return []
+
+    def safe_output(self):
+        """The operating input: u = 0 in deviations, clamped into the amplitude bounds if there are any."""
+        u = np.zeros(self.nu)
+        cons = getattr(self, "constraints", None)
+        if cons is None and getattr(self, "qp", None) is not None:
+            cons = self.qp.constraints
+        return cons.clip_input(u) if cons is not None else u
+
+    def overflowed(self, u):
+        """Whether u or the carried state is not finite or beyond :attr:`numeric_limit`."""
+        limit = self.numeric_limit
+        for v in [u] + list(self.numeric_state()):
+            a = np.asarray(v, dtype=float)
+            if a.size and not (np.all(np.isfinite(a)) and np.max(np.abs(a)) <= limit):
+                return True
+        return False
+
+    def checked(self, u):
+        """u, or after an overflow the reset and the operating input (see the module).
+
+        An overflow is a non-finite or out-of-range input or state, or a QP whose unconstrained
+        minimiser is not finite (status ``"invalid"``: the data overflowed).
+        """
+        info = getattr(self, "last_info", None) or {}
+        if not (self.overflowed(u) or info.get("status") == "invalid"):
+            if info.get("overflow"):      # a closed-form law keeps no info of its own
+                self.last_info = {}
+            return u
+        self.reset()
+        self.last_info = {"status": "numeric", "overflow": True, "solved": False, "iterations": 0}
+        return self.safe_output()
 
     def measurement(self, meas):
         """The measurement as a finite array of :attr:`nmeas` values.

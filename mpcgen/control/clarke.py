@@ -527,6 +527,10 @@ class ClarkeGPC(Controller):
         self._u = np.full(max(self.n_u_past, 1), float(u0))
         self._v = np.full(self._Tv.size, self._setpoint_term(self.window(r0)))
 
+    def numeric_state(self):
+        """The histories of y, u and the set point term."""
+        return [self._y, self._u, self._v]
+
     def _step(self, meas, window):
         """u(t) from R u(t) = T w(t) - S y(t) with the stored past; updates the histories."""
         y = float(meas[0])

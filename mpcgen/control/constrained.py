@@ -182,6 +182,10 @@ class _IntegratingLaw(Controller):
         self.u_prev = u.copy()
         return u
 
+    def numeric_state(self):
+        """sigma, the estimate, the stored past, the constraint correction and the last input."""
+        return [self.sigma, self.g.xhat, self._correction, self.u_prev] + list(self._prev or ())
+
     def _sigma_increment(self, x):
         g = self.g
         x_prev, y_prev, r_prev, h_prev = self._prev

@@ -114,6 +114,10 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
         self.u_prev = 0.0
         self.forget_warm_start()
 
+    def numeric_state(self):
+        """The histories of y and of the moves, and the last input."""
+        return [self._y, self._v, self.u_prev]
+
     def _step(self, meas, window):
         """u(t) = u(t-1) + Δu(t) of the QP's first move, clamped to the bounds."""
         y = float(meas[0])

@@ -367,6 +367,10 @@ class MPC(QPControllerMixin, Controller):
                 self.xa[:self.sys.nx] = np.asarray(x0, dtype=float).reshape(self.sys.nx)
         self.forget_warm_start()
 
+    def numeric_state(self):
+        """The last input (and the augmented estimate with the offset-free estimator)."""
+        return [self.u_prev] + ([self.xa] if self.kalman is not None else [])
+
     def parameter(self, x, r, d=None, xs=None, us=None):
         """The QP parameter: [x; r; u(t-1)] (state feedback) or [x̂; d̂; x_s; u_s; u(t-1)] (offset-free)."""
         if self.estimator is None:

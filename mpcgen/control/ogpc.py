@@ -261,6 +261,10 @@ class OptimalGPC(Controller):
         self.xhat = np.zeros(nx) if x0 is None else np.asarray(x0, dtype=float).reshape(nx).copy()
         self._prev = None  # (x, y, r_now, h) of the previous sample
 
+    def numeric_state(self):
+        """sigma, the estimate and the stored past (x, y, r, h of the previous sample)."""
+        return [self.sigma, self.xhat] + list(self._prev or ())
+
     def state_and_output(self, meas):
         """(x, y) used at this sample: the measured state, or the estimate and the measured output."""
         if self.observer is None:

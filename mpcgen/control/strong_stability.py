@@ -480,6 +480,10 @@ class StronglyStableGPC(Controller):
         self._u = np.full(max(R.size - 1, 1), float(u0))
         self._w = np.full(max(T.size, 1), float(w0))
 
+    def numeric_state(self):
+        """The histories of y, u and w."""
+        return [self._y, self._u, self._w]
+
     def _step(self, meas, window):
         """u(t) from R_e u(t) = T_e w(t) - S_e y(t) (eq 52), w(t) = r(t); updates the histories."""
         push(self._y, float(meas[0]))
@@ -659,6 +663,10 @@ class SelfTuningGPC(Controller):
         """
         y = float(self.measurement(meas)[0])
         w = float(self.window(r_future)[0, 0])
+        with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported by the status
+            return self._adapt_and_apply(y, w, feedback)
+
+    def _adapt_and_apply(self, y, w, feedback):
         if self.adapt:
             # ψ(t) = [-y(t-1) ... -y(t-n), u(t-km) ... u(t-km-m)] from the stored past
             psi = arx_regressor(self._y, self._u, self.n, self.m, self.delay)
@@ -671,7 +679,11 @@ class SelfTuningGPC(Controller):
         self._fit(max(R.size, S.size, T.size))
         u = apply_law(R, S, T, self._u, self._ylaw, self._w)
         push(self._u, u)
-        return np.array([u])
+        return self.checked(np.array([u]))
+
+    def numeric_state(self):
+        """The estimate θ̂ and Γ, and the histories of u, y (both) and w."""
+        return [self.estimator.theta, self.estimator.Gamma, self._u, self._y, self._ylaw, self._w]
 
 
     def gains(self):
