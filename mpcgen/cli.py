@@ -523,13 +523,18 @@ def verify(folder, problem_path, samples, seed, as_json):
     max(1, cond(H) 1e-4) for a QP controller), and, in double, every QP takes the same number
     of iterations; the worst sample, its channel and the iterations there are printed.  A
     self-tuning controller, and a float build of Clarke's GPC, are compared in closed loop on
-    their own copies of the design plant (see mpcgen.reference).  Exit code 1 on a mismatch.
+    their own copies of the design plant (see mpcgen.reference).  The statuses must be equal too.
+    Then the fault paths random inputs never reach (mpcgen.reference.fault_paths): an overflowing
+    measurement (ERR_NUMERIC, the reset and the operating input, the recovery), the QP's iteration
+    cap (the library rebuilt with NAME_QP_MAX_ITER=1: the fallback clamp) and flipped bounds through
+    the setters (refused); each must equal the reference and keep every input finite and inside
+    the amplitude bounds.  Exit code 1 on a mismatch.
     """
     from pathlib import Path
 
     from .app.problem import build, load_problem
     from .build import CController
-    from .reference import compare
+    from .reference import compare, fault_paths
 
     from .folders import controller_metadata
 
@@ -551,16 +556,23 @@ def verify(folder, problem_path, samples, seed, as_json):
     c = CController(folder)
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
+    paths = fault_paths(folder, built.controller, seed=seed)
     if as_json:
-        echo_json({"folder": str(folder), **res.as_dict()})
+        echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths]})
     else:
         where = f"worst at sample {res.worst_sample}, input {res.worst_channel}"
         if res.worst_iterations is not None:
             where += f" (QP iterations C {res.worst_iterations[0]}, Python {res.worst_iterations[1]})"
         its = f", QP iteration counts differ in {res.iteration_mismatches} samples" if c.nz is not None else ""
         click.echo(f"{folder}: {samples} random samples, max relative error {res.max_rel_error:.3g} "
-                   f"(tolerance {res.tolerance:.3g}), {where}{its}: {'ok' if res.ok else 'MISMATCH'}")
-    if not res.ok:
+                   f"(tolerance {res.tolerance:.3g}), {where}{its}"
+                   + (f", statuses differ in {res.status_mismatches} samples" if res.status_mismatches else "")
+                   + f": {'ok' if res.ok else 'MISMATCH'}")
+        for pc in paths:
+            click.echo(f"  fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
+                       f"error {pc.max_rel_error:.3g} at sample {pc.worst_sample}, statuses differ in "
+                       f"{pc.status_mismatches}, unsafe inputs {pc.unsafe}: {'ok' if pc.ok else 'MISMATCH'}")
+    if not res.ok or not all(pc.ok for pc in paths):
         raise SystemExit(1)
 
 

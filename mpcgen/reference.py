@@ -30,6 +30,27 @@ about ``eps cond(H)`` relative: for the shipped tank and maglev QPs
 is 6e-10, where the C and the reference differ by 3e-11.  In double the QP
 iteration counts must also be equal.  (A float build whose ``eps cond(H)``
 exceeds 1e-3 is flagged by the generator: float cannot resolve that QP.)
+The statuses must be equal too (the C's status and
+:func:`mpcgen.control.base.c_status` of the reference).
+
+Fault paths
+-----------
+:func:`fault_paths` runs the paths random inputs never reach, each against the
+reference with the same tolerance and equal statuses, and checks that every C
+input is finite and inside the reference's amplitude bounds: ``overflow``
+(normal samples, two overflowing measurements of alternating signs, 1e307 in
+double and 1e38 in float, then normal samples: ``NAME_ERR_NUMERIC``, the reset
+and the operating input, then the recovery); ``iteration_cap`` (QP
+controllers: the library rebuilt with ``-DNAME_QP_MAX_ITER=1`` and the
+reference's solver capped at 1: the fallback clamp); ``flipped_bounds`` (QP
+controllers with amplitude bounds: ``NAME_set_u_bounds`` with the bounds
+swapped must return ``NAME_ERR_BOUNDS`` and change nothing).  A float C can
+overflow inside a sum where the double reference stays within the float range;
+where the C reports ``NAME_ERR_NUMERIC`` and the reference does not, the
+reference is reset there (the C must then be a reset reference: the operating
+input, then a fresh start); where the reference's double state leaves the float
+range and the C's rounded one does not, the C is reset; the detail says so.
+Double builds get no such allowance.
 """
 
 from __future__ import annotations
@@ -38,7 +59,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["reference_controller", "tolerance", "closed_loop_inputs", "compare", "Comparison"]
+__all__ = ["reference_controller", "tolerance", "closed_loop_inputs", "compare", "Comparison", "fault_paths",
+           "PathCheck"]
 
 
 def reference_controller(controller):
@@ -81,6 +103,8 @@ class Comparison:
     iteration_mismatches : int
         Samples whose QP iteration counts differ (double only).
     tolerance : float
+    status_mismatches : int
+        Samples whose C status differs from the reference's (:func:`mpcgen.control.base.c_status`).
     ok : bool
     """
 
@@ -92,10 +116,20 @@ class Comparison:
     iteration_mismatches: int
     tolerance: float
     ok: bool
+    status_mismatches: int = 0
 
     def as_dict(self):
         """Plain values for JSON."""
         return dict(self.__dict__)
+
+
+def _prepared_reference(controller, precision):
+    from .control.base import FLOAT_LIMIT
+
+    ref = reference_controller(controller)
+    if precision == "float":
+        ref.numeric_limit = FLOAT_LIMIT
+    return ref
 
 
 def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None):
@@ -117,7 +151,9 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
     -------
     Comparison
     """
-    ref = reference_controller(controller)
+    from .control.base import c_status
+
+    ref = _prepared_reference(controller, c_controller.precision)
     c_controller.reset()
     kind = c_controller.meta.get("controller")
     precision = c_controller.precision
@@ -129,7 +165,7 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
     rng = np.random.default_rng(seed)
     n, N, ny = c_controller.nmeas, c_controller.N, c_controller.ny
     u_py_all, u_c_all, its = [], [], []
-    mismatches = 0
+    mismatches = status_mismatches = 0
     for _ in range(samples):
         meas = rng.standard_normal(n)
         r = rng.standard_normal(c_controller.nr)
@@ -149,11 +185,163 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
         its.append((it_c, it_py))
         if it_c is not None and precision == "double" and it_c != it_py:
             mismatches += 1
+        status_mismatches += c_controller.status != c_status(ref)
     U_py, U_c = np.array(u_py_all), np.array(u_c_all)
     scale = max(1.0, float(np.max(np.abs(U_py))) if U_py.size else 1.0)
     rel = np.abs(U_c - U_py) / scale
     k, j = np.unravel_index(int(np.argmax(rel)), rel.shape) if rel.size else (0, 0)
     worst = float(rel[k, j]) if rel.size else 0.0
-    ok = bool(worst <= tol and mismatches == 0)
+    ok = bool(worst <= tol and mismatches == 0 and status_mismatches == 0)
     return Comparison(samples, worst, int(k), int(j), its[k] if its[k][0] is not None else None, mismatches,
-                      float(tol), ok)
+                      float(tol), ok, status_mismatches)
+
+
+@dataclass
+class PathCheck:
+    """One fault path of :func:`fault_paths`.
+
+    Attributes
+    ----------
+    name : str
+        ``overflow``, ``iteration_cap`` or ``flipped_bounds``.
+    samples : int
+    hits : int
+        Samples that took the path (the C's status 5, 2, or the setter's 4).
+    max_rel_error : float
+    worst_sample : int
+    status_mismatches : int
+    unsafe : int
+        Samples whose C input is not finite or outside the reference's amplitude bounds.
+    ok : bool
+    detail : str
+    """
+
+    name: str
+    samples: int
+    hits: int
+    max_rel_error: float
+    worst_sample: int
+    status_mismatches: int
+    unsafe: int
+    ok: bool
+    detail: str = ""
+
+    def as_dict(self):
+        """Plain values for JSON."""
+        return dict(self.__dict__)
+
+
+def _run_path(name, c, ref, inputs, tol, hit_status, detail=""):
+    from .control.base import c_status
+
+    precision = c.precision
+    N, ny = c.N, c.ny
+    U_py, U_c, st_mis, unsafe, hits, synced = [], [], 0, 0, 0, 0
+    for meas, r in inputs:
+        if precision == "float":
+            meas = np.asarray(meas, dtype=np.float32).astype(float)
+            r = np.asarray(r, dtype=np.float32).astype(float)
+        u_py = np.asarray(ref.step(meas, r.reshape(N + 1, ny)), dtype=float)
+        u_c = c.step(meas, r)
+        hits += c.status == hit_status
+        if (precision == "float" and c.status == 5 and not ref.last_info.get("overflow")
+                and (c_status(ref) != 5 or not np.allclose(u_c, u_py, rtol=tol, atol=tol))):
+            # the float C overflowed where the double reference did not: from here on the C must be
+            # a reset reference (its operating input now, a fresh start after)
+            ref.reset()
+            u_py = np.asarray(ref.safe_output(), dtype=float)
+            synced += 1
+        elif precision == "float" and c.status != 5 and ref.last_info.get("overflow"):
+            # the other way round (the double reference's state left the float range, the float C's
+            # rounded values did not): the C is reset too, and this sample is compared for safety only
+            c.reset()
+            u_py = u_c
+            synced += 1
+        else:
+            st_mis += c.status != c_status(ref)
+        cons = getattr(ref, "constraints", None) or getattr(getattr(ref, "qp", None), "constraints", None)
+        if not np.all(np.isfinite(u_c)) or (cons is not None and not np.allclose(cons.clip_input(u_c), u_c,
+                                                                                   rtol=0, atol=1e-6)):
+            unsafe += 1
+        U_py.append(u_py)
+        U_c.append(u_c)
+    U_py, U_c = np.array(U_py), np.array(U_c)
+    finite = np.isfinite(U_py)
+    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
+    with np.errstate(invalid="ignore"):
+        rel = np.abs(U_c - U_py) / scale
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    k = int(np.unravel_index(int(np.argmax(rel)), rel.shape)[0]) if rel.size else 0
+    worst = float(np.max(rel)) if rel.size else 0.0
+    ok = bool(worst <= tol and st_mis == 0 and unsafe == 0)
+    if synced:
+        detail += (f"; in {synced} samples the float C and the double reference disagreed on an overflow "
+                   "(a float sum beyond the float range, or the other way round): the one that did not "
+                   "overflow was reset there")
+    return PathCheck(name, len(inputs), int(hits), worst, k, int(st_mis), int(unsafe), ok, detail)
+
+
+def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
+    """Run the generated folder's fault paths against the Python reference (see the module).
+
+    Parameters
+    ----------
+    folder : str or Path
+        The generated folder (the iteration cap path builds its library once more, capped).
+    controller : Controller
+        The Python controller it was generated from (copied, not changed).
+    samples : int
+        Normal samples of each path.
+
+    Returns
+    -------
+    list of PathCheck
+    """
+    import tempfile
+    from pathlib import Path
+
+    from .build import CController, build_library
+
+    folder = Path(folder)
+    c = CController(folder)
+    precision = c.precision
+    if tol is None:
+        tol = tolerance((c.meta.get("qp") or {}).get("cond_H"), precision)
+    rng = np.random.default_rng(seed)
+    n, nr = c.nmeas, c.nr
+    out = []
+
+    def normal(k):
+        return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
+
+    # overflow: normal samples, two overflowing measurements, normal samples (the recovery)
+    big = 1e307 if precision == "double" else 1e38
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    inputs = normal(samples // 2) + [(big * sign, np.zeros(nr))] * 2 + normal(samples // 2)
+    c.reset()
+    out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5,
+                         f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}"))
+    if c.nz is not None:
+        with tempfile.TemporaryDirectory(prefix="mpcgen-verify-") as tmp:
+            lib = build_library(folder, out_dir=tmp, cc=cc, extra_flags=[f"-D{c.prefix.upper()}_QP_MAX_ITER=1"])
+            capped = CController(folder, lib=lib)
+            ref = _prepared_reference(controller, precision)
+            ref.solver.ws.max_iter_default = 1
+            inputs = [(rng.standard_normal(n), rng.standard_normal(nr)) for _ in range(samples)]
+            out.append(_run_path("iteration_cap", capped, ref, inputs, tol, 2,
+                                 "library built with -D" + c.prefix.upper() + "_QP_MAX_ITER=1, the reference capped at 1"))
+        if "u" in c._setters:
+            c.reset()
+            ref = _prepared_reference(controller, precision)
+            cons = ref.qp.constraints if getattr(ref, "qp", None) is not None else ref.constraints
+            lo = np.broadcast_to(np.asarray(cons.u_min if cons.u_min is not None else -np.inf, dtype=float), (c.nu,))
+            hi = np.broadcast_to(np.asarray(cons.u_max if cons.u_max is not None else np.inf, dtype=float), (c.nu,))
+            flipped = np.where(np.isfinite(lo), lo, -1.0) + 1.0, np.where(np.isfinite(lo), lo, -1.0)
+            st = c.set_bounds("u", *flipped)
+            res = _run_path("flipped_bounds", c, ref, normal(samples), tol, -1,
+                            f"NAME_set_u_bounds(u_min = {flipped[0].tolist()}, u_max = {flipped[1].tolist()}) "
+                            f"returned {st} (ERR_BOUNDS is 4)")
+            res.hits = int(st == 4)
+            res.ok = bool(res.ok and st == 4)
+            out.append(res)
+    return out

@@ -294,7 +294,15 @@ class QPControllerMixin:
         """Solve the QP at p; returns (z, info) (see :func:`mpcgen.qp.backends.solve_at`)."""
         from ..qp.backends import solve_at
 
-        return solve_at(self.qp, self.solver, p)
+        z, info = solve_at(self.qp, self.solver, p)
+        unconstrained = getattr(self.solver, "unconstrained", None)
+        if self.numeric_limit < float("inf") and unconstrained is not None:
+            # a float reference: the C's unconstrained minimiser beyond the float range is not finite
+            # there, and the C's solver reports it invalid (an overflow, Controller.checked)
+            with np.errstate(all="ignore"):
+                if not np.all(np.abs(unconstrained(p)) <= self.numeric_limit):
+                    info["status"] = "invalid"
+        return z, info
 
     def qp_input(self, z, p):
         """The input the controller applies for the QP answer z at the parameter p, before its clamp.
