@@ -38,7 +38,8 @@ typedef enum {
     CSTR_OGPC_ERR_QP_INFEASIBLE = 3,
     /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
     CSTR_OGPC_ERR_BOUNDS = 4,
-    /* the data overflowed (huge inputs): the last valid input, clamped */
+    /* the QP's answer is unusable (its fallback), or the numbers overflowed: everything reset, u = 0
+     * clamped */
     CSTR_OGPC_ERR_NUMERIC = 5
 } cstr_ogpc_status;
 

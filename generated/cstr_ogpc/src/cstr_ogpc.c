@@ -197,7 +197,7 @@ cstr_ogpc_status cstr_ogpc_solve_qp(cstr_ogpc_workspace *ws, const cstr_ogpc_rea
          : st == MPCGEN_QP_INFEASIBLE ? CSTR_OGPC_ERR_QP_INFEASIBLE : CSTR_OGPC_ERR_NUMERIC;
 }
 
-/* the safe output: the last valid input, clamped to the bounds */
+/* the safe output: the last valid input, clamped to the bounds (after a reset: the operating input, 0) */
 static void cstr_ogpc_safe_output(cstr_ogpc_workspace *ws, cstr_ogpc_real *u)
 {
     int i;
@@ -282,11 +282,6 @@ cstr_ogpc_status cstr_ogpc_step(cstr_ogpc_workspace *ws, const cstr_ogpc_real *m
         }
         u[i] = cstr_ogpc_clamp(acc, ws->u_min[i], ws->u_max[i]);
     }
-    if (!cstr_ogpc_all_finite(u, CSTR_OGPC_NU)) {
-        cstr_ogpc_safe_output(ws, u);
-        ws->status = CSTR_OGPC_ERR_NUMERIC;
-        return CSTR_OGPC_ERR_NUMERIC;
-    }
     /* store sigma, x(t), y(t), r(t), h(t) = r(t) - E~ B Phi R(t+d) (eq 35) and E~ B (u - u_lin) */
     for (i = 0; i < CSTR_OGPC_NY; ++i) {
         ws->sigma[i] = sigma_new[i];
@@ -332,6 +327,20 @@ cstr_ogpc_status cstr_ogpc_step(cstr_ogpc_workspace *ws, const cstr_ogpc_real *m
             }
             ws->xhat[i] = acc;
         }
+    }
+    /* an overflow (a non-finite input, state or unconstrained minimiser): reset everything
+     * (cstr_ogpc_reset(ws, NULL)) and apply the operating input, u = 0 clamped to the amplitude bounds */
+    if (!cstr_ogpc_all_finite(u, CSTR_OGPC_NU)
+        || !cstr_ogpc_all_finite(ws->sigma, CSTR_OGPC_NY)
+        || !cstr_ogpc_all_finite(ws->y_prev, CSTR_OGPC_NY)
+        || !cstr_ogpc_all_finite(ws->h_prev, CSTR_OGPC_NY)
+        || !cstr_ogpc_all_finite(ws->corr, CSTR_OGPC_NY)
+        || !cstr_ogpc_all_finite(ws->xhat, CSTR_OGPC_NX)
+        || ws->qp_status == MPCGEN_QP_INVALID) {
+        cstr_ogpc_reset(ws, 0);
+        cstr_ogpc_safe_output(ws, u);
+        ws->status = CSTR_OGPC_ERR_NUMERIC;
+        return CSTR_OGPC_ERR_NUMERIC;
     }
     for (i = 0; i < CSTR_OGPC_NU; ++i) {
         ws->u_prev[i] = u[i];

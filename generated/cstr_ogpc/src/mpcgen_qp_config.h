@@ -25,5 +25,7 @@ typedef double mpcgen_qp_real;
 #define MPCGEN_QP_TIE 1.0000000000000001e-09
 /* dual feasibility of the final active set, relative (mpcgen.qp.solver: DUAL_TOL) */
 #define MPCGEN_QP_DUAL_TOL 1e-10
+/* acceptance of a solved answer: no row violated by more than this times max(1, |bound|) (mpcgen.qp.solver: ACCEPT_TOL) */
+#define MPCGEN_QP_ACCEPT_TOL 9.9999999999999995e-07
 
 #endif /* MPCGEN_QP_CONFIG_H */

@@ -103,6 +103,8 @@ first_order_gpc_status first_order_gpc_step(first_order_gpc_workspace *ws, const
     first_order_gpc_push(nw.whist, FIRST_ORDER_GPC_NWH, r[0]);
     un = first_order_gpc_law(first_order_gpc_law_R, first_order_gpc_law_S, first_order_gpc_law_T, nw.vhist, nw.yhist, nw.whist);
     if (!first_order_gpc_all_finite(&un, 1)) {
+        /* an overflow: reset everything (first_order_gpc_reset(ws, NULL)), apply the operating input u = 0 */
+        first_order_gpc_reset(ws, 0);
         u[0] = ws->u_last[0];
         ws->status = FIRST_ORDER_GPC_ERR_NUMERIC;
         return FIRST_ORDER_GPC_ERR_NUMERIC;

@@ -24,7 +24,8 @@ typedef enum {
     /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
      * updated */
     FIRST_ORDER_STC_ERR_INPUT = 1,
-    /* the numbers overflowed (huge inputs): the last valid input is returned, the state is not updated */
+    /* the numbers overflowed (a non-finite input or state): everything is reset, u = 0 (the operating
+     * input) */
     FIRST_ORDER_STC_ERR_NUMERIC = 5
 } first_order_stc_status;
 

@@ -525,6 +525,8 @@ first_order_stc_status first_order_stc_step(first_order_stc_workspace *ws, const
     un = first_order_stc_law(nw.law_R, nw.law_S, nw.law_T, nw.vhist, nw.yhist, nw.whist);
     if (!first_order_stc_all_finite(&un, 1) || !first_order_stc_all_finite(nw.theta, FIRST_ORDER_STC_NTHETA)
         || !first_order_stc_all_finite(nw.Gamma, FIRST_ORDER_STC_NTHETA * FIRST_ORDER_STC_NTHETA)) {
+        /* an overflow: reset everything (first_order_stc_reset(ws, NULL)), apply the operating input u = 0 */
+        first_order_stc_reset(ws, 0);
         u[0] = ws->u_last[0];
         ws->status = FIRST_ORDER_STC_ERR_NUMERIC;
         return FIRST_ORDER_STC_ERR_NUMERIC;

@@ -150,7 +150,7 @@ maglev_mpc_status maglev_mpc_solve_qp(maglev_mpc_workspace *ws, const maglev_mpc
          : st == MPCGEN_QP_INFEASIBLE ? MAGLEV_MPC_ERR_QP_INFEASIBLE : MAGLEV_MPC_ERR_NUMERIC;
 }
 
-/* the safe output: the last valid input, clamped to the bounds */
+/* the safe output: the last valid input, clamped to the bounds (after a reset: the operating input, 0) */
 static void maglev_mpc_safe_output(maglev_mpc_workspace *ws, maglev_mpc_real *u)
 {
     int i;
@@ -185,7 +185,11 @@ maglev_mpc_status maglev_mpc_step(maglev_mpc_workspace *ws, const maglev_mpc_rea
         maglev_mpc_real v = ws->z[i];
         u[i] = maglev_mpc_clamp(v, ws->u_min[i], ws->u_max[i]);
     }
-    if (!maglev_mpc_all_finite(u, MAGLEV_MPC_NU)) {
+    /* an overflow (a non-finite input, state or unconstrained minimiser): reset everything
+     * (maglev_mpc_reset(ws, NULL)) and apply the operating input, u = 0 clamped to the amplitude bounds */
+    if (!maglev_mpc_all_finite(u, MAGLEV_MPC_NU)
+        || ws->qp_status == MPCGEN_QP_INVALID) {
+        maglev_mpc_reset(ws, 0);
         maglev_mpc_safe_output(ws, u);
         ws->status = MAGLEV_MPC_ERR_NUMERIC;
         return MAGLEV_MPC_ERR_NUMERIC;

@@ -61,6 +61,16 @@ maglev_pd_random_status maglev_pd_random_step(maglev_pd_random_workspace *ws, co
         }
         u[i] = acc;
     }
+    /* an overflow (a non-finite input or state): reset everything (maglev_pd_random_reset(ws, NULL))
+     * and apply the operating input u = 0 */
+    if (!maglev_pd_random_all_finite(u, MAGLEV_PD_RANDOM_NU)) {
+        maglev_pd_random_reset(ws, 0);
+        for (i = 0; i < MAGLEV_PD_RANDOM_NU; ++i) {
+            u[i] = 0.0;
+        }
+        ws->status = MAGLEV_PD_RANDOM_ERR_NUMERIC;
+        return MAGLEV_PD_RANDOM_ERR_NUMERIC;
+    }
     for (i = 0; i < MAGLEV_PD_RANDOM_NU; ++i) {
         ws->u_last[i] = u[i];
     }

@@ -61,6 +61,16 @@ maglev_pd_step_status maglev_pd_step_step(maglev_pd_step_workspace *ws, const ma
         }
         u[i] = acc;
     }
+    /* an overflow (a non-finite input or state): reset everything (maglev_pd_step_reset(ws, NULL))
+     * and apply the operating input u = 0 */
+    if (!maglev_pd_step_all_finite(u, MAGLEV_PD_STEP_NU)) {
+        maglev_pd_step_reset(ws, 0);
+        for (i = 0; i < MAGLEV_PD_STEP_NU; ++i) {
+            u[i] = 0.0;
+        }
+        ws->status = MAGLEV_PD_STEP_ERR_NUMERIC;
+        return MAGLEV_PD_STEP_ERR_NUMERIC;
+    }
     for (i = 0; i < MAGLEV_PD_STEP_NU; ++i) {
         ws->u_last[i] = u[i];
     }

@@ -21,7 +21,10 @@ typedef enum {
     MSD_LQR_OK = 0,                         /* the input was computed */
     /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
      * updated */
-    MSD_LQR_ERR_INPUT = 1
+    MSD_LQR_ERR_INPUT = 1,
+    /* the numbers overflowed (a non-finite input or state): everything is reset, u = 0 (the operating
+     * input) */
+    MSD_LQR_ERR_NUMERIC = 5
 } msd_lqr_status;
 
 typedef struct {

@@ -61,6 +61,16 @@ msd_lqr_status msd_lqr_step(msd_lqr_workspace *ws, const msd_lqr_real *meas, con
         }
         u[i] = acc;
     }
+    /* an overflow (a non-finite input or state): reset everything (msd_lqr_reset(ws, NULL))
+     * and apply the operating input u = 0 */
+    if (!msd_lqr_all_finite(u, MSD_LQR_NU)) {
+        msd_lqr_reset(ws, 0);
+        for (i = 0; i < MSD_LQR_NU; ++i) {
+            u[i] = 0.0;
+        }
+        ws->status = MSD_LQR_ERR_NUMERIC;
+        return MSD_LQR_ERR_NUMERIC;
+    }
     for (i = 0; i < MSD_LQR_NU; ++i) {
         ws->u_last[i] = u[i];
     }

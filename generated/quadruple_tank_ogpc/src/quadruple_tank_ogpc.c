@@ -197,7 +197,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_solve_qp(quadruple_tank_ogpc_work
          : st == MPCGEN_QP_INFEASIBLE ? QUADRUPLE_TANK_OGPC_ERR_QP_INFEASIBLE : QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
 }
 
-/* the safe output: the last valid input, clamped to the bounds */
+/* the safe output: the last valid input, clamped to the bounds (after a reset: the operating input, 0) */
 static void quadruple_tank_ogpc_safe_output(quadruple_tank_ogpc_workspace *ws, quadruple_tank_ogpc_real *u)
 {
     int i;
@@ -282,11 +282,6 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_step(quadruple_tank_ogpc_workspac
         }
         u[i] = quadruple_tank_ogpc_clamp(acc, ws->u_min[i], ws->u_max[i]);
     }
-    if (!quadruple_tank_ogpc_all_finite(u, QUADRUPLE_TANK_OGPC_NU)) {
-        quadruple_tank_ogpc_safe_output(ws, u);
-        ws->status = QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
-        return QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
-    }
     /* store sigma, x(t), y(t), r(t), h(t) = r(t) - E~ B Phi R(t+d) (eq 35) and E~ B (u - u_lin) */
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NY; ++i) {
         ws->sigma[i] = sigma_new[i];
@@ -332,6 +327,20 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_step(quadruple_tank_ogpc_workspac
             }
             ws->xhat[i] = acc;
         }
+    }
+    /* an overflow (a non-finite input, state or unconstrained minimiser): reset everything
+     * (quadruple_tank_ogpc_reset(ws, NULL)) and apply the operating input, u = 0 clamped to the amplitude bounds */
+    if (!quadruple_tank_ogpc_all_finite(u, QUADRUPLE_TANK_OGPC_NU)
+        || !quadruple_tank_ogpc_all_finite(ws->sigma, QUADRUPLE_TANK_OGPC_NY)
+        || !quadruple_tank_ogpc_all_finite(ws->y_prev, QUADRUPLE_TANK_OGPC_NY)
+        || !quadruple_tank_ogpc_all_finite(ws->h_prev, QUADRUPLE_TANK_OGPC_NY)
+        || !quadruple_tank_ogpc_all_finite(ws->corr, QUADRUPLE_TANK_OGPC_NY)
+        || !quadruple_tank_ogpc_all_finite(ws->xhat, QUADRUPLE_TANK_OGPC_NX)
+        || ws->qp_status == MPCGEN_QP_INVALID) {
+        quadruple_tank_ogpc_reset(ws, 0);
+        quadruple_tank_ogpc_safe_output(ws, u);
+        ws->status = QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
+        return QUADRUPLE_TANK_OGPC_ERR_NUMERIC;
     }
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NU; ++i) {
         ws->u_prev[i] = u[i];

@@ -22,7 +22,8 @@ typedef enum {
     /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
      * updated */
     TANK_CLARKE_ERR_INPUT = 1,
-    /* the numbers overflowed (huge inputs): the last valid input is returned, the state is not updated */
+    /* the numbers overflowed (a non-finite input or state): everything is reset, u = 0 (the operating
+     * input) */
     TANK_CLARKE_ERR_NUMERIC = 5
 } tank_clarke_status;
 

@@ -111,6 +111,8 @@ tank_clarke_status tank_clarke_step(tank_clarke_workspace *ws, const tank_clarke
     du = tank_clarke_law(tank_clarke_law_R, tank_clarke_law_S, tank_clarke_law_T, nw.vhist, nw.yhist, nw.whist);
     un = nw.u_prev[0] + du;
     if (!tank_clarke_all_finite(&un, 1)) {
+        /* an overflow: reset everything (tank_clarke_reset(ws, NULL)), apply the operating input u = 0 */
+        tank_clarke_reset(ws, 0);
         u[0] = ws->u_last[0];
         ws->status = TANK_CLARKE_ERR_NUMERIC;
         return TANK_CLARKE_ERR_NUMERIC;

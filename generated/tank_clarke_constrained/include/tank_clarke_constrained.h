@@ -39,7 +39,8 @@ typedef enum {
     TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE = 3,
     /* a bound setter got NaN, lo > hi or a bound the problem has no rows for; nothing was changed */
     TANK_CLARKE_CONSTRAINED_ERR_BOUNDS = 4,
-    /* the data overflowed (huge inputs): the last valid input, clamped */
+    /* the QP's answer is unusable (its fallback), or the numbers overflowed: everything reset, u = 0
+     * clamped */
     TANK_CLARKE_CONSTRAINED_ERR_NUMERIC = 5
 } tank_clarke_constrained_status;
 

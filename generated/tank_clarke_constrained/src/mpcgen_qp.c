@@ -13,6 +13,7 @@ static const real DUAL_TOL = MPCGEN_QP_DUAL_TOL;  /* dual feasibility of the fin
 static const real DEP_TOL2 = MPCGEN_QP_DEP_TOL2;  /* linear dependence, squared */
 static const real R_TOL = MPCGEN_QP_R_TOL;        /* ratio test threshold on r, relative */
 static const real TIE = MPCGEN_QP_TIE;            /* relative tie tolerance of the choices */
+static const real ACCEPT_TOL = MPCGEN_QP_ACCEPT_TOL;  /* acceptance of a solved answer, relative */
 static const real ZERO = MPCGEN_QP_ZERO;
 static const real ONE = MPCGEN_QP_ONE;
 
@@ -585,6 +586,29 @@ static int hot_start(workspace *ws, int max_iter)
     return it;
 }
 
+/* mpcgen.qp.solver._unacceptable: 1 when a solved x is not finite or violates a row by more than
+   ACCEPT_TOL of its bound's scale max(1, |bound|) (an infinite bound has scale 1) */
+static int unacceptable(const workspace *ws, const mpcgen_qp_data *qp, const real *lo, const real *hi)
+{
+    int i;
+    for (i = 0; i < ws->n; ++i) {
+        if (!is_finite(ws->x[i])) {
+            return 1;
+        }
+    }
+    for (i = 0; i < ws->m; ++i) {
+        const real ax = row_value(ws, i, ws->x) * qp->norm[i];
+        const real l = lo[i], h = hi[i];
+        const real sl = is_finite(l) && absr(l) > ONE ? absr(l) : ONE;
+        const real sh = is_finite(h) && absr(h) > ONE ? absr(h) : ONE;
+        const real vl = (l - ax) / sl, vh = (ax - h) / sh;
+        if (!(vl <= ACCEPT_TOL) || !(vh <= ACCEPT_TOL)) {   /* NaN counts as violated */
+            return 1;
+        }
+    }
+    return 0;
+}
+
 /* mpcgen.qp.solver.solve on the workspace (the caller stores the state and the solution) */
 static int solve(workspace *ws, const mpcgen_qp_data *qp, const real *lo, const real *hi, int max_iter, int keep)
 {
@@ -768,6 +792,9 @@ int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork,
     ws.jt_ready = iwork[STATE_JT_READY];
     ws.iter = iwork[STATE_ITER];
     status = solve(&ws, qp, lo, hi, max_iter, keep);
+    if (status == MPCGEN_QP_SOLVED && unacceptable(&ws, qp, lo, hi)) {
+        status = MPCGEN_QP_NUMERIC;
+    }
     iwork[STATE_Q] = ws.q;
     iwork[STATE_KEPT] = ws.kept;
     iwork[STATE_JT_READY] = ws.jt_ready;

@@ -185,7 +185,7 @@ tank_clarke_constrained_status tank_clarke_constrained_solve_qp(tank_clarke_cons
          : st == MPCGEN_QP_INFEASIBLE ? TANK_CLARKE_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
 }
 
-/* the safe output: the last valid input, clamped to the bounds */
+/* the safe output: the last valid input, clamped to the bounds (after a reset: the operating input, 0) */
 static void tank_clarke_constrained_safe_output(tank_clarke_constrained_workspace *ws, tank_clarke_constrained_real *u)
 {
     int i;
@@ -230,16 +230,21 @@ tank_clarke_constrained_status tank_clarke_constrained_step(tank_clarke_constrai
         }
         u[i] = tank_clarke_constrained_clamp(un, ws->u_min[i], ws->u_max[i]);
     }
-    if (!tank_clarke_constrained_all_finite(u, TANK_CLARKE_CONSTRAINED_NU)) {
-        tank_clarke_constrained_safe_output(ws, u);
-        ws->status = TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
-        return TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
-    }
     du = u[0] - ws->u_prev[0];
     for (i = 1 - 1; i > 0; --i) {
         ws->vhist[i] = ws->vhist[i - 1];
     }
     ws->vhist[0] = du;
+    /* an overflow (a non-finite input, state or unconstrained minimiser): reset everything
+     * (tank_clarke_constrained_reset(ws, NULL)) and apply the operating input, u = 0 clamped to the amplitude bounds */
+    if (!tank_clarke_constrained_all_finite(u, TANK_CLARKE_CONSTRAINED_NU)
+        || !tank_clarke_constrained_all_finite(ws->vhist, 1)
+        || ws->qp_status == MPCGEN_QP_INVALID) {
+        tank_clarke_constrained_reset(ws, 0);
+        tank_clarke_constrained_safe_output(ws, u);
+        ws->status = TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
+        return TANK_CLARKE_CONSTRAINED_ERR_NUMERIC;
+    }
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
         ws->u_prev[i] = u[i];
         ws->u_last[i] = u[i];

@@ -21,7 +21,10 @@ typedef enum {
     TANK_OGPC_OK = 0,                       /* the input was computed */
     /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
      * updated */
-    TANK_OGPC_ERR_INPUT = 1
+    TANK_OGPC_ERR_INPUT = 1,
+    /* the numbers overflowed (a non-finite input or state): everything is reset, u = 0 (the operating
+     * input) */
+    TANK_OGPC_ERR_NUMERIC = 5
 } tank_ogpc_status;
 
 typedef struct {

@@ -139,6 +139,20 @@ tank_ogpc_status tank_ogpc_step(tank_ogpc_workspace *ws, const tank_ogpc_real *m
             ws->xhat[i] = acc;
         }
     }
+    /* an overflow (a non-finite input or state): reset everything (tank_ogpc_reset(ws, NULL))
+     * and apply the operating input u = 0 */
+    if (!tank_ogpc_all_finite(u, TANK_OGPC_NU)
+        || !tank_ogpc_all_finite(ws->sigma, TANK_OGPC_NY)
+        || !tank_ogpc_all_finite(ws->y_prev, TANK_OGPC_NY)
+        || !tank_ogpc_all_finite(ws->h_prev, TANK_OGPC_NY)
+        || !tank_ogpc_all_finite(ws->xhat, TANK_OGPC_NX)) {
+        tank_ogpc_reset(ws, 0);
+        for (i = 0; i < TANK_OGPC_NU; ++i) {
+            u[i] = 0.0;
+        }
+        ws->status = TANK_OGPC_ERR_NUMERIC;
+        return TANK_OGPC_ERR_NUMERIC;
+    }
     for (i = 0; i < TANK_OGPC_NU; ++i) {
         ws->u_last[i] = u[i];
     }

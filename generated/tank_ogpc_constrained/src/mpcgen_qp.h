@@ -33,6 +33,8 @@ extern "C" {
 #define MPCGEN_QP_MAX_ITER_REACHED 1
 #define MPCGEN_QP_INFEASIBLE 2
 #define MPCGEN_QP_INVALID 3
+#define MPCGEN_QP_NUMERIC 4   /* "solved", but not usable: not finite, or a row violated by more than
+                                 MPCGEN_QP_ACCEPT_TOL max(1, |bound|) (mpcgen.qp.solver._unacceptable) */
 
 /* Row kinds of mpcgen_qp_data.kind: the values of mpcgen.qp.solver.ROW_GENERAL, ROW_BOX, ROW_ZERO. */
 #define MPCGEN_QP_ROW_GENERAL 0
@@ -63,7 +65,8 @@ typedef struct {
  * MPCGEN_QP_INT_WORK(n, m) values and keep the active set and factors between calls;
  * keep = 1: hot start from those of the previous solve (closed loop), keep = 0: cold start.
  * x (n values, not overlapping the other arguments) holds the iterate: the solution when the
- * returned MPCGEN_QP_* status is MPCGEN_QP_SOLVED. */
+ * returned MPCGEN_QP_* status is MPCGEN_QP_SOLVED (MPCGEN_QP_NUMERIC: the iterate the solver
+ * ended with, which the caller must not apply). */
 int mpcgen_qp_solve(const mpcgen_qp_data *qp, mpcgen_qp_real *rwork, int *iwork, const mpcgen_qp_real *x0,
                     const mpcgen_qp_real *lo, const mpcgen_qp_real *hi, int max_iter, int keep, mpcgen_qp_real *x);
 

@@ -184,7 +184,7 @@ tank_ogpc_constrained_status tank_ogpc_constrained_solve_qp(tank_ogpc_constraine
          : st == MPCGEN_QP_INFEASIBLE ? TANK_OGPC_CONSTRAINED_ERR_QP_INFEASIBLE : TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
 }
 
-/* the safe output: the last valid input, clamped to the bounds */
+/* the safe output: the last valid input, clamped to the bounds (after a reset: the operating input, 0) */
 static void tank_ogpc_constrained_safe_output(tank_ogpc_constrained_workspace *ws, tank_ogpc_constrained_real *u)
 {
     int i;
@@ -266,11 +266,6 @@ tank_ogpc_constrained_status tank_ogpc_constrained_step(tank_ogpc_constrained_wo
         }
         u[i] = tank_ogpc_constrained_clamp(acc, ws->u_min[i], ws->u_max[i]);
     }
-    if (!tank_ogpc_constrained_all_finite(u, TANK_OGPC_CONSTRAINED_NU)) {
-        tank_ogpc_constrained_safe_output(ws, u);
-        ws->status = TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
-        return TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
-    }
     /* store sigma, x(t), y(t), r(t), h(t) = r(t) - E~ B Phi R(t+d) (eq 35) and E~ B (u - u_lin) */
     for (i = 0; i < TANK_OGPC_CONSTRAINED_NY; ++i) {
         ws->sigma[i] = sigma_new[i];
@@ -293,6 +288,19 @@ tank_ogpc_constrained_status tank_ogpc_constrained_step(tank_ogpc_constrained_wo
         ws->corr[i] = acc;
     }
     ws->has_prev = 1;
+    /* an overflow (a non-finite input, state or unconstrained minimiser): reset everything
+     * (tank_ogpc_constrained_reset(ws, NULL)) and apply the operating input, u = 0 clamped to the amplitude bounds */
+    if (!tank_ogpc_constrained_all_finite(u, TANK_OGPC_CONSTRAINED_NU)
+        || !tank_ogpc_constrained_all_finite(ws->sigma, TANK_OGPC_CONSTRAINED_NY)
+        || !tank_ogpc_constrained_all_finite(ws->y_prev, TANK_OGPC_CONSTRAINED_NY)
+        || !tank_ogpc_constrained_all_finite(ws->h_prev, TANK_OGPC_CONSTRAINED_NY)
+        || !tank_ogpc_constrained_all_finite(ws->corr, TANK_OGPC_CONSTRAINED_NY)
+        || ws->qp_status == MPCGEN_QP_INVALID) {
+        tank_ogpc_constrained_reset(ws, 0);
+        tank_ogpc_constrained_safe_output(ws, u);
+        ws->status = TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
+        return TANK_OGPC_CONSTRAINED_ERR_NUMERIC;
+    }
     for (i = 0; i < TANK_OGPC_CONSTRAINED_NU; ++i) {
         ws->u_prev[i] = u[i];
         ws->u_last[i] = u[i];

@@ -1,0 +1,231 @@
+"""Numeric faults in the generated C (issue 16, items 5, 6, 8 and 12), each against its Python reference.
+
+Every controller kind checks its input and the state it carries forward: an overflow returns
+NAME_ERR_NUMERIC (5), resets everything (NAME_reset(ws, NULL)) and applies the operating input
+(u = 0, clamped into the amplitude bounds); the next valid sample starts from there.  The QP solver
+reports MPCGEN_QP_NUMERIC when a "solved" answer is not usable.  ``mpcgen verify`` runs these
+fault paths against Python, so a build whose fallback clamp was edited fails it.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, require_tool
+from mpcgen.app.problem import build, load_problem
+from mpcgen.build import CController
+from mpcgen.codegen import generate
+from mpcgen.control.base import FLOAT_LIMIT, c_status
+from mpcgen.reference import fault_paths
+
+PROBLEMS = ("tank_ogpc", "maglev_pd_step", "msd_lqr", "tank_ogpc_constrained", "first_order_stc", "tank_clarke",
+            "tank_clarke_constrained", "maglev_mpc")
+PRECISIONS = ("double", "float")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _cc():
+    require_tool("cc")
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("faults")
+    return {(name, prec): generate(ROOT / "problems" / f"{name}.toml", out=tmp / f"{name}_{prec}", precision=prec)
+            for name in PROBLEMS for prec in PRECISIONS}
+
+
+def _controller(name):
+    return build(load_problem(ROOT / "problems" / f"{name}.toml")).controller
+
+
+def _pair(folders, name, prec):
+    c = CController(folders[name, prec])
+    ref = _controller(name).reference_copy()
+    if prec == "float":
+        ref.numeric_limit = FLOAT_LIMIT
+    return c, ref
+
+
+def _run(c, ref, seq, compare=True):
+    """Step both on the measurements seq (zero set point); the C's (status, u) and the reference's."""
+    out_c, out_py = [], []
+    for m in seq:
+        meas = np.broadcast_to(np.asarray(m, dtype=float), (c.nmeas,)).copy()
+        r = np.zeros(c.nr)
+        u_c = c.step(meas, r)
+        out_c.append((c.status, u_c))
+        if compare:
+            u_py = ref.step(meas, r.reshape(c.N + 1, c.ny))
+            out_py.append((c_status(ref), u_py))
+    return out_c, out_py
+
+
+def _fresh_first_output(folders, name, prec, meas):
+    c = CController(folders[name, prec])
+    return c.step(np.broadcast_to(np.asarray(meas, dtype=float), (c.nmeas,)).copy(), np.zeros(c.nr))
+
+
+def _assert_equal(out_c, out_py, prec):
+    tol = 1e-12 if prec == "double" else 1e-4
+    for k, ((st_c, u_c), (st_py, u_py)) in enumerate(zip(out_c, out_py)):
+        assert st_c == st_py, f"sample {k}: C status {st_c}, Python {st_py}"
+        assert np.allclose(u_c, u_py, rtol=tol, atol=tol), f"sample {k}: C {u_c}, Python {u_py}"
+
+
+@pytest.mark.parametrize("prec, big", [("float", 1e38), ("double", 1e307)])
+def test_ogpc_overflow_is_err_numeric_then_recovers(folders, prec, big):
+    """Before: status 0 with u = -inf, then status 0 with u = NaN forever.  Now: ERR_NUMERIC with u = 0,
+    and the next valid sample is a fresh controller's."""
+    c, ref = _pair(folders, "tank_ogpc", prec)
+    out_c, out_py = _run(c, ref, [0.1, big, big, 0.1, 0.1])
+    _assert_equal(out_c, out_py, prec)
+    statuses = [s for s, _ in out_c]
+    assert 5 in statuses and all(np.all(np.isfinite(u)) for _, u in out_c)
+    assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
+    assert statuses[3] == 0 and np.array_equal(out_c[3][1], _fresh_first_output(folders, "tank_ogpc", prec, 0.1))
+    assert ref.last_info.get("status") != "numeric" and out_py[2][1].tolist() == [0.0]
+    ref.reset()
+    ref.step(big, np.zeros((ref.horizon + 1, 1)))
+    ref.step(big, np.zeros((ref.horizon + 1, 1)))
+    assert ref.last_info["status"] == "numeric" and ref.last_info["overflow"]
+
+
+@pytest.mark.parametrize("name", ["maglev_pd_step", "msd_lqr"])
+@pytest.mark.parametrize("prec", PRECISIONS)
+def test_state_feedback_overflow_is_err_numeric(folders, name, prec):
+    """Before: status 0 with +-inf near the float maximum.  Now: ERR_NUMERIC with u = 0, then the law."""
+    big = 3.4e38 if prec == "float" else 1.7e308
+    c, ref = _pair(folders, name, prec)
+    n = c.nmeas
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    out_c, out_py = _run(c, ref, [big * sign, 0.01])
+    _assert_equal(out_c, out_py, prec)
+    assert out_c[0][0] == 5 and np.all(out_c[0][1] == 0.0)
+    assert out_c[1][0] == 0 and np.array_equal(out_c[1][1], _fresh_first_output(folders, name, prec, 0.01))
+
+
+@pytest.mark.parametrize("prec", PRECISIONS)
+def test_constrained_ogpc_overflow_does_not_latch(folders, prec):
+    """Before: sigma = inf after two samples x = (3e307, -3e307), then ERR_NUMERIC with u = 0.8 until a
+    reset.  Now: ERR_NUMERIC with the reset and u = 0 (inside [0, 0.8]); OK again by the second valid sample."""
+    big = 3e307 if prec == "double" else 3e38
+    c, ref = _pair(folders, "tank_ogpc_constrained", prec)
+    seq = [[big, -big]] * 2 + [[0.1, 0.1]] * 20
+    out_c, out_py = _run(c, ref, seq)
+    _assert_equal(out_c, out_py, prec)
+    assert out_c[0][0] == 5
+    assert all(0.0 <= u[0] <= 0.8 for _, u in out_c)
+    assert all(s == 0 for s, _ in out_c[3:])
+
+
+@pytest.mark.parametrize("prec", PRECISIONS)
+def test_self_tuning_overflow_does_not_hold_a_huge_input(folders, prec):
+    """Before (float): one sample y = 1e20, then u = 4.5e17 with status 5 for 10,000+ samples.  Now: the
+    estimate is reset to nominal, the held input is 0, and the controller runs normally again."""
+    c = CController(folders["first_order_stc", prec])
+    out_c, _ = _run(c, None, [0.1, 1e20] + [0.1] * 200, compare=False)
+    assert all(np.all(np.isfinite(u)) for _, u in out_c)
+    assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
+    assert all(s == 0 for s, _ in out_c[4:])
+    if prec == "float":
+        assert 5 in [s for s, _ in out_c] and max(abs(u[0]) for _, u in out_c[4:]) < 10.0
+    else:     # in double nothing overflows (u = 4.5e17 is the law's): the C is its reference, sample for sample
+        c, ref = _pair(folders, "first_order_stc", prec)
+        _assert_equal(*_run(c, ref, [0.1, 1e20] + [0.1] * 20), prec)
+
+
+@pytest.mark.parametrize("prec", PRECISIONS)
+@pytest.mark.parametrize("name", ["tank_clarke", "tank_clarke_constrained"])
+def test_clarke_overflow_does_not_latch(folders, name, prec):
+    """Before (float): at y = 1e37 the huge input was held with status 5.  Now: reset, u = 0 (clamped),
+    and the first valid sample is a fresh controller's."""
+    big = 1e37 if prec == "float" else 1e307
+    c, ref = _pair(folders, name, prec)
+    out_c, out_py = _run(c, ref, [0.1, big, big, 0.1, 0.1])
+    assert 5 in [s for s, _ in out_c]
+    assert all(np.all(np.isfinite(u)) and abs(u[0]) <= 3.0 for s, u in out_c if s == 5)
+    last = max(k for k, (s, _) in enumerate(out_c) if s == 5)
+    if name == "tank_clarke":                 # no amplitude bounds: the operating input itself
+        assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
+    assert out_c[last + 1][0] == 0
+    assert np.array_equal(out_c[last + 1][1], _fresh_first_output(folders, name, prec, 0.1))
+    if prec == "double":
+        _assert_equal(out_c, out_py, prec)
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"])
+def test_solver_status_at_absurd_scales_matches_python(folders, name):
+    """The C solver's NUMERIC (4) and INVALID (3) map to ERR_NUMERIC (5) as Python's do: at every scale
+    the statuses agree, and at 1e300 the answer is not reported solved."""
+    c = CController(folders[name, "double"])
+    py = _controller(name).reference_copy()
+    for scale in (1.0, 1e6, 1e12, 1e100, 1e300):
+        x_only = py.qp.layout.pack(**({"x": np.full(py.nx, scale)} if "x" in py.qp.layout else {}))
+        for p in (np.full(c.np, scale), x_only):
+            _, st_c, _ = c.solve_qp(p)
+            _, info = py.solve_qp(p)
+            st_py = {"solved": 0, "max_iter": 2, "infeasible": 3}.get(info["status"], 5)
+            assert st_c == st_py, (scale, st_c, info["status"])
+
+
+def test_a_solved_answer_beyond_the_acceptance_test_is_err_numeric_in_c(folders):
+    """mpcgen qp tank_ogpc_constrained --x 1e300,1e300 --r 1e300 printed "solved" with u = 1.8e268 against
+    0.8; Python says "numeric" (item 8) and the C's solver now says MPCGEN_QP_NUMERIC: ERR_NUMERIC, and
+    the z it returns is the unconstrained minimiser (the callers clamp it)."""
+    c = CController(folders["tank_ogpc_constrained", "double"])
+    py = _controller("tank_ogpc_constrained").reference_copy()
+    R = py.qp.layout.segment("R").size
+    p = py.qp.layout.pack(x=[1e300, 1e300], R=np.full(R, 1e300))
+    z_c, st_c, _ = c.solve_qp(p)
+    z_py, info = py.solve_qp(p)
+    assert info["status"] == "numeric" and st_c == 5
+    assert np.allclose(z_c, z_py, rtol=1e-12)
+
+
+def test_solver_config_takes_the_acceptance_tolerance_from_python(folders):
+    from mpcgen.codegen.qp_data import FLOAT_TOLERANCES
+    from mpcgen.qp.solver import ACCEPT_TOL
+
+    for prec, value in (("double", ACCEPT_TOL), ("float", FLOAT_TOLERANCES["accept_tol"])):
+        cfg = (folders["maglev_mpc", prec] / "src" / "mpcgen_qp_config.h").read_text()
+        line = next(ln for ln in cfg.splitlines() if ln.startswith("#define MPCGEN_QP_ACCEPT_TOL"))
+        assert float(line.split()[-1].rstrip("f")) == pytest.approx(value, rel=1e-7)
+    src = (ROOT / "mpcgen" / "codegen" / "c" / "mpcgen_qp.c").read_text()
+    assert "MPCGEN_QP_ACCEPT_TOL" in src and "1e-6" not in src and "1e-06" not in src
+
+
+@pytest.mark.parametrize("prec", PRECISIONS)
+@pytest.mark.parametrize("name", PROBLEMS)
+def test_fault_paths_equal_python(folders, name, prec):
+    """What verify runs: overflow (and, for a QP, the iteration cap and flipped setters) against Python."""
+    paths = fault_paths(folders[name, prec], _controller(name), samples=40)
+    assert {p.name for p in paths} >= {"overflow"}
+    for p in paths:
+        assert p.ok, p
+        assert p.hits > 0, p
+    if name in ("tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"):
+        assert {p.name for p in paths} == {"overflow", "iteration_cap", "flipped_bounds"}
+
+
+def test_a_build_with_an_edited_fallback_clamp_fails_verify(folders, tmp_path):
+    """u_max0 0.8 -> 100 in the data file: the random samples pass (the QP rows keep 0.8), the fault paths
+    (the iteration cap's fallback clamp, the operating input after an overflow) do not."""
+    import shutil
+
+    folder = tmp_path / "edited"
+    shutil.copytree(folders["tank_ogpc_constrained", "double"], folder)
+    data = next((folder / "src").glob("*_data.c"))
+    text = data.read_text()
+    head, tail = text.split("_u_max0[1] = {", 1)
+    assert tail.lstrip().startswith("0.8")
+    data.write_text(head + "_u_max0[1] = {\n    100.0" + tail.lstrip()[len("0.80000000000000004"):])
+    res = subprocess.run([sys.executable, "-m", "mpcgen", "verify", str(folder), "--problem",
+                          str(ROOT / "problems" / "tank_ogpc_constrained.toml"), "--samples", "200"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 1, res.stdout + res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0].endswith(": ok")          # the random samples alone pass, as before
+    assert any("fault path iteration_cap" in ln and ln.endswith("MISMATCH") for ln in lines), res.stdout
