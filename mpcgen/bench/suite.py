@@ -32,11 +32,14 @@ from ..errors import MpcgenError
 from .native import BUILDS, BenchError
 from .rows import Row, RunData, Stats, mode_result, unavailable_row
 
-__all__ = ["BenchOptions", "ProblemResult", "ScalingResult", "BenchResult", "ALL_AGAINST", "DEFAULT_PROBLEMS",
+__all__ = ["BenchOptions", "ProblemResult", "opcount_summary", "ScalingResult", "BenchResult", "ALL_AGAINST", "DEFAULT_PROBLEMS",
            "generate_folders", "bench_sequence", "bench_problem", "bench_scaling", "run_bench"]
 
 ALL_AGAINST = ("osqp", "osqp-codegen", "daqp", "quadprog", "proxsuite")
-DEFAULT_PROBLEMS = ("problems/tank_ogpc_constrained.toml", "problems/maglev_mpc.toml")
+#: The shipped problems of the median targets, then the hard sequences of issue 13 (worst case).
+DEFAULT_PROBLEMS = ("problems/tank_ogpc_constrained.toml", "problems/maglev_mpc.toml",
+                    "mpcgen/bench/problems/tank_square.toml", "mpcgen/bench/problems/maglev_6v5.toml",
+                    "mpcgen/bench/problems/random_m2_n100_tight.toml")
 
 
 @dataclass
@@ -59,6 +62,11 @@ class BenchOptions:
         Also time qpsolvers.solve_qp per selected solver.
     callgrind, qemu : bool
         Count instructions / run on the emulated Cortex-M4F when the tools exist.
+    daqp_c : bool
+        With ``daqp`` in ``against``: also DAQP's own C (:mod:`~mpcgen.bench.daqp_c`, built from its sdist).
+    opcounts : bool
+        Also the operation counts of the Python QP methods (:func:`mpcgen.bench.worst_case.measure`: the
+        dual method of the generated C, the bound-row method :mod:`mpcgen.qp.box`, the floor).
     steps : int or None
         Override the scenarios' number of samples.
     workdir : str or None
@@ -76,6 +84,8 @@ class BenchOptions:
     qpsolvers: bool = True
     callgrind: bool = True
     qemu: bool = True
+    daqp_c: bool = True
+    opcounts: bool = True
     steps: int = None
     workdir: str = None
     progress: object = None
@@ -89,7 +99,7 @@ class BenchOptions:
         """The options for the JSON report."""
         return {"against": list(self.against), "repeat": self.repeat, "builds": list(self.builds),
                 "precisions": list(self.precisions), "osqp_eps": list(self.osqp_eps), "qpsolvers": self.qpsolvers,
-                "callgrind": self.callgrind, "qemu": self.qemu, "steps": self.steps}
+                "callgrind": self.callgrind, "qemu": self.qemu, "daqp_c": self.daqp_c, "opcounts": self.opcounts, "steps": self.steps}
 
 
 @dataclass
@@ -108,6 +118,8 @@ class ProblemResult:
     python_side : dict
         Seconds from problem file to generated folder and to a loaded library, per precision.
     notes : list of str
+    opcounts : dict or None
+        :func:`opcount_summary` of the sequence (None when not asked for), or ``{"error": reason}``.
     """
 
     name: str
@@ -117,6 +129,7 @@ class ProblemResult:
     m4: list = field(default_factory=list)
     python_side: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    opcounts: dict = None
 
     def row(self, solver, setting=None, build=None):
         """The first row matching solver (and setting, build), or None."""
@@ -129,7 +142,24 @@ class ProblemResult:
         """Nested dicts for JSON."""
         return {"name": self.name, "source": self.source, "sequence": self.sequence,
                 "rows": [r.as_dict() for r in self.rows], "m4": [r.as_dict() for r in self.m4],
-                "python_side": self.python_side, "notes": self.notes}
+                "python_side": self.python_side, "notes": self.notes, "opcounts": self.opcounts}
+
+
+def opcount_summary(seq):
+    """Weighted operations per solve of the Python QP methods on ``seq`` (:func:`mpcgen.bench.worst_case.measure`):
+    ``{"methods": {"gi|box|floor": {"warm|cold": {median, p95, max, max_after_first, argmax}}},
+    "iterations": {...: {mode: max}}, "error": {...: max relative deviation}, "detail": {...}}``."""
+    from .worst_case import measure
+
+    try:
+        c = measure(seq)
+    except (RuntimeError, ValueError, MpcgenError, np.linalg.LinAlgError) as exc:
+        return {"error": _short(exc)}
+    methods = {m: {mode: c.stats(m, mode) for mode in ("warm", "cold")} for m in ("gi", "box", "floor")}
+    iters = {m: {mode: float(np.max(c.iterations[(m, mode)])) for mode in ("warm", "cold")} for m in ("gi", "box")}
+    return {"methods": methods, "iterations": iters,
+            "error": {f"{k[0]}/{k[1]}": float(v) for k, v in c.error.items()},
+            "detail": {k: (int(v) if isinstance(v, (int, np.integer)) else v) for k, v in c.detail.items()}}
 
 
 @dataclass
@@ -273,6 +303,21 @@ def _timed_benches(seq, folders, options, work):
     benches.append(CDriver(floor, seq, "floor", options.builds, work,
                            note="the unconstrained law z = K p + k as a matrix-vector product (all of z); "
                                 "deviation against the unconstrained minimiser"))
+    try:
+        from .floor_active import FloorActive
+
+        benches.append(FloorActive(seq, options.builds, work))
+    except (BenchError, MpcgenError, np.linalg.LinAlgError) as exc:
+        missing += [unavailable_row("floor-active", "double", b, f"not available: {_short(exc)}")
+                    for b in options.builds]
+    if "daqp" in options.against and options.daqp_c:
+        from .daqp_c import DaqpC
+
+        try:
+            benches.append(DaqpC(seq, options.builds, work))
+        except (BenchError, MpcgenError, OSError) as exc:
+            missing += [unavailable_row("daqp-c", "defaults", b, f"not available: {_short(exc)}")
+                        for b in options.builds]
     if "osqp-codegen" in options.against:
         for eps in options.osqp_eps:
             try:
@@ -315,7 +360,7 @@ def _finish_rows(benches, runs, z_ref, z_unc):
     return rows
 
 
-_ORDER = ["mpcgen", "floor", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
+_ORDER = ["mpcgen", "floor", "floor-active", "daqp-c", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
 
 
 def _sort_rows(rows):
@@ -329,16 +374,15 @@ def _sort_rows(rows):
 
 
 def _callgrind(benches, rows, seq, notes):
-    from .c_driver import CDriver
     from .callgrind import count_instructions, valgrind_available
-    from .osqp_codegen import OsqpCodegen
+    from .native import CompiledDriver
 
     if not valgrind_available():
         notes.append("instructions per solve: not installed (valgrind)")
         return
     by_key = {r.key: r for r in rows}
     for bench in benches:
-        if not isinstance(bench, (CDriver, OsqpCodegen)) or "gcc -O2" not in bench.exes:
+        if not isinstance(bench, CompiledDriver) or "gcc -O2" not in bench.exes:
             continue
         row = by_key.get(bench.key("gcc -O2"))
         if row is None:
@@ -448,7 +492,11 @@ def bench_problem(path, options=None):
         folders, side = generate_folders(path, options.precisions, work)
         options.say(f"{built.name}: building drivers")
         rows, m4, notes = bench_sequence(seq, folders, options, work)
-        return ProblemResult(built.name, str(path), seq.summary(), rows, m4, side, notes)
+        ops = None
+        if options.opcounts:
+            options.say(f"{built.name}: operation counts of the Python QP methods")
+            ops = opcount_summary(seq)
+        return ProblemResult(built.name, str(path), seq.summary(), rows, m4, side, notes, ops)
     finally:
         if temp:
             shutil.rmtree(root, ignore_errors=True)
