@@ -10,13 +10,17 @@ attributes only.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
+import numpy as np
+
 from ..errors import CodegenError
 from .ir import (QP_STATUSES, ClarkeQPSettings, ConstArray, ControllerIR, Dimensions, OGPCSettings, SizeMacro,
                  common_statuses, has_prev_field, int_field, model_context, ogpc_arrays, ogpc_comment_parts,
                  ogpc_fields, real_field, sized_fields, status_field)
 from .qp_data import qp_ir_data, solver_work_sizes
 
-__all__ = ["QP_KINDS", "ogpc_qp_ir", "mpc_ir", "clarke_qp_ir", "qp_arrays"]
+__all__ = ["QP_KINDS", "MPCSettings", "ogpc_qp_ir", "mpc_ir", "clarke_qp_ir", "qp_arrays"]
 
 #: The IR kinds built here.
 QP_KINDS = ("ogpc_qp", "mpc", "clarke_qp")
@@ -119,7 +123,9 @@ def _qp_fields_tail(q, ints=()):
 #: What each segment of p holds (:class:`mpcgen.qp.dense.Segment`).
 _SEGMENT_DOCS = {"x": "the state or its estimate x(t)", "R": "the future set points", "r0": "the set point r(t)",
                  "u_prev": "the previous input u(t-1)", "sigma": "the integrator state sigma(t)",
-                 "yhist": "the past outputs y(t), y(t-1), ...", "vhist": "the past moves du(t-1), du(t-2), ..."}
+                 "yhist": "the past outputs y(t), y(t-1), ...", "vhist": "the past moves du(t-1), du(t-2), ...",
+                 "d": "the disturbance estimate d^(t|t)", "xs": "the steady-state target x_s",
+                 "us": "the steady-state target u_s"}
 
 
 def _qp_sizes(q):
@@ -136,12 +142,13 @@ def _qp_sizes(q):
     return tuple(out)
 
 
-def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), settings=None, ints=()):
+def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), settings=None, ints=(), sizes=()):
     all_fields = _qp_fields_head(q) + list(fields) + _qp_fields_tail(q, ints)
     return ControllerIR(kind=kind, comment=comment, dims=dims, measures=measures, model=model_context(sysd),
                         arrays=tuple(arrays) + tuple(qp_arrays(q)) + tuple(_y_bound_arrays(q, dims.ny)),
                         workspace=sized_fields(all_fields, dims),
-                        statuses=common_statuses() + QP_STATUSES, sizes=_qp_sizes(q), qp=q, settings=settings)
+                        statuses=common_statuses() + QP_STATUSES, sizes=_qp_sizes(q) + tuple(sizes), qp=q,
+                        settings=settings)
 
 
 def ogpc_qp_ir(c):
@@ -157,12 +164,109 @@ def ogpc_qp_ir(c):
                   ogpc_arrays(g, qp=True), ogpc_fields(settings, qp=True), settings, has_prev_field(settings))
 
 
+@dataclass(frozen=True, kw_only=True)
+class MPCSettings:
+    """Linear MPC's parts (kind ``mpc``): the offset-free estimator and its steady-state target.
+
+    Attributes
+    ----------
+    observer : bool
+        Offset-free output feedback: the steady-state Kalman filter of the augmented state [x; d]
+        and the target (x_s, u_s) every sample; state feedback without.
+    disturbance : str or None
+        The disturbance model (``input``, ``output``, ``none``).
+    nd, nxa : int
+        Disturbance states and augmented states nx + nd.
+    target_qp : bool
+        Whether input bounds can make the closed-form target infeasible (then the small target QP).
+    tq_n, tq_max_iter : int
+        Variables (= rows, the input bounds) and iteration cap of the target QP.
+    """
+
+    observer: bool = False
+    disturbance: str | None = None
+    nd: int = 0
+    nxa: int = 0
+    target_qp: bool = False
+    tq_n: int = 0
+    tq_max_iter: int = 0
+
+
+def _packed_lower(M):
+    return np.concatenate([M[i, :i + 1] for i in range(M.shape[0])])
+
+
+def _mpc_estimator_parts(c, q):
+    """The arrays, workspace fields, int fields and size macros of the offset-free MPC's estimator and target."""
+    from ..qp import QPWorkspace
+
+    sysd, kf, tg, dm = c.sys, c.kalman, c.target, c.disturbance
+    nx, nu, nd = sysd.nx, sysd.nu, dm.nd
+    nxa = nx + nd
+    arrays = [ConstArray(name="kf_Ca", values=kf.Ca, doc="Ca = [C Cd], the augmented output matrix (ny x nxa)"),
+              ConstArray(name="kf_L", values=kf.L, doc="steady-state Kalman filter gain L = P Ca' (Ca P Ca' + Rv)^-1 "
+                                                       "(nxa x ny), current-estimate form"),
+              ConstArray(name="kf_Aa", values=kf.Aa, doc="Aa = [[A, Bd], [0, I]], the augmented state matrix"),
+              ConstArray(name="kf_Ba", values=kf.Ba, doc="Ba = [B; 0], the augmented input matrix"),
+              ConstArray(name="tg_Tr", values=tg.Tr, doc="closed-form target [x_s; u_s] = Tr r + Td d^ (Kobayashi et al. "
+                                                         "1999 eq 18; the minimum-norm solution for non-square plants)")]
+    if nd:
+        arrays.append(ConstArray(name="tg_Td", values=tg.Td, doc="closed-form target: the gain on d^"))
+    fields = [real_field("xa", nxa, f"the Kalman filter's prediction [x^; d^](t|t-1) ({nx} states, {nd} disturbances)",
+                         "NXA")]
+    ints = []
+    settings = dict(observer=True, disturbance=dm.kind, nd=nd, nxa=nxa)
+    if tg.bounded:
+        tws = QPWorkspace(tg.Hs, np.eye(nu))
+        W = -tg.G.T @ tg.Qs                       # the product Python forms first in -G' Qs (r - y_d)
+        arrays += [ConstArray(name="tg_W", values=W, doc="-G' Qs with G = C (I - A)^-1 B, the DC gain: the bounded "
+                                                         "target's linear term is f = W (r - y_d)"),
+                   ConstArray(name="tg_Sxu", values=tg.Sx_u, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 B)")]
+        if nd:
+            arrays += [ConstArray(name="tg_Gd", values=tg.Gd, doc="y_d = Gd d^ (C (I - A)^-1 Bd + Cd)"),
+                       ConstArray(name="tg_Sxd", values=tg.Sx_d, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 Bd)")]
+        arrays += [ConstArray(name="tq_J0", values=_packed_lower(tws.J0),
+                              doc="target QP: L^-1 with Hs = L L' (packed lower rows), Hs = G' Qs G + eps I"),
+                   ConstArray(name="tq_H", values=_packed_lower(tws.H), doc="target QP: Hs (packed lower rows)"),
+                   ConstArray(name="tq_kind", values=tws.kind, ctype="unsigned char",
+                              doc="target QP: row kinds (box rows u_min <= u_s <= u_max)"),
+                   ConstArray(name="tq_ref", values=tws.box_col, ctype="int", doc="target QP: the column of each box row"),
+                   ConstArray(name="tq_sign", values=tws.box_sign, doc="target QP: the sign of each box row"),
+                   ConstArray(name="tq_norm", values=tws.row_norm, doc="target QP: the norm of each row")]
+        rwork, iwork = solver_work_sizes(nu, nu)
+        fields += [real_field("tq_real_work", rwork, "the target QP solver's work arrays (src/mpcgen_qp.h)"),
+                   real_field("tq_x0", nu, "the target QP's unconstrained minimiser", "NU"),
+                   real_field("tq_x", nu, "the target QP's solution", "NU")]
+        ints += [int_field("tq_int_work", "the target QP solver's active set and state", iwork),
+                 int_field("tq_status", "MPCGEN_QP_* status of the last target QP (-1: the closed form held)")]
+        settings.update(target_qp=True, tq_n=nu, tq_max_iter=tws.max_iter_default)
+    ints.append(int_field("target_clipped", "1 if the last target came from the target QP (input bounds)"))
+    sizes = (SizeMacro(name="ND", value=nd, doc=f"disturbance states ({dm.kind} disturbance model)", json="nd"),
+             SizeMacro(name="NXA", value=nxa, doc="augmented states of the Kalman filter: NX + ND", json="nxa"))
+    return arrays, fields, ints, sizes, MPCSettings(**settings)
+
+
 def mpc_ir(c):
-    """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`)."""
+    """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`): state feedback, or offset-free output feedback with
+    the steady-state Kalman filter of the augmented model and the steady-state target every sample."""
     sysd = c.sys
-    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx)
-    return _qp_ir("mpc", f"linear MPC (dense QP, DARE terminal weight), N = {c.N}, Nu = {c.Nu}", dims, "state",
-                  sysd, qp_ir_data(c.qp, sysd.nu, sysd.ny))
+    q = qp_ir_data(c.qp, sysd.nu, sysd.ny)
+    cons = c.constraints
+    parts = [f"linear MPC (dense QP, DARE terminal weight), N = {c.N}, "
+             + (f"blocks = {c.blocks}" if c.blocks is not None else f"Nu = {c.Nu}")]
+    if cons.has_output or cons.has_state:
+        what = " and ".join(w for w, yes in (("output", cons.has_output), ("state", cons.has_state)) if yes)
+        win = "" if cons.window is None else f" over steps {cons.window[0]}..{cons.window[1]}"
+        parts.append(f"{'soft' if cons.soft else 'hard'} {what} bounds{win}")
+    if c.estimator is None:
+        dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx)
+        return _qp_ir("mpc", ", ".join(parts + ["state feedback"]), dims, "state", sysd, q,
+                      settings=MPCSettings())
+    arrays, fields, ints, sizes, settings = _mpc_estimator_parts(c, q)
+    parts.append(f"offset-free: steady-state Kalman filter, {c.disturbance.kind} disturbance model, steady-state "
+                 f"target{' (a QP under the input bounds)' if settings.target_qp else ''}")
+    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.ny)
+    return _qp_ir("mpc", ", ".join(parts), dims, "output", sysd, q, arrays, fields, settings, ints, sizes=sizes)
 
 
 def clarke_qp_ir(c):

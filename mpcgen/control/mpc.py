@@ -45,7 +45,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..choices import DEFAULT_QP_BACKEND, MAX_SOFT_WEIGHT
-from ..errors import CodegenError, QPDefinitionError
+from ..errors import QPDefinitionError
 from ..normalize import as_vector, as_weight
 from ..plant.lti import DiscreteLTI
 from ..qp.dense import DenseQP, ParameterLayout, Segment
@@ -414,24 +414,10 @@ class MPC(QPControllerMixin, Controller):
         return {**out, **self.qp_gains()}
 
     def to_ir(self):
-        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.mpc_ir`).
-
-        Raises
-        ------
-        CodegenError
-            For the offset-free estimator, state bounds and hard output bounds, which
-            the MPC template does not generate yet.
-        """
+        """The IR of the QP controller (:func:`mpcgen.codegen.ir_qp.mpc_ir`): state feedback, or the offset-free
+        estimator and target; input, rate, output and state bounds, hard or soft, over the window."""
         from ..codegen.ir_qp import mpc_ir
 
-        c = self.constraints
-        missing = [what for what, yes in (("the offset-free estimator", self.estimator is not None),
-                                          ("state bounds", c.has_state),
-                                          ("hard output bounds", c.has_output and not c.soft),
-                                          ("a window of output bounds", c.window is not None)) if yes]
-        if missing:
-            raise CodegenError(f"code generation of linear MPC does not support {', '.join(missing)} yet "
-                               "(the Python controller does)")
         return mpc_ir(self)
 
     def lqr_gain(self):
