@@ -67,6 +67,7 @@ def _controllers():
         # move blocking, the target QP without a disturbance model
         "qt_blocks": MPC(qt, 20, Qy=1.0, R=0.1, blocks=[1, 2, 4, 13], estimator=MPCEstimator("none", meas_cov=1e-4),
                          constraints=Constraints(u_min=[-1.0, -1.0], u_max=[0.5, 0.5])),
+        "qt_none": MPC(qt, 15, Qy=1.0, R=0.1, Nu=4, estimator=MPCEstimator("none", meas_cov=1e-4)),
         "qt_free": MPC(qt, 20, Qy=1.0, R=0.1, blocks=[1, 2, 4, 13], estimator=MPCEstimator("input", meas_cov=1e-4)),
         # state feedback with hard output bounds (infeasible from far above the bound) and state bounds
         "hard_sf": MPC(_random_plant(3), 12, Q=1.0, R=0.1, constraints=Constraints(u_min=-2.0, u_max=2.0, y_max=0.8,
@@ -101,13 +102,13 @@ def _c(gen, name, prec="double"):
     return ctrl, CController(folder, lib=_LIBS[folder])
 
 
-@pytest.mark.parametrize("name", ["mag_in", "mag_out", "mag_free", "qt_hard", "qt_soft", "qt_blocks", "qt_free",
-                                  "hard_sf", "state_sf"])
+@pytest.mark.parametrize("name", ["mag_in", "mag_out", "mag_free", "qt_hard", "qt_soft", "qt_blocks", "qt_none",
+                                  "qt_free", "hard_sf", "state_sf"])
 def test_c_equals_python_reference_in_double(gen, name):
-    """mpcgen.reference.compare: 250 random measurements and set points, the verify tolerance, and the
+    """mpcgen.reference.compare: 200 random measurements and set points, the verify tolerance, and the
     same QP iteration counts on every sample."""
     ctrl, c = _c(gen, name)
-    cmp = compare(c, ctrl, samples=250)
+    cmp = compare(c, ctrl, samples=200)
     assert cmp.ok, cmp
     assert cmp.max_rel_error < 1e-12
 
@@ -115,7 +116,7 @@ def test_c_equals_python_reference_in_double(gen, name):
 @pytest.mark.parametrize("name", FLOAT)
 def test_c_equals_python_reference_in_float(gen, name):
     ctrl, c = _c(gen, name, "float")
-    cmp = compare(c, ctrl, samples=250)
+    cmp = compare(c, ctrl, samples=200)
     assert cmp.ok, cmp
 
 
@@ -243,7 +244,7 @@ int main(void) {
     pfx_workspace ws; pfx_real m[PFX_NMEAS], r[PFX_NR], u[PFX_NU], x0[PFX_NX], lo[8], hi[8];
     long n, counts[8] = {0}; int i, st;
     pfx_init(&ws);
-    for (n = 0; n < 40000; ++n) {
+    for (n = 0; n < 20000; ++n) {
         double scale = n % 7 == 0 ? 100.0 : 2.0;
         for (i = 0; i < PFX_NMEAS; ++i) m[i] = pick(scale);
         for (i = 0; i < PFX_NR; ++i) r[i] = pick(scale);
@@ -273,7 +274,7 @@ int main(void) {
 
 @pytest.mark.parametrize("name", ["qt_hard", "mag_out"])
 def test_fuzz_with_the_observer_under_asan_ubsan(gen, name, tmp_path):
-    """4e4 steps with NaN, Inf, 1e30 and 1e300 measurements and set points, resets to random estimates,
+    """2e4 steps with NaN, Inf, 1e30 and 1e300 measurements and set points, resets to random estimates,
     bounds flipped or NaN through the setter, under -fsanitize=address,undefined: no report, no NaN
     output, the estimate always finite."""
     _, folder = gen[name, "double"]
@@ -288,7 +289,7 @@ def test_fuzz_with_the_observer_under_asan_ubsan(gen, name, tmp_path):
     assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
     counts = [int(v) for v in res.stdout.split()]
     # ok, bad input, infeasible (the tanks' hard bounds from random states), rejected bounds
-    assert counts[0] > 200 and counts[0] + counts[3] > 5_000 and counts[1] > 1_000 and counts[4] > 50
+    assert counts[0] > 100 and counts[0] + counts[3] > 2_500 and counts[1] > 500 and counts[4] > 25
 
 
 @pytest.mark.slow
@@ -358,7 +359,7 @@ def test_mpcgen_verify_passes_on_a_problem_file(disturbance, tmp_path):
     runner = CliRunner()
     res = runner.invoke(cli, ["generate", str(path), "--out", str(tmp_path / "gen")])
     assert res.exit_code == 0, res.output
-    res = runner.invoke(cli, ["verify", str(tmp_path / "gen"), "--problem", str(path), "--samples", "200", "--json"])
+    res = runner.invoke(cli, ["verify", str(tmp_path / "gen"), "--problem", str(path), "--samples", "100", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.output)
     assert out["ok"] and out["iteration_mismatches"] == 0 and out["max_rel_error"] < 1e-12

@@ -262,6 +262,9 @@ def mpc_ir(c):
         dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx)
         return _qp_ir("mpc", ", ".join(parts + ["state feedback"]), dims, "state", sysd, q,
                       settings=MPCSettings())
+    seg = q.segments
+    if not (seg["d"].offset == seg["x"].size and seg["us"].offset == seg["xs"].offset + seg["xs"].size):
+        raise CodegenError("internal: the MPC template writes [x^; d^] and [x_s; u_s] as contiguous parts of p")
     arrays, fields, ints, sizes, settings = _mpc_estimator_parts(c, q)
     parts.append(f"offset-free: steady-state Kalman filter, {c.disturbance.kind} disturbance model, steady-state "
                  f"target{' (a QP under the input bounds)' if settings.target_qp else ''}")
