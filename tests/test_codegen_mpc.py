@@ -120,6 +120,36 @@ def test_c_equals_python_reference_in_float(gen, name):
     assert cmp.ok, cmp
 
 
+@pytest.mark.parametrize("name, prec", [("mag_in", "double"), ("mag_out", "double"), ("mag_in", "float")])
+def test_maglev_in_its_operating_range_equals_python(gen, name, prec):
+    """compare's standard-normal inputs are metres for the plate gap (the input sits at its bounds); with
+    gap noise of 1 um and set-point steps of 0.2 mm the bounds, the target QP (input disturbance model)
+    and the estimator all take turns: every sample within the verify tolerance, the same QP iterations
+    in double, both input bounds reached and left."""
+    from mpcgen.reference import tolerance
+
+    ctrl, c = _c(gen, name, prec)
+    ref = ctrl.reference_copy()
+    c.reset()
+    rng = np.random.default_rng(1)
+    U_py, U_c, clipped = [], [], 0
+    for k in range(400):
+        y = rng.standard_normal(1) * 1e-6
+        r = np.full(c.nr, 2e-4 * rng.standard_normal()) if k % 40 == 0 else (r if k else np.zeros(c.nr))
+        if prec == "float":
+            y, r = (v.astype(np.float32).astype(float) for v in (y, r))
+        U_py.append(ref.step(y, r.reshape(-1, 1)))
+        U_c.append(c.step(y, r))
+        clipped += bool(ref.last_info["target_clipped"])
+        if prec == "double":
+            assert c.qp_iterations == ref.last_info["iterations"], k
+    U_py, U_c = np.array(U_py), np.array(U_c)
+    err = np.max(np.abs(U_c - U_py)) / max(1.0, np.abs(U_py).max())
+    assert err <= tolerance(np.linalg.cond(ctrl.qp.H), prec), err
+    assert np.isclose(U_py, 8.0).any() and np.isclose(U_py, -8.0).any()
+    assert (np.abs(U_py) < 8.0 - 1e-6).sum() > 100 and (clipped > 0 or name == "mag_out")
+
+
 def _sim(plant, ctrl, steps, r, **kw):
     return simulate(plant, ctrl, steps, r=r, **kw)
 
