@@ -376,10 +376,10 @@ plant = "nonlinear"
 """
 
 
-@pytest.mark.parametrize("disturbance", ["input", "output"])
-def test_mpcgen_verify_passes_on_a_problem_file(disturbance, tmp_path):
+@pytest.mark.parametrize("disturbance, precision", [("input", "float"), ("output", "double")])
+def test_mpcgen_verify_passes_on_a_problem_file(disturbance, precision, tmp_path):
     """``mpcgen generate`` and ``mpcgen verify`` of an offset-free MPC problem file (observer = "kalman",
-    a hard output bound over a window)."""
+    a hard output bound over a window), in float and in double."""
     from click.testing import CliRunner
 
     from mpcgen.cli import cli
@@ -387,11 +387,12 @@ def test_mpcgen_verify_passes_on_a_problem_file(disturbance, tmp_path):
     path = tmp_path / "maglev_mpc_of.toml"
     path.write_text(PROBLEM.format(models=MODELS, disturbance=disturbance))
     runner = CliRunner()
-    res = runner.invoke(cli, ["generate", str(path), "--out", str(tmp_path / "gen")])
+    res = runner.invoke(cli, ["generate", str(path), "--out", str(tmp_path / "gen"), "--precision", precision])
     assert res.exit_code == 0, res.output
     res = runner.invoke(cli, ["verify", str(tmp_path / "gen"), "--problem", str(path), "--samples", "100", "--json"])
     assert res.exit_code == 0, res.output
     out = json.loads(res.output)
-    assert out["ok"] and out["iteration_mismatches"] == 0 and out["max_rel_error"] < 1e-12
+    assert out["ok"] and out["iteration_mismatches"] == 0
+    assert out["max_rel_error"] < (1e-12 if precision == "double" else 1e-4)
     meta = json.loads((tmp_path / "gen" / "maglev_mpc_of.json").read_text())
     assert meta["measures"] == "output" and meta["sizes"]["nmeas"] == 1 and meta["sizes"]["nxa"] == 4
