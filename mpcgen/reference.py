@@ -8,6 +8,13 @@ reference on the same inputs and reports the worst disagreement, where it
 happened, and the QP iterations there; ``mpcgen verify``, the QEMU vectors and
 the tests all use these two.
 
+The offset-free linear MPC's reference runs its steady-state Kalman filter and
+target as the C does: the filter's correction with y(t), the closed-form target
+(or, when the input bounds forbid it, the target QP, solved cold by mpcgen's
+own solver from ``x0 = -J0ᵀ(J0 f)`` in both), the regulating QP hot-started,
+then the prediction with the applied input; ``iterations`` are the regulating
+QP's.
+
 Verification inputs
 -------------------
 Open loop, both get the same random measurements and set points.  A
