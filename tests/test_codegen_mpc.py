@@ -246,6 +246,38 @@ def test_infeasible_hard_output_bound_gives_the_status_and_the_safe_input(gen):
     assert c.status == 0 and np.all(np.isfinite(u_c2))
 
 
+def test_state_bound_setter_equals_a_python_controller_built_with_those_bounds(gen):
+    """NAME_set_x_bounds moves the hard state bounds: the C then equals an MPC designed with the new
+    bounds; NaN, lower > upper, or a bound on a state without rows is refused and changes nothing."""
+    import ctypes
+
+    ctrl, c = _c(gen, "state_sf")
+    fn = c._lib["state_sf_set_x_bounds"]
+    ptr = ctypes.POINTER(ctypes.c_double)
+    fn.argtypes, fn.restype = [ctypes.c_void_p, ptr, ptr], ctypes.c_int
+
+    def set_x(lo, hi):
+        lo, hi = (np.ascontiguousarray(v, dtype=float) for v in (lo, hi))
+        return fn(c._ws, lo.ctypes.data_as(ptr), hi.ctypes.data_as(ptr))
+
+    inf = np.inf
+    assert set_x([np.nan, -inf, -inf], [0.5, inf, inf]) == 4
+    assert set_x([-0.5, -inf, -inf], [0.5, 1.0, inf]) == 4          # state 1 has no rows
+    assert set_x([0.6, -inf, -inf], [0.5, inf, inf]) == 4
+    assert set_x([-0.5, -inf, -inf], [0.5, inf, inf]) == 0
+    other = MPC(ctrl.sys, 12, Q=1.0, R=0.1, constraints=Constraints(
+        x_min=[-0.5, -inf, -inf], x_max=[0.5, inf, inf], softening="hard", window=(2, 8)))
+    ref = other.reference_copy()
+    c.reset()
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        x = 0.4 * rng.standard_normal(3)
+        u_py, u_c = ref.step(x, 0.0), c.step(x, np.zeros(c.nr))
+        assert np.max(np.abs(u_c - u_py)) <= 1e-12 * max(1.0, np.abs(u_py).max())
+        assert c.qp_iterations == ref.last_info["iterations"]
+    assert "state_sf_set_x_bounds" in (gen["state_sf", "double"][1] / "include" / "state_sf.h").read_text()
+
+
 def test_workspace_is_the_ir_field_list(gen):
     for (name, prec), (ctrl, folder) in gen.items():
         _, c = _c(gen, name, prec)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import CodegenError
+from ..qp.dense import RowKind
 from .ir import (QP_STATUSES, ClarkeQPSettings, ConstArray, ControllerIR, Dimensions, OGPCSettings, SizeMacro,
                  common_statuses, has_prev_field, int_field, model_context, ogpc_arrays, ogpc_comment_parts,
                  ogpc_fields, real_field, sized_fields, status_field)
@@ -181,6 +182,12 @@ class MPCSettings:
         Whether input bounds can make the closed-form target infeasible (then the small target QP).
     tq_n, tq_max_iter : int
         Variables (= rows, the input bounds) and iteration cap of the target QP.
+    has_x : bool
+        Whether the QP has state bound rows (then ``NAME_set_x_bounds``).
+    x_max_channels, x_min_channels : tuple of int
+        The states with upper and lower bound rows.
+    x_max_group, x_min_group : int
+        Their row groups (:attr:`mpcgen.qp.dense.RowKind.group` of X_MAX and X_MIN).
     """
 
     observer: bool = False
@@ -190,13 +197,18 @@ class MPCSettings:
     target_qp: bool = False
     tq_n: int = 0
     tq_max_iter: int = 0
+    has_x: bool = False
+    x_max_channels: tuple = ()
+    x_min_channels: tuple = ()
+    x_max_group: int = 5
+    x_min_group: int = 6
 
 
 def _packed_lower(M):
     return np.concatenate([M[i, :i + 1] for i in range(M.shape[0])])
 
 
-def _mpc_estimator_parts(c, q):
+def _mpc_estimator_parts(c, q, x_settings):
     """The arrays, workspace fields, int fields and size macros of the offset-free MPC's estimator and target."""
     from ..qp import QPWorkspace
 
@@ -215,7 +227,7 @@ def _mpc_estimator_parts(c, q):
     fields = [real_field("xa", nxa, f"the Kalman filter's prediction [x^; d^](t|t-1) ({nx} states, {nd} disturbances)",
                          "NXA")]
     ints = []
-    settings = dict(observer=True, disturbance=dm.kind, nd=nd, nxa=nxa)
+    settings = dict(observer=True, disturbance=dm.kind, nd=nd, nxa=nxa, **x_settings)
     if tg.bounded:
         tws = QPWorkspace(tg.Hs, np.eye(nu))
         W = -tg.G.T @ tg.Qs                       # the product Python forms first in -G' Qs (r - y_d)
@@ -246,6 +258,20 @@ def _mpc_estimator_parts(c, q):
     return arrays, fields, ints, sizes, MPCSettings(**settings)
 
 
+def _x_bound_parts(q, nx):
+    """The state bound rows (groups 5 and 6): the setter's arrays and which states they bound."""
+    hi = sorted({int(ch) for g, ch in zip(q.group, q.channel) if g == RowKind.X_MAX.group})
+    lo = sorted({int(ch) for g, ch in zip(q.group, q.channel) if g == RowKind.X_MIN.group})
+    if not hi and not lo:
+        return [], {}
+    arrays = [ConstArray(name="has_x_max", values=[1 if j in hi else 0 for j in range(nx)], ctype="unsigned char",
+                         doc="1 for the states with upper bound rows"),
+              ConstArray(name="has_x_min", values=[1 if j in lo else 0 for j in range(nx)], ctype="unsigned char",
+                         doc="1 for the states with lower bound rows")]
+    return arrays, dict(has_x=True, x_max_channels=tuple(hi), x_min_channels=tuple(lo),
+                        x_max_group=RowKind.X_MAX.group, x_min_group=RowKind.X_MIN.group)
+
+
 def mpc_ir(c):
     """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`): state feedback, or offset-free output feedback with
     the steady-state Kalman filter of the augmented model and the steady-state target every sample."""
@@ -258,14 +284,16 @@ def mpc_ir(c):
         what = " and ".join(w for w, yes in (("output", cons.has_output), ("state", cons.has_state)) if yes)
         win = "" if cons.window is None else f" over steps {cons.window[0]}..{cons.window[1]}"
         parts.append(f"{'soft' if cons.soft else 'hard'} {what} bounds{win}")
+    x_arrays, x_settings = _x_bound_parts(q, sysd.nx)
     if c.estimator is None:
         dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx)
-        return _qp_ir("mpc", ", ".join(parts + ["state feedback"]), dims, "state", sysd, q,
-                      settings=MPCSettings())
+        return _qp_ir("mpc", ", ".join(parts + ["state feedback"]), dims, "state", sysd, q, x_arrays,
+                      settings=MPCSettings(**x_settings))
     seg = q.segments
     if not (seg["d"].offset == seg["x"].size and seg["us"].offset == seg["xs"].offset + seg["xs"].size):
         raise CodegenError("internal: the MPC template writes [x^; d^] and [x_s; u_s] as contiguous parts of p")
-    arrays, fields, ints, sizes, settings = _mpc_estimator_parts(c, q)
+    arrays, fields, ints, sizes, settings = _mpc_estimator_parts(c, q, x_settings)
+    arrays = x_arrays + arrays
     parts.append(f"offset-free: steady-state Kalman filter, {c.disturbance.kind} disturbance model, steady-state "
                  f"target{' (a QP under the input bounds)' if settings.target_qp else ''}")
     dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.ny)
