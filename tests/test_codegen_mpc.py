@@ -350,8 +350,11 @@ def test_fuzz_with_the_observer_under_asan_ubsan(gen, name, tmp_path):
     res = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
     counts = [int(v) for v in res.stdout.split()]
-    # ok, bad input, infeasible (the tanks' hard bounds from random states), rejected bounds
-    assert counts[0] > 100 and counts[0] + counts[3] > 2_500 and counts[1] > 500 and counts[4] > 25
+    # ok, bad input, infeasible (the tanks' hard bounds from random states), rejected bounds, numeric: a
+    # 1e30 measurement leaves a huge but finite estimate, and the QP's NUMERIC fallback (clamped, safe) holds
+    # until the filter has brought it back (README, Reliability)
+    assert counts[0] > 100 and counts[0] + counts[3] + counts[5] > 2_500 and counts[1] > 500 and counts[4] > 25, \
+        counts
 
 
 @pytest.mark.slow
@@ -369,7 +372,8 @@ def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
     assert run.returncode == 0 and lines[-1] == "done", run.stdout[-500:] + run.stderr
     # "error k" marks a sample whose status is not OK (the tanks' hard bounds, infeasible from some random
     # measurements): its input is still printed, and must be the reference's fallback
-    got = np.array([[float(v) for v in line.split()[1:]] for line in lines[:-1] if not line.startswith("error")])
+    assert lines[-2].startswith("# max relative error ") and lines[-2].endswith(": ok"), lines[-2]
+    got = np.array([[float(v) for v in line.split()[1:]] for line in lines if line[0].isdigit()])
     expected = np.array(json.loads((folder / "qemu" / "expected.json").read_text())["u"])
     assert got.shape == expected.shape
     rel = np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected)))
