@@ -57,6 +57,9 @@ def test_simulate_with_osqp_is_strict_json(tmp_path):
     ("check", "models/two_tank.py", "--json"),
     ("check", "problems/maglev_mpc.toml", "--json"),
     ("check", "problems/studies/tank_constrained.toml", "--json"),
+    ("convert", "--num", "4 4 8", "--den", "2 4 6 1", "--json"),
+    ("convert", "--A", "0 2; 1 -3", "--B", "5; 0", "--C", "0 1", "--json"),
+    ("qp", "problems/maglev_mpc_offset_free.toml", "--json"),
 ])
 def test_command_prints_strict_json(args):
     r = run(*args)
