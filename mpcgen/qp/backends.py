@@ -193,12 +193,16 @@ class _Mpcgen(QPBackend):
     name = "mpcgen"
 
     def __init__(self, qp):
+        super().__init__(qp)
+        self.ws, self._run = self._method(qp)
+        self.K, self.k0 = qp.parametric_solution()
+
+    @staticmethod
+    def _method(qp):
+        """The workspace and the solve function (called as ``run(ws, f=, lo=, hi=, x0=, keep=True)``)."""
         from .solver import QPWorkspace, solve
 
-        super().__init__(qp)
-        self._qp_solve = solve
-        self.ws = QPWorkspace(qp.H, qp.Ac)
-        self.K, self.k0 = qp.parametric_solution()
+        return QPWorkspace(qp.H, qp.Ac), solve
 
     def forget(self):
         """Make the next solve a cold start."""
@@ -210,40 +214,23 @@ class _Mpcgen(QPBackend):
 
     def solve(self, f, lo, hi, p=None):
         x0 = None if p is None else self.unconstrained(p)
-        res = self._qp_solve(self.ws, f, lo, hi, keep=True, x0=x0)
+        res = self._run(self.ws, f=f, lo=lo, hi=hi, x0=x0, keep=True)
         ok = int(res.status) == 0
         return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
                           res.status.name.lower(), res.iterations, res.active)
 
 
-class _MpcgenBox(QPBackend):
-    """mpcgen.qp.box, parametric and hot-started: ``x0 = -(K p + k0)`` and the final working set and factor
-    of the previous solve (:meth:`forget` makes the next solve cold)."""
+class _MpcgenBox(_Mpcgen):
+    """mpcgen.qp.box, parametric and hot-started like :class:`_Mpcgen`: ``x0 = -(K p + k0)`` and the final
+    working set and factor of the previous solve (:meth:`forget` makes the next solve cold)."""
 
     name = "mpcgen-box"
 
-    def __init__(self, qp):
+    @staticmethod
+    def _method(qp):
         from .box import BoxQPWorkspace, solve_box
 
-        super().__init__(qp)
-        self._qp_solve = solve_box
-        self.ws = BoxQPWorkspace(qp.H, qp.Ac)
-        self.K, self.k0 = qp.parametric_solution()
-
-    def forget(self):
-        """Make the next solve a cold start."""
-        self.ws.forget()
-
-    def unconstrained(self, p):
-        """The unconstrained minimiser ``-(K p + k0)``."""
-        return -(self.K @ np.asarray(p, dtype=float) + self.k0)
-
-    def solve(self, f, lo, hi, p=None):
-        x0 = None if p is None else self.unconstrained(p)
-        res = self._qp_solve(self.ws, lo, hi, x0=x0, f=f, keep=True)
-        ok = int(res.status) == 0
-        return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
-                          res.status.name.lower(), res.iterations, res.active)
+        return BoxQPWorkspace(qp.H, qp.Ac), solve_box
 
 
 class _Qpsolvers(QPBackend):
