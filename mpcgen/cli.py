@@ -218,6 +218,66 @@ def gains(problem_path, as_json):
         _print_gains(g)
 
 
+@cli.command()
+@click.argument("problem_path", metavar="PROBLEM.toml")
+@click.option("--samples", type=click.IntRange(min=0), default=1000, show_default=True,
+              help="Random parameters of the box solved by mpcgen's Python solver (cold) against the bound.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@json_option("Print one JSON object.")
+def certify(problem_path, samples, seed, as_json):
+    """Certify the QP solver's iterations over the problem's [certify] box (no C needed).
+
+    Partitions the box into the regions where the cold-started solver takes one active-set
+    path and prints the largest iteration count of any region: a bound for every parameter of the
+    box.  `mpcgen generate` writes it, checked on the C and with its execution bound, into the
+    generated README and JSON.  Exit code 1 when a sampled parameter needs more iterations.
+    """
+    import numpy as np
+
+    from .app.problem import build, load_problem
+    from .certify.certificate import certify_controller
+    from .errors import ProblemError
+    from .qp.solver import QPWorkspace, solve
+
+    problem = load_problem(problem_path)
+    if problem.certify is None:
+        raise ProblemError(f"{problem_path}: no [certify] section (the parameter box to certify over)")
+    built = build(problem)
+    c = problem.certify
+    with _progress("{task.description}", transient=True) as bar:
+        task = bar.add_task("certifying")
+
+        def step(leaves, open_regions):
+            bar.update(task, description=f"certifying: {leaves} regions, {open_regions} open")
+
+        cert = certify_controller(built.controller, c.ranges, max_regions=c.max_regions, time_limit=c.time_limit,
+                                  progress=step, where=f"{problem_path}: certify")
+    qp = built.controller.qp
+    ws = QPWorkspace(qp.H, qp.Ac)
+    its = []
+    for s in cert.box.sample(samples, seed):
+        p = cert.box.p(s)
+        _, f, _, _, _ = qp.at(p)
+        lo, hi, _ = qp.bounds_at(p)
+        its.append(solve(ws, f, lo, hi).iterations)
+    observed = int(max(its, default=0))
+    above = int(np.sum(np.asarray(its) > cert.max_iterations)) if its else 0
+    cert.samples = {"count": samples, "seed": seed, "max_observed": observed, "above_bound": above,
+                    "ratio": float(cert.max_iterations / observed) if observed else float("inf"),
+                    "solver": "mpcgen.qp.solver (Python), cold"}
+    d = cert.as_dict()
+    if as_json:
+        echo_json(d, indent=2)
+    else:
+        click.echo(f"{built.name}: at most {d['max_iterations']} QP iterations over the box "
+                   f"({d['regions']} regions, {d['linear_programs']} LPs, {d['seconds']:g} s)")
+        for n, lo, hi in zip(cert.box.names, cert.box.low, cert.box.high):
+            click.echo(f"  {n}: [{lo:.6g}, {hi:.6g}]")
+        click.echo(f"samples: {samples} (seed {seed}), largest count {observed}, above the bound {above}")
+    if above:
+        raise SystemExit(1)
+
+
 def _floats(text, what):
     import numpy as np
     if text is None:

@@ -60,6 +60,8 @@ def test_simulate_with_osqp_is_strict_json(tmp_path):
     ("convert", "--num", "4 4 8", "--den", "2 4 6 1", "--json"),
     ("convert", "--A", "0 2; 1 -3", "--B", "5; 0", "--C", "0 1", "--json"),
     ("qp", "problems/maglev_mpc_offset_free.toml", "--json"),
+    ("certify", "problems/maglev_mpc_certified.toml", "--samples", "50", "--json"),
+    ("qp", "problems/maglev_mpc_certified.toml", "--x", "1e-3,0,0", "--json"),
 ])
 def test_command_prints_strict_json(args):
     r = run(*args)

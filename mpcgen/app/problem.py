@@ -265,9 +265,43 @@ class ConstraintsSection(_Strict):
 
 class SolverSection(_Strict):
     """``[solver]``: the Python QP backend for simulation: ``mpcgen`` (default, mpcgen's own exact solver,
-    the reference of the generated C), ``osqp``, ``quadprog``, ``daqp`` or any qpsolvers name."""
+    the reference of the generated C), ``osqp``, ``quadprog``, ``daqp`` or any qpsolvers name; ``start``:
+    ``"hot"`` (every QP from the previous sample's active set; the default) or ``"cold"`` (every QP from
+    the unconstrained minimiser: the default with ``[certify]``, whose bound is for cold starts)."""
 
     backend: str = DEFAULT_QP_BACKEND
+    start: Optional[Literal["hot", "cold"]] = None
+
+
+Range = List[Finite]
+RangeSpec = Union[Range, List[Range], Dict[str, Range]]
+
+
+class CertifySection(_Strict):
+    """``[certify]``: the parameter box over which the QP solver's iterations are certified
+    (:mod:`mpcgen.certify`), one range per segment of the QP's parameter: ``x`` (state or estimate, by
+    state name or one [low, high] per state), ``r`` (the set point of each output), ``u_prev``,
+    ``sigma`` (integrator), ``d``, ``xs``, ``us``, ``yhist``, ``vhist`` as the controller has them;
+    ``[low, high]`` for every entry or a list of pairs.  ``samples`` parameters of the box are
+    checked against the bound after the partition (``check = true``)."""
+
+    ranges: Dict[str, RangeSpec] = Field(default_factory=dict)
+    max_regions: Annotated[int, Field(ge=1)] = 100000
+    time_limit: PositiveFinite = 600.0
+    samples: Annotated[int, Field(ge=0, le=10_000_000)] = 100000
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @model_validator(mode="before")
+    @classmethod
+    def _ranges_inline(cls, data):
+        # the segments' ranges are written next to the options: collect every other key into ``ranges``
+        if isinstance(data, dict):
+            options = {"max_regions", "time_limit", "samples", "seed", "ranges"}
+            ranges = dict(data.get("ranges", {}))
+            ranges.update({k: v for k, v in data.items() if k not in options})
+            data = {k: v for k, v in data.items() if k in options}
+            data["ranges"] = ranges
+        return data
 
 
 class LimitsSection(_Strict):
@@ -383,6 +417,7 @@ class Problem(_Strict):
     solver: SolverSection = Field(default_factory=SolverSection)
     simulation: Optional[SimulationSection] = None
     limits: LimitsSection = Field(default_factory=LimitsSection)
+    certify: Optional[CertifySection] = None
 
     @property
     def path(self):
@@ -695,4 +730,24 @@ def build(problem, path=None):
         raise
     except MpcgenError as exc:
         raise type(exc)(f"{where}: controller: {exc}") from None
+    _set_qp_start(problem, ctrl, where)
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
+
+
+def _set_qp_start(problem, ctrl, where):
+    """``[solver] start`` (cold with ``[certify]`` unless given) onto the controller's QP."""
+    start = problem.solver.start
+    has_qp = getattr(ctrl, "qp", None) is not None
+    if problem.certify is not None:
+        if not has_qp:
+            raise ProblemError(f"{where}: certify: the {problem.controller.type!r} controller solves no QP "
+                               f"(certification bounds a QP solver's iterations; add [constraints] or remove "
+                               f"[certify])")
+        if start == "hot":
+            raise ProblemError(f"{where}: solver.start: the certified bound is for a cold start every sample; "
+                               f"set start = \"cold\" or remove it (or remove [certify])")
+        start = "cold"
+    if start is not None and not has_qp:
+        raise ProblemError(f"{where}: solver.start: the {problem.controller.type!r} controller solves no QP")
+    if start is not None:
+        ctrl.qp_start = start

@@ -284,6 +284,9 @@ class QPData:
         Which bounds the problem has (which setters exist).
     cond_H : float
     layout : tuple of ParamSegment
+    hot_start : bool
+        Whether every QP starts from the previous sample's active set and factors (``[solver] start =
+        "hot"``, the default) or cold (``"cold"``: what a certified iteration bound is for).
     """
 
     n: int
@@ -321,6 +324,7 @@ class QPData:
     has_y: bool
     cond_H: float
     layout: tuple
+    hot_start: bool = True
 
     @property
     def zero_rows(self):

@@ -152,6 +152,11 @@ def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), setting
                         settings=settings)
 
 
+def _hot(c):
+    """Whether the controller's QPs start hot (:attr:`~mpcgen.control.base.QPControllerMixin.qp_start`)."""
+    return getattr(c, "qp_start", "hot") == "hot"
+
+
 def ogpc_qp_ir(c):
     """IR of the input-constrained optimal GPC (:class:`~mpcgen.control.constrained.ConstrainedOGPC`)."""
     g, sysd = c.g, c.g.sys
@@ -161,7 +166,7 @@ def ogpc_qp_ir(c):
     dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=g.N, d=g.d, nmeas=sysd.nx if g.measures == "state"
                       else sysd.ny)
     settings = OGPCSettings(observer=g.observer is not None, integrator=g.Jtilde is not None)
-    return _qp_ir("ogpc_qp", comment, dims, g.measures, sysd, qp_ir_data(c.qp, sysd.nu, sysd.ny),
+    return _qp_ir("ogpc_qp", comment, dims, g.measures, sysd, qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c)),
                   ogpc_arrays(g, qp=True), ogpc_fields(settings, qp=True), settings, has_prev_field(settings))
 
 
@@ -276,7 +281,7 @@ def mpc_ir(c):
     """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`): state feedback, or offset-free output feedback with
     the steady-state Kalman filter of the augmented model and the steady-state target every sample."""
     sysd = c.sys
-    q = qp_ir_data(c.qp, sysd.nu, sysd.ny)
+    q = qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c))
     cons = c.constraints
     parts = [f"linear MPC (dense QP, DARE terminal weight), N = {c.N}, "
              + (f"blocks = {c.blocks}" if c.blocks is not None else f"Nu = {c.Nu}")]
@@ -311,4 +316,4 @@ def clarke_qp_ir(c):
     fields = [real_field("yhist", max(nF, 1), "y(t), y(t-1), ..."), real_field("vhist", max(nG, 1), "du(t-1), du(t-2), ...")]
     return _qp_ir("clarke_qp", f"Clarke's GPC with input bounds (dense QP on the moves), "
                   f"N1 = {cl.N1}, N2 = {cl.N2}, Nu = {cl.Nu}, lambda = {cl.lam:g}", dims, "output", c.sys,
-                  qp_ir_data(c.qp, 1, 1), fields=fields, settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))
+                  qp_ir_data(c.qp, 1, 1, _hot(c)), fields=fields, settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))

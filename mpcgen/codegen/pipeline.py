@@ -26,7 +26,7 @@ __all__ = ["generate", "generate_problem", "precision_warnings"]
 
 
 def generate(controller, out=None, precision="double", prefix=None, target="host", *, name=None,
-             description="", problem=None, source_texts=()):
+             description="", problem=None, source_texts=(), certificate=None, certify_samples=0):
     """Generate the C of a controller.
 
     Parameters
@@ -55,6 +55,10 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
         ``mpcgen verify`` can rebuild the Python reference).
     source_texts : sequence of str, optional
         The texts the design came from (problem and model files), hashed into ``NAME.json``.
+    certificate : mpcgen.certify.Certificate, optional
+        A certified iteration bound of the controller's (cold-started) QP solver; the generated C is
+        run on ``certify_samples`` parameters of its box against it, measured at the centre of every
+        region for the execution bound, and all of it is written into the README and ``NAME.json``.
 
     Returns
     -------
@@ -92,6 +96,11 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     if target == "cortex-m4-qemu":
         options += " --target cortex-m4-qemu"
         files.update(qemu_files(controller, ir, prefix, precision, files))
+    if certificate is not None:
+        from ..certify.certificate import certify_folder_files
+
+        certify_folder_files(certificate, files, prefix, samples=certify_samples, precision=precision)
+        files["README.md"] += certificate.markdown()
     texts = list(source_texts) or [json.dumps(sorted(files.items()))]
     meta = {
         "generator": "mpcgen", "mpcgen_version": __version__, "prefix": prefix, "precision": precision,
@@ -102,7 +111,9 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
         "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
     }
     if ir.qp is not None:
-        meta["qp"] = {"cond_H": ir.qp.cond_H}
+        meta["qp"] = {"cond_H": ir.qp.cond_H, "start": "hot" if ir.qp.hot_start else "cold"}
+    if certificate is not None:
+        meta["certificate"] = certificate.as_dict()
     return write_folder(out, files, meta)
 
 
@@ -123,9 +134,21 @@ def generate_problem(problem_path, out=None, precision="double", prefix=None, ta
         check_prefix(prefix)
     built = build(problem)
     model_text = Path(str(built.model.source).split(":")[0]).read_text() if built.model.source else ""
+    cert, samples = None, 0
+    if problem.certify is not None:
+        from ..certify import CertifyError
+        from ..certify.certificate import certify_controller
+
+        c = problem.certify
+        try:
+            cert = certify_controller(built.controller, c.ranges, max_regions=c.max_regions, time_limit=c.time_limit,
+                                      where=f"{problem.path}: certify")
+        except CertifyError as exc:
+            raise CodegenError(str(exc)) from None
+        samples = c.samples
     return generate(built.controller, out=out, precision=precision, prefix=prefix or built.name, target=target,
                     name=built.name, description=problem.description, problem=problem,
-                    source_texts=(problem.path.read_text(), model_text))
+                    source_texts=(problem.path.read_text(), model_text), certificate=cert, certify_samples=samples)
 
 
 def precision_warnings(ir, precision):

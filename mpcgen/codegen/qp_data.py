@@ -156,7 +156,7 @@ def bound_shifts(L, U):
     return shifts, index[0], index[1]
 
 
-def qp_solver_data(qp, solver_ws, nu, ny):
+def qp_solver_data(qp, solver_ws, nu, ny, hot_start=True):
     """Everything the C needs for a QP controller.
 
     Parameters
@@ -166,6 +166,8 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         The Python reference's workspace of ``qp`` (its factors are emitted).
     nu, ny : int
         Inputs and outputs (channels of the setters).
+    hot_start : bool
+        Start every QP from the previous one's active set (else cold).
 
     Returns
     -------
@@ -204,12 +206,13 @@ def qp_solver_data(qp, solver_ws, nu, ny):
         u_min=cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),
         u_max=cons.u_max if cons.u_max is not None else np.full(nu, np.inf),
         has_u=cons.u_min is not None or cons.u_max is not None, has_du=bool(cons.has_rate),
-        has_y=bool(cons.has_output), cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout))
+        has_y=bool(cons.has_output), cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout),
+        hot_start=bool(hot_start))
 
 
-def qp_ir_data(qp, nu, ny):
+def qp_ir_data(qp, nu, ny, hot_start=True):
     """The :class:`~mpcgen.codegen.ir.QPData` of a controller's :class:`~mpcgen.qp.dense.DenseQP`
     (the numbers of the Python reference's own :class:`~mpcgen.qp.QPWorkspace`)."""
     from ..qp import QPWorkspace
 
-    return qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny)
+    return qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny, hot_start)

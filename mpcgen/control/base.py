@@ -256,6 +256,9 @@ class QPControllerMixin:
     """
 
     solver_name = DEFAULT_QP_BACKEND
+    #: ``"hot"``: every QP starts from the previous sample's active set (mpcgen's backends and the generated
+    #: C); ``"cold"``: from the unconstrained minimiser (what :mod:`mpcgen.certify` bounds).
+    qp_start = "hot"
 
     @property
     def solver(self):
@@ -264,7 +267,7 @@ class QPControllerMixin:
         if made is None:
             from ..qp.backends import make_solver
 
-            made = self._solver = make_solver(self.qp, self.solver_name)
+            made = self._solver = make_solver(self.qp, self.solver_name, hot=self.qp_start == "hot")
         return made
 
     @solver.setter
@@ -272,7 +275,7 @@ class QPControllerMixin:
         self._solver = value
 
     def reference_copy(self):
-        """A reset copy running mpcgen's own solver, hot-started, as the generated C does."""
+        """A reset copy running mpcgen's own solver, started as the generated C does (:attr:`qp_start`)."""
         from ..qp.backends import make_solver
 
         solver = self.__dict__.pop("_solver", None)     # a backend's C objects need not copy
@@ -281,7 +284,7 @@ class QPControllerMixin:
         finally:
             if solver is not None:
                 self._solver = solver
-        ref.solver = make_solver(ref.qp, "mpcgen")
+        ref.solver = make_solver(ref.qp, "mpcgen", hot=self.qp_start == "hot")
         ref.reset()
         return ref
 

@@ -4,8 +4,9 @@ method (:mod:`mpcgen.qp.box`: primal-dual active sets with an exact range-space 
 :mod:`mpcgen.qp.solver` is the pure-numpy reference of the solver that the C99
 code generator ports line by line (fixed sizes, no allocation during a solve,
 bounded loops, deterministic tie-breaking); :mod:`mpcgen.qp.box` is the
-reference of its successor, :mod:`mpcgen.qp.certify` bounds its iterations over
-a parameter box, :mod:`mpcgen.qp.opcount` counts the operations of both.
+reference of its C port (``mpcgen_box.c``), :mod:`mpcgen.qp.opcount` counts the
+operations of both; :mod:`mpcgen.certify` bounds the solver's iterations over a
+parameter box.
 """
 
 from .solver import (DEFAULT_DEP_TOL, DEFAULT_TOL, EQUAL, LOWER, UPPER, QPError, QPResult, QPStatus,

@@ -192,10 +192,11 @@ class _Mpcgen(QPBackend):
 
     name = "mpcgen"
 
-    def __init__(self, qp):
+    def __init__(self, qp, hot=True):
         super().__init__(qp)
         self.ws, self._run = self._method(qp)
         self.K, self.k0 = qp.parametric_solution()
+        self.hot = bool(hot)
 
     @staticmethod
     def _method(qp):
@@ -214,7 +215,7 @@ class _Mpcgen(QPBackend):
 
     def solve(self, f, lo, hi, p=None):
         x0 = None if p is None else self.unconstrained(p)
-        res = self._run(self.ws, f=f, lo=lo, hi=hi, x0=x0, keep=True)
+        res = self._run(self.ws, f=f, lo=lo, hi=hi, x0=x0, keep=self.hot)
         ok = int(res.status) == 0
         return QPSolution(np.asarray(res.x) if res.x is not None else np.full(self.ws.n, np.nan), ok,
                           res.status.name.lower(), res.iterations, res.active)
@@ -258,7 +259,7 @@ class _Qpsolvers(QPBackend):
 _BACKENDS = {"quadprog": _Quadprog, "daqp": _Daqp, "osqp": _Osqp, "mpcgen": _Mpcgen, "mpcgen-box": _MpcgenBox}
 
 
-def make_solver(qp, backend=DEFAULT_QP_BACKEND):
+def make_solver(qp, backend=DEFAULT_QP_BACKEND, hot=True):
     """A persistent :class:`QPBackend` for a DenseQP.
 
     Parameters
@@ -267,6 +268,10 @@ def make_solver(qp, backend=DEFAULT_QP_BACKEND):
     backend : str
         ``"mpcgen"`` (default), ``"mpcgen-box"``, ``"quadprog"``, ``"daqp"``, ``"osqp"`` or any qpsolvers
         solver name.
+    hot : bool
+        mpcgen's backends: start every solve from the previous one's active set (``False``: cold, every
+        solve from the unconstrained minimiser, as a certified generated solver does); the other
+        backends ignore it.
 
     Raises
     ------
@@ -274,6 +279,8 @@ def make_solver(qp, backend=DEFAULT_QP_BACKEND):
         The backend is not installed (the message names the pip extra).
     """
     cls = _BACKENDS.get(backend)
+    if cls is not None and issubclass(cls, _Mpcgen):
+        return cls(qp, hot)
     return cls(qp) if cls is not None else _Qpsolvers(qp, backend)
 
 

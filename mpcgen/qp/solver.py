@@ -71,7 +71,7 @@ from ..errors import DimensionError, QPError
 from ..normalize import as_float_array, as_shaped_vector
 
 __all__ = ["QPError", "QPStatus", "QPResult", "QPWorkspace", "solve", "ROW_GENERAL", "ROW_BOX", "ROW_ZERO",
-           "LOWER", "UPPER", "EQUAL", "DEFAULT_TOL", "DEFAULT_DEP_TOL", "ACCEPT_TOL"]
+           "LOWER", "UPPER", "EQUAL", "DEFAULT_TOL", "DEFAULT_DEP_TOL", "ACCEPT_TOL", "RATIO_TOL"]
 
 #: Side code of a row active at its lower bound (its multiplier is <= 0).
 LOWER = -1
@@ -88,6 +88,8 @@ DEFAULT_DEP_TOL = 1e-10
 # Relative threshold below which an entry of the dual direction r counts as zero
 # in the ratio test (r_j > _R_TOL * max(1, max_j |r_j|)).
 _R_TOL = 1e-14
+#: The ratio test's relative zero of the dual direction (what :mod:`mpcgen.certify` mirrors).
+RATIO_TOL = _R_TOL
 
 # Relative tie tolerance of the choices (most violated row, blocking row, full or partial step):
 # values within _TIE of each other are ties, broken by the lowest row index (the lower side

@@ -1,0 +1,26 @@
+# Makefile of the generated controller maglev_mpc_certified (mpcgen 0.1.0).
+#   make          builds libmaglev_mpc_certified.a and the demo example/maglev_mpc_certified_demo
+#   make run      runs the demo (closed loop on the linear model)
+CC ?= cc
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CPPFLAGS += -Iinclude -Isrc
+AR ?= ar
+
+SRC = src/maglev_mpc_certified.c src/maglev_mpc_certified_data.c src/mpcgen_qp.c
+OBJ = $(SRC:.c=.o)
+
+all: libmaglev_mpc_certified.a example/maglev_mpc_certified_demo
+
+libmaglev_mpc_certified.a: $(OBJ)
+	$(AR) rcs $@ $(OBJ)
+
+example/maglev_mpc_certified_demo: example/main.c libmaglev_mpc_certified.a
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ example/main.c libmaglev_mpc_certified.a -lm
+
+run: example/maglev_mpc_certified_demo
+	./example/maglev_mpc_certified_demo
+
+clean:
+	rm -f $(OBJ) libmaglev_mpc_certified.a example/maglev_mpc_certified_demo
+
+.PHONY: all run clean
