@@ -13,14 +13,29 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_qp_solver import (
+    degenerate_qp,
+    dense_qp,
+    mpc_qp,
+    ref_daqp,
+    ref_quadprog,
+    reference_form,
+    row_violation,
+)
 
-from conftest import ROOT
-from test_qp_solver import degenerate_qp, dense_qp, mpc_qp, ref_daqp, ref_quadprog, reference_form, row_violation
 from mpcgen.errors import DimensionError
-from mpcgen.qp import LOWER, UPPER, EQUAL, QPError, QPStatus, QPWorkspace, solve
-from mpcgen.qp.box import (AT_LOWER, F_FREE, F_RANGE, BoxQPWorkspace, floor_ops, solve_box)
+from mpcgen.qp import EQUAL, LOWER, UPPER, QPError, QPStatus, QPWorkspace, solve
+from mpcgen.qp.box import (
+    AT_LOWER,
+    F_FREE,
+    F_RANGE,
+    BoxQPWorkspace,
+    floor_ops,
+    solve_box,
+)
 
 X_TOL = 1e-9
 SHIPPED = ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc", "quadruple_tank_ogpc", "cstr_ogpc"]
@@ -338,6 +353,20 @@ def test_max_iter_returns_a_dual_feasible_iterate():
     assert again.status == QPStatus.SOLVED and rel(again.x, full.x) <= 1e-14
 
 
+def test_hot_start_without_a_solve_starts_the_fallback_from_x_u():
+    """A hot start that the cap leaves no PDAS solve (max_iter = 0, or pdas_max = 0 with a kept working set)
+    starts the fallback from x_u, not from the previous call's answer (which it returned as SOLVED)."""
+    ws = BoxQPWorkspace(np.eye(2), np.eye(2))
+    first = solve_box(ws, [-1.0, -1.0], [1.0, 1.0], x0=[5.0, 0.5], keep=True)
+    assert first.status == QPStatus.SOLVED and list(first.x) == [1.0, 0.5]
+    res = solve_box(ws, [-1.0, -1.0], [1.0, 1.0], x0=[0.2, 3.0], keep=True, max_iter=0)
+    assert res.status == QPStatus.MAX_ITER and list(res.x) == [0.2, 3.0]
+    ws = BoxQPWorkspace(np.eye(2), np.eye(2), pdas_max=0)
+    solve_box(ws, [-1.0, -1.0], [1.0, 1.0], x0=[5.0, 0.5], keep=True)
+    res = solve_box(ws, [-1.0, -1.0], [1.0, 1.0], x0=[0.2, 3.0], keep=True)
+    assert res.status == QPStatus.SOLVED and list(res.x) == [0.2, 1.0]
+
+
 def test_pdas_cap_falls_back_to_the_dual_method():
     """With pdas_max = 0 and 1 the method is the range-space dual method (from the start set) and PDAS then
     the dual method: the same optimum, the dual method reported in ws.info."""
@@ -429,7 +458,7 @@ def test_operation_counts_floor_and_memory():
 
     for k in (0, 5, 100):
         xu = -(K @ seq.P[k] + k0)
-        res = solve_box(ws, seq.lo[k], seq.hi[k], x0=xu)
+        solve_box(ws, seq.lo[k], seq.hi[k], x0=xu)
         ref = solve(gw, seq.f[k], seq.lo[k], seq.hi[k], x0=xu)
         cost = weighted(ws.ops)
         fl = weighted(floor_ops(fw, seq.lo[k], seq.hi[k], xu, ref.active))

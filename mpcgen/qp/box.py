@@ -113,7 +113,16 @@ import numpy as np
 
 from ..errors import DimensionError, QPError
 from ..normalize import as_float_array, as_shaped_vector
-from .solver import ACCEPT_TOL, DEFAULT_TOL, DUAL_TOL, EQUAL, LOWER, UPPER, QPResult, QPStatus
+from .solver import (
+    ACCEPT_TOL,
+    DEFAULT_TOL,
+    DUAL_TOL,
+    EQUAL,
+    LOWER,
+    UPPER,
+    QPResult,
+    QPStatus,
+)
 
 __all__ = ["BoxQPWorkspace", "solve_box", "floor_ops", "OP_WEIGHTS", "DEFAULT_PDAS_MAX", "FREE", "AT_LOWER", "AT_UPPER", "AT_EQUAL",
            "ROW_ZERO", "ROW_BOX", "ROW_PAIR", "ROW_DENSE", "OPS", "F_NONE", "F_RANGE", "F_FREE"]
@@ -1154,6 +1163,10 @@ def _pdas(ws, tol, kmax):
     nk = 0
     while True:
         if solves >= kmax and bool(np.any(ws.st > 0)):   # C: folded into the pass of the update
+            if solves == 0:                                # no solve: the fallback starts from x_u
+                ws.x[:] = ws.xu
+                ws.ymiss = False
+                _count(ws, mov=ws.n)
             info["pdas_end"] = "cap"
             return False, solves, nk
         nw, all_box = _gather(ws)
