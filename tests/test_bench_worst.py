@@ -176,14 +176,36 @@ def test_floor_active_is_exact_on_the_final_active_set(seq, tmp_path):
     assert res.failed == 0 and res.max_dev < 1e-10                 # the check passes at every QP
 
 
+def test_box_c_row_solves_the_sequence_as_python_warm_and_cold(seq, tmp_path):
+    """The mpcgen-box row (the C bound-row solver): every QP solved, equal to the reference and to
+    mpcgen.qp.box's solve_box (keep in order warm, cold), iterations included."""
+    require_tool("gcc")
+    from mpcgen.bench.box_c import BoxC
+    from mpcgen.qp.box import solve_box
+
+    b = BoxC(seq, ("gcc -O2",), tmp_path)
+    out = b.run_once()[b.key("gcc -O2")]
+    K, k0 = seq.qp.parametric_solution()
+    for mode, keep in (("warm", True), ("cold", False)):
+        res = mode_result([out[mode]], seq.z_ref)
+        assert res.failed == 0 and res.max_dev < 1e-9
+        b.ws.forget()
+        for k in range(len(seq)):
+            r = solve_box(b.ws, seq.lo[k], seq.hi[k], x0=-(K @ seq.P[k] + k0), keep=keep)
+            assert r.iterations == out[mode].iterations[k]
+            assert np.max(np.abs(r.x - out[mode].z[k])) <= 1e-12 * max(1.0, np.max(np.abs(r.x)))
+
+
 def test_worst_case_instructions_of_daqp_c_and_the_floor(seq, tmp_path):
     require_tool("valgrind")
     _daqp_or_skip()
     from mpcgen.bench.callgrind import count_instructions
     from mpcgen.bench.daqp_c import DaqpC
+    from mpcgen.bench.box_c import BoxC
     from mpcgen.bench.floor_active import FloorActive
 
-    for drv in (DaqpC(seq, ("gcc -O2",), tmp_path), FloorActive(seq, ("gcc -O2",), tmp_path)):
+    for drv in (DaqpC(seq, ("gcc -O2",), tmp_path), FloorActive(seq, ("gcc -O2",), tmp_path),
+                BoxC(seq, ("gcc -O2",), tmp_path)):
         counts = count_instructions(drv.command("gcc -O2", tmp_path / "cg.bin"), len(seq))
         assert counts["warm"].shape == (len(seq),) and np.all(counts["cold"] > 0)
 
@@ -264,8 +286,8 @@ def test_cli_bench_json_is_strict_and_has_the_worst_case(capsys):
     assert code in (0, None)
     (p,) = out["problems"]
     rows = {r["solver"]: r for r in p["rows"] if r["build"] == "gcc -O2"}
-    assert {"mpcgen", "floor", "floor-active", "daqp-c"} <= set(rows)
-    assert rows["floor-active"]["available"]
+    assert {"mpcgen", "mpcgen-box", "floor", "floor-active", "daqp-c"} <= set(rows)
+    assert rows["floor-active"]["available"] and rows["mpcgen-box"]["available"]
     w = rows["mpcgen"]["warm"]["time"]
     assert w["median"] <= w["p95"] <= w["max"] and w["max_after_first"] <= w["max"]
     if not rows["daqp-c"]["available"]:

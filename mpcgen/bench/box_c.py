@@ -29,7 +29,7 @@ from .native import (
     write_sequence,
 )
 
-__all__ = ["BoxC", "write_box_sources", "build_box_check", "run_box_check", "NOTE", "INFO_FIELDS"]
+__all__ = ["BoxC", "write_box_sources", "build_box_object", "build_box_check", "run_box_check", "NOTE", "INFO_FIELDS"]
 
 NOTE = ("the bound-row solver's C (mpcgen_box.c, the port of mpcgen.qp.box); time includes x_u = -(K p + k0); "
         "the bounds given; warm keep = 1 in order, cold keep = 0")
@@ -166,15 +166,33 @@ def _head(ws):
             .replace("@PM@", str(ws.pdas_max)))
 
 
-def build_box_check(ws, folder, real="double", flags=("-O2",), solver_flags=(), cc="gcc"):
+def build_box_object(folder, real="double", flags=("-O2",), solver_flags=(), cc="gcc"):
+    """Compile ``mpcgen_box.c`` of a precision once in ``folder`` (for :func:`build_box_check`'s
+    ``solver_obj``); returns the object."""
+    from ..codegen.box_data import box_solver_files
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for fname, text in box_solver_files(real).items():
+        (folder / fname).write_text(text)
+    obj = folder / "mpcgen_box.o"
+    cmd = [cc, "-std=c99", *solver_flags, *flags, f"-I{folder}", "-c", str(folder / "mpcgen_box.c"), "-o", str(obj)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        raise BenchError(f"compiling mpcgen_box.c failed ({' '.join(cmd)}):\n{res.stderr.strip()[-3000:]}")
+    return obj
+
+
+def build_box_check(ws, folder, real="double", flags=("-O2",), solver_flags=(), cc="gcc", solver_obj=None):
     """Compile the check driver of ``ws`` in ``folder`` (the solver's sources written there); returns the
     executable.  ``flags`` go to every file (optimisation, sanitizers), ``solver_flags`` only to the
     solver's sources and data (e.g. :data:`mpcgen.compiled.STRICT_FLAGS`: the driver's I/O is not
-    written for them)."""
+    written for them); ``solver_obj``: an object of ``mpcgen_box.c`` of the same precision and flags to
+    link instead of compiling it again (its data are those of the struct, not compiled in)."""
     folder = Path(folder)
     srcs = write_box_sources(folder, ws, real)
-    objs = []
-    for src in srcs:
+    objs = [] if solver_obj is None else [Path(solver_obj)]
+    for src in srcs[1:] if solver_obj is not None else srcs:
         obj = src.with_suffix(".o")
         cmd = [cc, "-std=c99", *solver_flags, *flags, f"-I{folder}", "-c", str(src), "-o", str(obj)]
         res = subprocess.run(cmd, capture_output=True, text=True)

@@ -151,7 +151,7 @@ def worst_table(problem):
     return title, headers, cells, notes
 
 
-_WORST_ALWAYS = ("mpcgen", "daqp-c", "floor-active")
+_WORST_ALWAYS = ("mpcgen", "mpcgen-box", "daqp-c", "floor-active")
 
 _METHODS = {"gi": "dual method (the generated C's, mpcgen.qp.solver)", "box": "bound-row method (mpcgen.qp.box)",
             "floor": "floor (one reduced solve on the final set, the check)"}

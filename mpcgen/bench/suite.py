@@ -3,7 +3,8 @@
 :func:`bench_problem` records a problem's closed-loop QP sequence
 (:mod:`~mpcgen.bench.sequences`), generates its C (double and float) with
 :func:`mpcgen.codegen.generate`, and times on that one sequence: the
-generated solver through :mod:`~mpcgen.bench.c_driver`, the floor (the
+generated solver through :mod:`~mpcgen.bench.c_driver`, the C bound-row
+solver (:mod:`~mpcgen.bench.box_c`), the floor (the
 unconstrained law), OSQP's generated code (:mod:`~mpcgen.bench.osqp_codegen`)
 and the Python backends (:mod:`~mpcgen.bench.python_backends`).  The repeats
 are interleaved: each repeat runs every timed bench once, in a rotated
@@ -310,6 +311,13 @@ def _timed_benches(seq, folders, options, work):
     except (BenchError, MpcgenError, np.linalg.LinAlgError) as exc:
         missing += [unavailable_row("floor-active", "double", b, f"not available: {_short(exc)}")
                     for b in options.builds]
+    try:
+        from .box_c import BoxC
+
+        benches.append(BoxC(seq, options.builds, work))
+    except (BenchError, MpcgenError, np.linalg.LinAlgError) as exc:
+        missing += [unavailable_row("mpcgen-box", "double", b, f"not available: {_short(exc)}")
+                    for b in options.builds]
     if "daqp" in options.against and options.daqp_c:
         from .daqp_c import DaqpC
 
@@ -360,7 +368,7 @@ def _finish_rows(benches, runs, z_ref, z_unc):
     return rows
 
 
-_ORDER = ["mpcgen", "floor", "floor-active", "daqp-c", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
+_ORDER = ["mpcgen", "mpcgen-box", "floor", "floor-active", "daqp-c", "osqp-codegen", "daqp", "osqp", "quadprog", "proxsuite"]
 
 
 def _sort_rows(rows):
