@@ -6,8 +6,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, require_tool
+
 from mpcgen.bench.rows import ModeResult, Row, RunData, Stats, mode_result
 
 TANK = ROOT / "problems" / "tank_ogpc_constrained.toml"
@@ -199,9 +199,9 @@ def test_box_c_row_solves_the_sequence_as_python_warm_and_cold(seq, tmp_path):
 def test_worst_case_instructions_of_daqp_c_and_the_floor(seq, tmp_path):
     require_tool("valgrind")
     _daqp_or_skip()
+    from mpcgen.bench.box_c import BoxC
     from mpcgen.bench.callgrind import count_instructions
     from mpcgen.bench.daqp_c import DaqpC
-    from mpcgen.bench.box_c import BoxC
     from mpcgen.bench.floor_active import FloorActive
 
     for drv in (DaqpC(seq, ("gcc -O2",), tmp_path), FloorActive(seq, ("gcc -O2",), tmp_path),

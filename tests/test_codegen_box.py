@@ -21,7 +21,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mpcgen.bench.box_c import INFO_FIELDS, build_box_check, build_box_object, run_box_check
+from mpcgen.bench.box_c import (
+    INFO_FIELDS,
+    build_box_check,
+    build_box_object,
+    run_box_check,
+)
 from mpcgen.bench.worst_case import HARD, SHIPPED, sequences
 from mpcgen.compiled import STRICT_FLAGS
 from mpcgen.qp import QPStatus
@@ -252,11 +257,11 @@ def test_random_qps_under_the_sanitizers(objects, problem, tmp_path):
 def test_the_config_takes_the_box_constants_from_python():
     """The bound-row macros of mpcgen_qp_config.h are mpcgen.qp.box's constants; the controllers' config
     (without them) is unchanged."""
+    import re
+
     from mpcgen.codegen.box_data import BOX_FLOAT_TOLERANCES, box_solver_files
     from mpcgen.codegen.emit import solver_files
     from mpcgen.qp import box
-
-    import re
 
     for real, pivot, refine in (("double", box.DEFAULT_PIVOT_TOL, box.REFINE_TOL),
                                 ("float", BOX_FLOAT_TOLERANCES["pivot_tol"], BOX_FLOAT_TOLERANCES["refine_tol"])):
