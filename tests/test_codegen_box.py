@@ -272,3 +272,27 @@ def test_the_config_takes_the_box_constants_from_python():
         assert int(macros["MPCGEN_BOX_PDAS_MAX"]) == box.DEFAULT_PDAS_MAX
         plain = solver_files(real)["src/mpcgen_qp_config.h"]
         assert "MPCGEN_BOX" not in plain and cfg.startswith(plain.split("#endif")[0])
+
+
+def test_work_size_macros_are_those_of_python(tmp_path):
+    """MPCGEN_BOX_REAL_WORK and MPCGEN_BOX_INT_WORK of mpcgen_box.h are box_work_sizes of the workspace."""
+    import subprocess
+
+    from mpcgen.codegen.box_data import box_solver_files, box_work_sizes
+
+    cases = [(1, 0, None, 8), (3, 5, None, 0), (12, 30, 4, 2), (30, 30, None, 8)]
+    for name, text in box_solver_files("double").items():
+        (tmp_path / name).write_text(text)
+    lines = [f'    printf("%d %d\\n", MPCGEN_BOX_REAL_WORK({n}, {m}, {min(n, m) if q is None else q}), '
+             f"MPCGEN_BOX_INT_WORK({n}, {m}, {min(n, m) if q is None else q}, {pm}));" for n, m, q, pm in cases]
+    (tmp_path / "sizes.c").write_text('#include <stdio.h>\n#include "mpcgen_box.h"\nint main(void)\n{\n'
+                                      + "\n".join(lines) + "\n    return 0;\n}\n")
+    subprocess.run(["gcc", "-std=c99", f"-I{tmp_path}", str(tmp_path / "sizes.c"), "-o", str(tmp_path / "sizes")],
+                   check=True)
+    got = subprocess.run([str(tmp_path / "sizes")], capture_output=True, text=True, check=True).stdout.split("\n")
+    rng = np.random.default_rng(0)
+    for (n, m, q, pm), line in zip(cases, got):
+        M = rng.standard_normal((n, n))
+        ws = BoxQPWorkspace(M @ M.T + np.eye(n), np.eye(m, n) if m else None, pdas_max=pm,
+                            q_max=min(n, m) if q is None else q)
+        assert tuple(int(v) for v in line.split()) == box_work_sizes(ws)

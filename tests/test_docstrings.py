@@ -15,7 +15,8 @@ MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.plant.model", "mpcgen.plant.equili
 MODULES += ["mpcgen.bench", "mpcgen.bench.rows", "mpcgen.bench.machine", "mpcgen.bench.native",
             "mpcgen.bench.sequences", "mpcgen.bench.python_backends", "mpcgen.bench.osqp_codegen",
             "mpcgen.bench.c_driver", "mpcgen.bench.callgrind", "mpcgen.bench.qemu_cost", "mpcgen.bench.scaling",
-            "mpcgen.bench.targets", "mpcgen.bench.report", "mpcgen.bench.suite", "mpcgen.bench.footprint"]
+            "mpcgen.bench.targets", "mpcgen.bench.report", "mpcgen.bench.suite", "mpcgen.bench.footprint",
+            "mpcgen.bench.box_c", "mpcgen.codegen.box_data"]
 
 
 @pytest.mark.parametrize("name", MODULES)
