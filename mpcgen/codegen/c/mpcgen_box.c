@@ -185,8 +185,12 @@ static void add_hinv_col(const workspace *ws, int c, real a, real *out)
     for (r = 0; r < c; ++r) {
         out[r] += a * col[r];
     }
-    for (r = c; r < n; ++r) {
-        out[r] += a * Hip[PK(r, c)];
+    {
+        int idx = PK(c, c);
+        for (r = c; r < n; ++r) {
+            out[r] += a * Hip[idx];
+            idx += r + 1;
+        }
     }
 }
 
@@ -293,11 +297,14 @@ static void chol_delete(workspace *ws, int k, int q)
         const real cc = rr / Ljj;
         const real ss = l[a] / Ljj;
         Lp[da] = rr;
-        for (b = a + 1; b < nt; ++b) {
-            const int idx = PK(k + b, ra);
-            const real col = (Lp[idx] + ss * l[b]) / cc;
-            Lp[idx] = col;
-            l[b] = cc * l[b] - ss * col;
+        {
+            int idx = PK(k + a + 1, ra);
+            for (b = a + 1; b < nt; ++b) {
+                const real col = (Lp[idx] + ss * l[b]) / cc;
+                Lp[idx] = col;
+                l[b] = cc * l[b] - ss * col;
+                idx += k + b + 1;
+            }
         }
     }
 }
@@ -331,8 +338,10 @@ static void chol_backward(const workspace *ws, const real *v, real *out, int q)
     const real *Lp = ws->Lp;
     for (t = q - 1; t >= 0; --t) {
         real s = ZERO;
+        int idx = PK(t + 1, t);
         for (r = t + 1; r < q; ++r) {
-            s += Lp[PK(r, t)] * out[r];
+            s += Lp[idx] * out[r];
+            idx += r + 1;
         }
         out[t] = (v[t] - s) / Lp[PK(t, t)];
     }
@@ -773,19 +782,33 @@ static void refine_range(workspace *ws)
 {
     int i, j, k;
     const int n = ws->n, q = ws->q;
-    real *s = ws->dx, *e = ws->t, *w = ws->zd;
+    real *s = ws->dx, *e = ws->t, *w = ws->zd, *dh = ws->zd, *dl = ws->w;
     const real *Hp = ws->d->Hp;
-    /* g = N' u - H (x - x_u), compensated: into t */
-    for (i = 0; i < n; ++i) {
-        s[i] = ZERO;
-        e[i] = ZERO;
+    /* g = N' u - H (x - x_u), compensated, into t: x - x_u = dh + dl exactly (TwoSum), H dh by Dot2,
+       H dl (a rounding error's size) in plain arithmetic into the correction */
+    for (k = 0; k < n; ++k) {
+        const real a = ws->x[k], b = -ws->xu[k];
+        const real sum = a + b;
+        const real bb = sum - a;
+        dh[k] = sum;
+        dl[k] = (a - (sum - bb)) + (b - bb);
     }
     for (i = 0; i < n; ++i) {
-        for (k = 0; k < n; ++k) {
-            const real h = Hp[pidx(i, k)];
-            two_add(&s[i], &e[i], -h, ws->x[k]);
-            two_add(&s[i], &e[i], h, ws->xu[k]);
+        real si = ZERO, ei = ZERO, cl = ZERO;
+        const real *row = &Hp[PK(i, 0)];
+        int idx = PK(i, i);
+        for (k = 0; k < i; ++k) {
+            two_add(&si, &ei, -row[k], dh[k]);
+            cl -= row[k] * dl[k];
         }
+        for (k = i; k < n; ++k) {
+            const real h = Hp[idx];
+            two_add(&si, &ei, -h, dh[k]);
+            cl -= h * dl[k];
+            idx += k + 1;
+        }
+        s[i] = si;
+        e[i] = ei + cl;
     }
     for (j = 0; j < q; ++j) {
         row_into(ws, ws->act_row[j], ws->u[j] * (real)ws->act_sigma[j], s, e);
@@ -796,8 +819,15 @@ static void refine_range(workspace *ws)
     /* w = H^-1 g (packed) */
     for (i = 0; i < n; ++i) {
         real acc = ZERO;
-        for (k = 0; k < n; ++k) {
-            acc += ws->d->Hip[pidx(i, k)] * e[k];
+        const real *Hip = ws->d->Hip;
+        const real *row = &Hip[PK(i, 0)];
+        int idx = PK(i, i);
+        for (k = 0; k < i; ++k) {
+            acc += row[k] * e[k];
+        }
+        for (k = i; k < n; ++k) {
+            acc += Hip[idx] * e[k];
+            idx += k + 1;
         }
         w[i] = acc;
     }
@@ -907,8 +937,15 @@ static void refine_free(workspace *ws)
     for (a = 0; a < nf; ++a) {
         real s = ZERO, e = ZERO;
         const int fa = ws->fcol[a];
-        for (k = 0; k < n; ++k) {
-            two_add(&s, &e, hmat(ws, fa, k), ws->dx[k]);
+        const real *Hp = ws->d->Hp;
+        const real *row = &Hp[PK(fa, 0)];
+        int idx = PK(fa, fa);
+        for (k = 0; k < fa; ++k) {
+            two_add(&s, &e, row[k], ws->dx[k]);
+        }
+        for (k = fa; k < n; ++k) {
+            two_add(&s, &e, Hp[idx], ws->dx[k]);
+            idx += k + 1;
         }
         g[a] = -(s + e);
     }
@@ -952,8 +989,15 @@ static void free_multipliers(workspace *ws, int nk)
         const int i = ws->wrow[j];
         const int c = d->col0[i];
         real s = ZERO;
-        for (k = 0; k < ws->n; ++k) {
-            s += hmat(ws, c, k) * ws->dx[k];
+        const real *Hp = d->Hp;
+        int idx = PK(c, 0);
+        for (k = 0; k <= c; ++k) {
+            s += Hp[idx + k] * ws->dx[k];
+        }
+        idx = PK(c + 1, c);
+        for (k = c + 1; k < ws->n; ++k) {
+            s += Hp[idx] * ws->dx[k];
+            idx += k + 1;
         }
         ws->wy[j] = -d->val0[i] * s;
     }
