@@ -92,14 +92,36 @@ static inline real hmat(const workspace *ws, int i, int j)
     return ws->d->Hp[pidx(i, j)];
 }
 
-static inline real dot(const real *a, const real *b, int n)
+/* a'b with four accumulators (the reference's numpy dot sums in its own order too) */
+static inline real dot(const real *restrict a, const real *restrict b, int n)
 {
-    int k;
-    real s = ZERO;
-    for (k = 0; k < n; ++k) {
-        s += a[k] * b[k];
+    int k = 0;
+    real s0 = ZERO, s1 = ZERO, s2 = ZERO, s3 = ZERO;
+    for (; k + 4 <= n; k += 4) {
+        s0 += a[k] * b[k];
+        s1 += a[k + 1] * b[k + 1];
+        s2 += a[k + 2] * b[k + 2];
+        s3 += a[k + 3] * b[k + 3];
     }
-    return s;
+    for (; k < n; ++k) {
+        s0 += a[k] * b[k];
+    }
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* y += a x over n entries (each entry on its own: the pairs only let the compiler use vector registers) */
+static inline void axpy(real *restrict y, real a, const real *restrict x, int n)
+{
+    int j;
+    for (j = 0; j + 1 < n; j += 2) {
+        const real y0 = y[j] + a * x[j];
+        const real y1 = y[j + 1] + a * x[j + 1];
+        y[j] = y0;
+        y[j + 1] = y1;
+    }
+    for (; j < n; ++j) {
+        y[j] += a * x[j];
+    }
 }
 
 /* Dot2 (Ogita, Rump, Oishi 2005): a sum of products in twice the working precision.  The state is
@@ -181,10 +203,7 @@ static void add_hinv_col(const workspace *ws, int c, real a, real *out)
     int r;
     const int n = ws->n;
     const real *Hip = ws->d->Hip;
-    const real *col = &Hip[PK(c, 0)];
-    for (r = 0; r < c; ++r) {
-        out[r] += a * col[r];
-    }
+    axpy(out, a, &Hip[PK(c, 0)], c);
     {
         int idx = PK(c, c);
         for (r = c; r < n; ++r) {
@@ -199,11 +218,7 @@ static void add_hinv_row(const workspace *ws, int i, real coef, real *out)
     const mpcgen_box_data *d = ws->d;
     const int k = d->kind[i];
     if (k == MPCGEN_BOX_ROW_DENSE) {
-        int r;
-        const real *P = &d->Pd[d->dslot[i] * ws->n];
-        for (r = 0; r < ws->n; ++r) {
-            out[r] += coef * P[r];
-        }
+        axpy(out, coef, &d->Pd[d->dslot[i] * ws->n], ws->n);
         return;
     }
     add_hinv_col(ws, d->col0[i], coef * d->val0[i], out);
