@@ -1,7 +1,11 @@
 /* mpcgen_box.c: mpcgen's bound-row exact QP solver (see mpcgen_box.h).
  * A line-by-line port of mpcgen.qp.box: each static function below is the Python helper of the same
- * name without its leading underscore (see its docstring).  No allocation, no recursion, no static
- * state; every loop is bounded by the dimensions of the data or by the iteration caps.  The
+ * name without its leading underscore (see its docstring); the few without one (dot, axpy, two_add,
+ * add_hinv_col, row_into, row_residual, sig_store, is_kept, swap_states, gi_reset_set) are loops the
+ * Python writes with numpy or inline.  No allocation, no recursion, no static state; every loop is
+ * bounded by the dimensions of the data or by the iteration caps (the two the Python does not have,
+ * in pdas and gi_run, are never reached).  The row states of the PDAS update go to the second of two
+ * arrays that then swap roles (the Python swaps ws.st and ws.st2; iwork records which is which).  The
  * residuals that the Python computes in numpy's longdouble are compensated dot products here
  * (Ogita, Rump and Oishi's Dot2 with fma).  This file is part of mpcgen and is copied unchanged;
  * mpcgen_qp_config.h chooses the precision. */
