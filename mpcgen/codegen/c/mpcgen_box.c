@@ -142,7 +142,7 @@ static inline void two_add(real *s, real *c, real a, real b)
 
 /* ---------------------------------------------------------------- row helpers */
 
-static real row_value(const workspace *ws, int i, const real *x)
+static inline real row_value(const workspace *ws, int i, const real *x)
 {
     const mpcgen_box_data *d = ws->d;
     switch (d->kind[i]) {
