@@ -296,3 +296,21 @@ def test_work_size_macros_are_those_of_python(tmp_path):
         ws = BoxQPWorkspace(M @ M.T + np.eye(n), np.eye(m, n) if m else None, pdas_max=pm,
                             q_max=min(n, m) if q is None else q)
         assert tuple(int(v) for v in line.split()) == box_work_sizes(ws)
+
+
+def test_numeric_and_invalid_statuses_are_python_s(objects, tmp_path):
+    """|x| = 1e300 in one column hides a violation of 0.1 in another: NUMERIC in C as in Python; NaN and
+    infinite data INVALID without touching the kept set (the next warm solve is Python's too)."""
+    H, A = np.eye(2), np.array([[1.0, 0.0]])
+    ws = BoxQPWorkspace(H, A)
+    x0s = [[0.9, 1e300], [0.9, 1e3], [0.5, 0.0], [np.inf, 0.0], [0.9, 1e3]]
+    los = [[-0.8], [-0.8], [np.nan], [-0.8], [-0.8]]
+    his = [[0.8], [0.8], [0.8], [0.8], [0.8]]
+    keeps, mis = [1] * 5, [ws.max_iter_default] * 5
+    folder, obj = objects["double", "O2"]
+    exe = build_box_check(ws, tmp_path / "numeric", "double", BUILDS["O2"], STRICT_FLAGS, solver_obj=obj)
+    c = run_box_check(exe, ws, x0s, los, his, keeps, mis)
+    py = python_runs(ws, np.array(x0s), np.array(los), np.array(his), keeps, mis)
+    assert [p[0] for p in py] == [QPStatus.NUMERIC, QPStatus.SOLVED, QPStatus.INVALID, QPStatus.INVALID,
+                                  QPStatus.SOLVED]
+    compare(ws, c, py, "numeric/invalid")
