@@ -266,11 +266,12 @@ def certify(problem_path, samples, seed, as_json):
                     "ratio": float(cert.max_iterations / observed) if observed else float("inf"),
                     "solver": "mpcgen.qp.solver (Python), cold"}
     d = cert.as_dict()
+    d["linear_programs"], d["seconds"] = cert.partition.lps, round(cert.partition.seconds, 2)
     if as_json:
         echo_json(d, indent=2)
     else:
         click.echo(f"{built.name}: at most {d['max_iterations']} QP iterations over the box "
-                   f"({d['regions']} regions, {d['linear_programs']} LPs, {d['seconds']:g} s)")
+                   f"({d['regions']} regions, {cert.partition.lps} LPs, {cert.partition.seconds:.1f} s)")
         for n, lo, hi in zip(cert.box.names, cert.box.low, cert.box.high):
             click.echo(f"  {n}: [{lo:.6g}, {hi:.6g}]")
         click.echo(f"samples: {samples} (seed {seed}), largest count {observed}, above the bound {above}")

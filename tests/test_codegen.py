@@ -21,9 +21,10 @@ from mpcgen.app.scenario import run_problem
 from mpcgen.app.sim import NonlinearPlant, simulate
 
 SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr", "tank_ogpc_constrained", "maglev_mpc",
-             "quadruple_tank_ogpc", "cstr_ogpc",
+             "quadruple_tank_ogpc", "cstr_ogpc", "maglev_mpc_certified",
              "tank_clarke_constrained", "tank_clarke", "first_order_gpc", "first_order_stc"]
-QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained", "quadruple_tank_ogpc", "cstr_ogpc"]
+QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained", "quadruple_tank_ogpc", "cstr_ogpc",
+      "maglev_mpc_certified"]
 POLY = ["tank_clarke", "first_order_gpc", "first_order_stc"]
 SELF_TUNING = ["first_order_stc"]
 
@@ -46,10 +47,11 @@ def generated(tmp_path_factory):
 
 
 def _python_controller(name):
-    """The Python reference of a shipped problem's C: QP controllers use mpcgen's own solver, hot-started."""
+    """The Python reference of a shipped problem's C: QP controllers use mpcgen's own solver, started as the
+    problem says (hot unless ``[solver] start = "cold"``, as with ``[certify]``)."""
     ctrl = build(load_problem(ROOT / "problems" / f"{name}.toml")).controller
     if hasattr(ctrl, "qp"):
-        ctrl.solver = make_solver(ctrl.qp, "mpcgen")
+        ctrl.solver = make_solver(ctrl.qp, "mpcgen", hot=ctrl.qp_start == "hot")
     return ctrl
 
 
@@ -99,6 +101,9 @@ def test_repository_generated_folder_is_up_to_date(name, tmp_path):
         if rel.name == "README.md":   # the stack section depends on the local compiler's version
             assert MEASURED_BEGIN in a and MEASURED_BEGIN in b
             a, b = (re.sub(f"{MEASURED_BEGIN}.*?{MEASURED_END}", "", t, flags=re.S) for t in (a, b))
+        if rel.suffix == ".json" and "certificate" in a:   # so do the certificate's measured costs
+            a, b = (json.dumps({**json.loads(t), "certificate": {**json.loads(t)["certificate"], "wcet": None}},
+                               indent=1, sort_keys=True) for t in (a, b))
         diff = differences(a, b)
         assert diff is None, f"{name}/{rel} is stale: {diff}"
 

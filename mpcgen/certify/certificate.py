@@ -66,7 +66,6 @@ class Certificate:
             "regions": len(part.leaves),
             "regions_by_status": {s: part.count(s) for s in ("solved", "infeasible", "max_iter")},
             "solver_max_iter": int(self.max_iter),
-            "linear_programs": int(part.lps), "seconds": round(float(part.seconds), 2),
             "empty_radius": 1e-7, "samples": dict(self.samples), "wcet": dict(self.wcet),
         }
 
@@ -83,9 +82,11 @@ class Certificate:
             "| parameter | low | high |\n|---|---|---|\n" + rows + "\n\n"
             f"- **At most {d['max_iterations']} iterations** (additions plus removals of active rows) per "
             f"sample for every parameter of the box: the box is partitioned into {d['regions']} regions "
-            f"({by}) on each of which the solver takes one active-set path ({d['linear_programs']} LPs, "
-            f"{d['seconds']:g} s; `mpcgen.certify`). Regions thinner than 1e-7 of the scaled box are not "
-            "resolved.\n")
+            f"({by}) on each of which the solver takes one active-set path (`mpcgen.certify`; regions "
+            "thinner than 1e-7 of the scaled box are not resolved).\n")
+        from ..codegen.measure import MEASURED_BEGIN, MEASURED_END
+
+        text += f"{MEASURED_BEGIN}\n"
         s = d["samples"]
         if s:
             text += (f"- Checked on {s['count']} random parameters of the box (seed {s['seed']}), run by this "
@@ -108,7 +109,7 @@ class Certificate:
                          f"measured solve {v['max_measured']:.0f}.\n")
             elif isinstance(v, str):
                 text += f"- Execution bound in {what}: {v}.\n"
-        return text
+        return text + f"{MEASURED_END}\n"
 
 
 def resolve_ranges(ranges, layout, where="certify"):
