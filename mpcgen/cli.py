@@ -816,7 +816,7 @@ def bench(problems, against, repeat, steps, footprint, scaling, instances, out, 
     that are missing give rows that say "not installed".
 
     Exit code 1 if a generated solver failed a solve or deviates from the
-    reference (1e-9 double, 1e-4 float); a missed speed target is reported,
+    reference (max(1e-9 double / 1e-4 float, 10 eps cond(H)) max(1, |z_ref|)); a missed speed target is reported,
     not an error.
     """
     import sys as _sys

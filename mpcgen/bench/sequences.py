@@ -102,7 +102,8 @@ class QPSequence:
                 "active_median": float(np.median(self.active)) if len(self) else 0.0,
                 "samples_with_active": int(np.sum(self.active > 0)),
                 "relaxed": int(np.sum(self.relaxed)),
-                "z_scale": float(np.max(np.abs(self.z_ref))) if self.z_ref.size else 0.0, **self.info}
+                "z_scale": float(np.max(np.abs(self.z_ref))) if self.z_ref.size else 0.0,
+                "cond_H": float(np.linalg.cond(self.qp.H)), **self.info}
 
 
 def _flush_c_stdio():

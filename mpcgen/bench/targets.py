@@ -220,8 +220,10 @@ def evaluate_targets(result):
 def exactness_failures(result, double_tol=1e-9, float_tol=1e-4):
     """Available mpcgen rows that failed a solve or deviate from the reference beyond tolerance.
 
-    The tolerance is absolute on max |z - z_ref|, scaled by max(1, max |z_ref|)
-    for the float build.  Returns one line per failure (empty: all exact).
+    The project's one rule (:func:`mpcgen.reference.tolerance`, which ``mpcgen verify`` applies) with
+    the bench's floors: ``max |z - z_ref| <= max(tol0, 10 eps cond(H)) * max(1, max |z_ref|)``,
+    ``tol0`` = ``double_tol`` or ``float_tol`` and ``eps`` of the build's precision.  Returns one line
+    per failure (empty: all exact).
     """
     out = []
     problems = [(p.name, p.rows + p.m4, p.sequence) for p in result.problems]
@@ -229,17 +231,19 @@ def exactness_failures(result, double_tol=1e-9, float_tol=1e-4):
         problems += [(f"scaling m = {c['m']}, N = {c['N']}", c["rows"], None) for c in result.scaling.configs]
     for name, rows, seq in problems:
         scale = max(1.0, float((seq or {}).get("z_scale", 1.0)))
+        cond = float((seq or {}).get("cond_H", 1.0))
         for r in rows:
             if r.solver != "mpcgen" or not r.available:
                 continue
-            tol = double_tol if r.setting == "double" else float_tol
+            eps = 2.220446049250313e-16 if r.setting == "double" else 1.1920929e-07
+            tol = max(double_tol if r.setting == "double" else float_tol, 10.0 * eps * cond) * scale
             for mode in ("warm", "cold"):
                 m = r.mode(mode)
                 if m is None:
                     continue
                 if m.failed:
                     out.append(f"{name}: mpcgen {r.setting} {r.build} {mode}: {m.failed} solves not solved")
-                if m.max_dev is not None and m.max_dev > tol * (1.0 if r.setting == "double" else scale):
+                if m.max_dev is not None and m.max_dev > tol:
                     out.append(f"{name}: mpcgen {r.setting} {r.build} {mode}: max |z - z_ref| = {m.max_dev:.3g} "
-                               f"> {tol:g}")
+                               f"> {tol:.3g} (max(tol, 10 eps cond(H) = {cond:.3g}) max(1, |z_ref|))")
     return out
