@@ -19,7 +19,7 @@ import numpy as np
 
 from ..qp import box as qp_box
 from ..qp import solver as qp_solver
-from .emit import _env, c_array_body, c_number
+from .emit import c_array_body, c_number, template_env
 from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, ConfigMacro, solver_config
 
 __all__ = ["BOX_SOURCES", "BOX_FLOAT_TOLERANCES", "box_config", "box_solver_files", "box_work_sizes", "box_data_c"]
@@ -68,7 +68,7 @@ def box_solver_files(real):
     """``{name: text}`` of the solver's files of one precision: ``mpcgen_qp.h`` and ``.c``,
     ``mpcgen_box.h`` and ``.c`` and the configuration ``mpcgen_qp_config.h`` with the bound-row macros."""
     files = {path.name: path.read_text() for path in SOLVER_SOURCES + BOX_SOURCES}
-    files[SOLVER_CONFIG] = _env().get_template(SOLVER_CONFIG + ".j2").render(
+    files[SOLVER_CONFIG] = template_env().get_template(SOLVER_CONFIG + ".j2").render(
         real=real, qp_config=solver_config(real, c_number), box_config=box_config(real, c_number))
     return files
 

@@ -307,3 +307,8 @@ def inputs_hash(*texts):
         h.update(t.encode("utf-8"))
         h.update(b"\0")
     return h.hexdigest()
+
+
+def template_env():
+    """The Jinja environment of mpcgen's C templates (``mpcgen/codegen/templates``, with its filters)."""
+    return _env()
