@@ -28,7 +28,14 @@ import numpy as np
 
 from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
-from ..qp.solver import ACCEPT_TOL, DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+from ..qp.solver import (
+    ACCEPT_TOL,
+    DEFAULT_DEP_TOL,
+    DEFAULT_TOL,
+    DUAL_TOL,
+    ROW_BOX,
+    ROW_GENERAL,
+)
 from .ir import ParamSegment, QPData, SparseRows
 
 __all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
@@ -87,6 +94,10 @@ def solver_config(real, number):
         ConfigMacro("MPCGEN_QP_SQRT", "sqrt" if real == "double" else "sqrtf", "the square root of <math.h>"),
         ConfigMacro("MPCGEN_QP_ZERO", number(0.0, real), "0 in the solver's type"),
         ConfigMacro("MPCGEN_QP_ONE", number(1.0, real), "1 in the solver's type"),
+        ConfigMacro("MPCGEN_QP_GIVENS_TINY", number(0.0 if real == "double" else 2.0 ** -60, real),
+                    "a Givens rotation of entries below this in magnitude divides them by the larger "
+                    "first, so that their squares do not underflow (0 in double: never, as "
+                    "mpcgen.qp.solver._givens; 2^-60 in float, whose squares lose bits below 2^-126)"),
         ConfigMacro("MPCGEN_QP_TOL", number(tol["tol"], real),
                     f"primal feasibility, relative ({where}: {'DEFAULT_TOL' if real == 'double' else 'tol'})"),
         ConfigMacro("MPCGEN_QP_DEP_TOL2", number(tol["dep_tol2"], real),
