@@ -208,8 +208,27 @@ static int blocking(const workspace *ws, real *t1)
     return k;
 }
 
+/* c, s, h of the rotation [c s; -s c] [a; b] = [h; 0], h = sqrt(a^2 + b^2) >= 0.
+ * Below MPCGEN_QP_GIVENS_TINY (2^-60 in float) a^2 + b^2 would fall into or near the subnormal
+ * range, where it keeps only a few bits: c and s computed from it are not normalised and the
+ * rotation of Jt is not orthogonal.  The entries of J0 = L^-1 of an MPC Hessian decay
+ * exponentially away from the diagonal, so in float they reach 1e-20 and below: on the 200-variable
+ * bench problem random_m2_n100_tight the first addition alone left Jt H Jt' - I at 0.4 (instead of
+ * 1e-7), and the answers were 2.5e-2 off.  Those entries are divided by the larger magnitude first
+ * (the hypot scaling).  In double the macro is 0: the squares underflow only below 1.5e-154, and the
+ * rotations stay those of mpcgen.qp.solver._givens bit for bit. */
 static void givens(real a, real b, real *c, real *s, real *h)
 {
+    const real aa = absr(a), ab = absr(b);
+    const real big = aa > ab ? aa : ab;
+    if (big < MPCGEN_QP_GIVENS_TINY && big > ZERO) {
+        const real as = a / big, bs = b / big;
+        const real hs = MPCGEN_QP_SQRT(as * as + bs * bs);
+        *c = as / hs;
+        *s = bs / hs;
+        *h = big * hs;
+        return;
+    }
     *h = MPCGEN_QP_SQRT(a * a + b * b);
     if (*h == ZERO) {
         *c = ONE;

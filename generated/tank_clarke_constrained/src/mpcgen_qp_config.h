@@ -15,6 +15,8 @@ typedef double mpcgen_qp_real;
 #define MPCGEN_QP_ZERO 0.0
 /* 1 in the solver's type */
 #define MPCGEN_QP_ONE 1.0
+/* a Givens rotation of entries below this in magnitude divides them by the larger first, so that their squares do not underflow (0 in double: never, as mpcgen.qp.solver._givens; 2^-60 in float, whose squares lose bits below 2^-126) */
+#define MPCGEN_QP_GIVENS_TINY 0.0
 /* primal feasibility, relative (mpcgen.qp.solver: DEFAULT_TOL) */
 #define MPCGEN_QP_TOL 9.9999999999999998e-13
 /* linear dependence, squared (mpcgen.qp.solver: DEFAULT_DEP_TOL * DEFAULT_DEP_TOL) */
