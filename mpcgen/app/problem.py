@@ -267,10 +267,14 @@ class SolverSection(_Strict):
     """``[solver]``: the Python QP backend for simulation: ``mpcgen`` (default, mpcgen's own exact solver,
     the reference of the generated C), ``osqp``, ``quadprog``, ``daqp`` or any qpsolvers name; ``start``:
     ``"hot"`` (every QP from the previous sample's active set; the default) or ``"cold"`` (every QP from
-    the unconstrained minimiser: the default with ``[certify]``, whose bound is for cold starts)."""
+    the unconstrained minimiser: the default with ``[certify]``, whose bound is for cold starts);
+    ``method``: the QP method of the generated C, ``"dual"`` (the dual active-set method, mpcgen_qp.c; the
+    default) or ``"box"`` (the bound-row method, mpcgen_box.c, whose Python reference and simulation
+    backend is ``mpcgen-box``)."""
 
     backend: str = DEFAULT_QP_BACKEND
     start: Optional[Literal["hot", "cold"]] = None
+    method: Literal["dual", "box"] = "dual"
 
 
 Range = List[Finite]
@@ -731,6 +735,7 @@ def build(problem, path=None):
     except MpcgenError as exc:
         raise type(exc)(f"{where}: controller: {exc}") from None
     _set_qp_start(problem, ctrl, where)
+    _set_qp_method(problem, ctrl, where)
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
 
 
@@ -751,3 +756,24 @@ def _set_qp_start(problem, ctrl, where):
         raise ProblemError(f"{where}: solver.start: the {problem.controller.type!r} controller solves no QP")
     if start is not None:
         ctrl.qp_start = start
+
+
+def _set_qp_method(problem, ctrl, where):
+    """``[solver] method``: the bound-row method puts the ``mpcgen-box`` backend (its Python reference)
+    behind the controller; refused with [certify] (a bound of the dual method) and other backends."""
+    s = problem.solver
+    if s.method == "dual":
+        return
+    if getattr(ctrl, "qp", None) is None:
+        raise ProblemError(f"{where}: solver.method: the {problem.controller.type!r} controller solves no QP "
+                           f"(method = \"box\" needs [constraints]; remove it)")
+    if problem.certify is not None:
+        raise ProblemError(f"{where}: solver.method: [certify] bounds the dual method's iterations, not the "
+                           f"bound-row method's; set method = \"dual\" or remove [certify]")
+    if s.backend not in ("mpcgen", "mpcgen-box"):
+        raise ProblemError(f"{where}: solver.method: method = \"box\" simulates with its own reference "
+                           f"(backend \"mpcgen-box\"), not backend {s.backend!r}; remove backend or set it to "
+                           f"\"mpcgen-box\"")
+    ctrl.qp_method = "box"
+    ctrl.solver_name = "mpcgen-box"
+    ctrl.__dict__.pop("_solver", None)

@@ -22,7 +22,8 @@ from ..qp import solver as qp_solver
 from .emit import _env, c_array_body, c_number
 from .qp_data import SOLVER_CONFIG, SOLVER_SOURCES, ConfigMacro, solver_config
 
-__all__ = ["BOX_SOURCES", "BOX_FLOAT_TOLERANCES", "box_config", "box_solver_files", "box_work_sizes", "box_data_c"]
+__all__ = ["BOX_SOURCES", "BOX_FLOAT_TOLERANCES", "BOX_ARRAYS", "box_config", "box_solver_files", "box_work_sizes",
+           "box_arrays", "box_scalars", "box_data_c"]
 
 #: The fixed C sources of the bound-row solver (with those of :data:`mpcgen.codegen.qp_data.SOLVER_SOURCES`,
 #: whose header it includes for the statuses and the real type).
@@ -85,33 +86,55 @@ def _array(ctype, name, values, real):
     return f"static const {ctype} {name}[{max(vals.size, 1)}] = {{\n{body}\n}};\n"
 
 
+#: The arrays of an ``mpcgen_box_data`` in the order of its pointer fields: (field, C type, doc).
+BOX_ARRAYS = (
+    ("Hp", "real", "H, packed lower rows"),
+    ("Hip", "real", "H^-1, packed lower rows"),
+    ("kind", "unsigned char", "row kind: 0 zero, 1 box, 2 pair, 3 dense (MPCGEN_BOX_ROW_*)"),
+    ("enter", "unsigned char", "1: the row may enter a PDAS working set"),
+    ("col0", "int", "box and pair rows: their first column"),
+    ("col1", "int", "pair rows: their second column"),
+    ("val0", "real", "the normalised first nonzero of box and pair rows"),
+    ("val1", "real", "the normalised second nonzero of pair rows"),
+    ("row_norm", "real", "Euclidean norm of each row (1 for a zero row)"),
+    ("sdiag", "real", "As_i' H^-1 As_i of each normalised row"),
+    ("dslot", "int", "dense rows: their row in Ad and Pd, else -1"),
+    ("Ad", "real", "the normalised dense rows (ndense x n, row major)"),
+    ("Pd", "real", "H^-1 As_i of the dense rows (ndense x n)"),
+)
+
+
+def box_arrays(ws):
+    """``[(field, C type, values, doc)]``: the constant arrays of the workspace ``ws`` in the order of
+    :data:`BOX_ARRAYS` (``real`` for the solver's real type; the dense rows a row of n zeros without any)."""
+    n = ws.n
+    values = {"Hp": ws.Hp, "Hip": ws.Hip, "kind": ws.kind, "enter": ws.enter.astype(int), "col0": ws.col0,
+              "col1": ws.col1, "val0": ws.val0, "val1": ws.val1, "row_norm": ws.row_norm, "sdiag": ws.sdiag,
+              "dslot": ws.dslot, "Ad": ws.Ad.reshape(-1) if ws.ndense else np.zeros(n),
+              "Pd": ws.Pd.reshape(-1) if ws.ndense else np.zeros(n)}
+    return [(f, ctype, np.asarray(values[f], dtype=float).reshape(-1), doc) for f, ctype, doc in BOX_ARRAYS]
+
+
+def box_scalars(ws, real="double"):
+    """The scalar fields of an ``mpcgen_box_data`` initialiser (C text), in order: n, m, q_max, the PDAS
+    cap, pdas_pair, fallback_cold, nlate, the pivot tolerance, cond(H); the pivot tolerance and the PDAS cap
+    are the configuration's macros when they are the defaults (tolerances are not typed in C)."""
+    pivot = "MPCGEN_BOX_PIVOT_TOL" if ws.pivot_tol == qp_box.DEFAULT_PIVOT_TOL else c_number(ws.pivot_tol, real)
+    pdas_max = "MPCGEN_BOX_PDAS_MAX" if ws.pdas_max == qp_box.DEFAULT_PDAS_MAX else str(ws.pdas_max)
+    return [str(ws.n), str(ws.m), str(ws.q_max), pdas_max, str(int(ws.pdas_pair)),
+            str(int(ws.fallback_start == "cold")), str(int(ws.nlate)), pivot, c_number(ws.cond_H, real)]
+
+
 def box_data_c(ws, name="box_qp", real="double"):
     """C text defining ``const mpcgen_box_data NAME`` with the constants of the workspace ``ws``.
 
-    The arrays are ``static const`` (``NAME_Hp``, ...); the pivot tolerance and the PDAS cap are written
-    as the configuration's macros when they are the defaults (tolerances are not typed in C).
+    The arrays are ``static const`` (``NAME_Hp``, ...; :func:`box_arrays`), the scalars
+    :func:`box_scalars`.
     """
     rt = "mpcgen_qp_real"
-    n = ws.n
     parts = [f"/* the bound-row QP {name}: n = {ws.n}, m = {ws.m}, q_max = {ws.q_max} (mpcgen.codegen.box_data) */\n"]
-    parts.append(_array(rt, f"{name}_Hp", ws.Hp, real))
-    parts.append(_array(rt, f"{name}_Hip", ws.Hip, real))
-    parts.append(_array("unsigned char", f"{name}_kind", ws.kind, real))
-    parts.append(_array("unsigned char", f"{name}_enter", ws.enter.astype(int), real))
-    parts.append(_array("int", f"{name}_col0", ws.col0, real))
-    parts.append(_array("int", f"{name}_col1", ws.col1, real))
-    parts.append(_array(rt, f"{name}_val0", ws.val0, real))
-    parts.append(_array(rt, f"{name}_val1", ws.val1, real))
-    parts.append(_array(rt, f"{name}_row_norm", ws.row_norm, real))
-    parts.append(_array(rt, f"{name}_sdiag", ws.sdiag, real))
-    parts.append(_array("int", f"{name}_dslot", ws.dslot, real))
-    parts.append(_array(rt, f"{name}_Ad", ws.Ad.reshape(-1) if ws.ndense else np.zeros(n), real))
-    parts.append(_array(rt, f"{name}_Pd", ws.Pd.reshape(-1) if ws.ndense else np.zeros(n), real))
-    pivot = "MPCGEN_BOX_PIVOT_TOL" if ws.pivot_tol == qp_box.DEFAULT_PIVOT_TOL else c_number(ws.pivot_tol, real)
-    pdas_max = "MPCGEN_BOX_PDAS_MAX" if ws.pdas_max == qp_box.DEFAULT_PDAS_MAX else str(ws.pdas_max)
-    fields = [str(ws.n), str(ws.m), str(ws.q_max), pdas_max, str(int(ws.pdas_pair)),
-              str(int(ws.fallback_start == "cold")), str(int(ws.nlate)), pivot, c_number(ws.cond_H, real)]
-    fields += [f"{name}_{a}" for a in ("Hp", "Hip", "kind", "enter", "col0", "col1", "val0", "val1", "row_norm",
-                                       "sdiag", "dslot", "Ad", "Pd")]
+    for field, ctype, values, _ in box_arrays(ws):
+        parts.append(_array(rt if ctype == "real" else ctype, f"{name}_{field}", values, real))
+    fields = box_scalars(ws, real) + [f"{name}_{a}" for a, _, _ in BOX_ARRAYS]
     parts.append(f"const mpcgen_box_data {name} = {{\n    " + ",\n    ".join(fields) + "\n};\n")
     return "\n".join(parts)

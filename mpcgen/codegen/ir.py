@@ -287,6 +287,12 @@ class QPData:
     hot_start : bool
         Whether every QP starts from the previous sample's active set and factors (``[solver] start =
         "hot"``, the default) or cold (``"cold"``: what a certified iteration bound is for).
+    method : {"dual", "box"}
+        The QP method of the C (``[solver] method``): the dual active-set method (mpcgen_qp.c, the data
+        above) or the bound-row method (mpcgen_box.c, the data of ``box``; ``max_iter`` is then its cap
+        ``10 (n + m) + 50 + pdas_max``).
+    box : mpcgen.qp.box.BoxQPWorkspace or None
+        The bound-row method's workspace (its constants are emitted), with ``method = "box"``.
     """
 
     n: int
@@ -325,6 +331,8 @@ class QPData:
     cond_H: float
     layout: tuple
     hot_start: bool = True
+    method: str = "dual"
+    box: object = None
 
     @property
     def zero_rows(self):

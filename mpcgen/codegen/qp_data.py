@@ -210,9 +210,20 @@ def qp_solver_data(qp, solver_ws, nu, ny, hot_start=True):
         hot_start=bool(hot_start))
 
 
-def qp_ir_data(qp, nu, ny, hot_start=True):
+def qp_ir_data(qp, nu, ny, hot_start=True, method="dual"):
     """The :class:`~mpcgen.codegen.ir.QPData` of a controller's :class:`~mpcgen.qp.dense.DenseQP`
-    (the numbers of the Python reference's own :class:`~mpcgen.qp.QPWorkspace`)."""
+    (the numbers of the Python reference's own :class:`~mpcgen.qp.QPWorkspace`; with ``method = "box"``
+    also those of its :class:`~mpcgen.qp.box.BoxQPWorkspace`, as the ``mpcgen-box`` backend makes it)."""
+    from dataclasses import replace
+
     from ..qp import QPWorkspace
 
-    return qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny, hot_start)
+    data = qp_solver_data(qp, QPWorkspace(qp.H, qp.Ac), nu, ny, hot_start)
+    if method == "dual" or not qp.nc:
+        return data
+    if method != "box":
+        raise ValueError(f"internal: unknown QP method {method!r}")
+    from ..qp.box import BoxQPWorkspace
+
+    box = BoxQPWorkspace(qp.H, qp.Ac)
+    return replace(data, method="box", box=box, max_iter=box.max_iter_default)

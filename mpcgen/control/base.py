@@ -259,6 +259,10 @@ class QPControllerMixin:
     #: ``"hot"``: every QP starts from the previous sample's active set (mpcgen's backends and the generated
     #: C); ``"cold"``: from the unconstrained minimiser (what :mod:`mpcgen.certify` bounds).
     qp_start = "hot"
+    #: The QP method of the generated C (``[solver] method``): ``"dual"`` (mpcgen's dual active-set
+    #: method, mpcgen_qp.c, the reference :mod:`mpcgen.qp.solver`) or ``"box"`` (the bound-row method,
+    #: mpcgen_box.c, the reference :mod:`mpcgen.qp.box`, the ``mpcgen-box`` backend).
+    qp_method = "dual"
 
     @property
     def solver(self):
@@ -275,7 +279,8 @@ class QPControllerMixin:
         self._solver = value
 
     def reference_copy(self):
-        """A reset copy running mpcgen's own solver, started as the generated C does (:attr:`qp_start`)."""
+        """A reset copy running mpcgen's own solver of the generated C's method (:attr:`qp_method`: ``mpcgen``
+        or ``mpcgen-box``), started as the generated C does (:attr:`qp_start`)."""
         from ..qp.backends import make_solver
 
         solver = self.__dict__.pop("_solver", None)     # a backend's C objects need not copy
@@ -284,7 +289,8 @@ class QPControllerMixin:
         finally:
             if solver is not None:
                 self._solver = solver
-        ref.solver = make_solver(ref.qp, "mpcgen", hot=self.qp_start == "hot")
+        ref.solver = make_solver(ref.qp, "mpcgen-box" if self.qp_method == "box" else "mpcgen",
+                                 hot=self.qp_start == "hot")
         ref.reset()
         return ref
 
