@@ -19,13 +19,14 @@ import jinja2
 import numpy as np
 
 from .. import __version__
-from ..names import C_KEYWORDS
 from ..errors import CodegenError
+from ..names import C_KEYWORDS
 from .ir import SizeMacro, workspace_bytes
 from .qp_data import ROW_GROUPS, SOLVER_CONFIG, SOLVER_SOURCES, solver_config
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix",
-           "size_macros", "workspace_decls", "workspace_bytes", "solver_files"]
+           "size_macros", "workspace_decls", "workspace_bytes", "solver_files", "solver_sources",
+           "uses_dual_solver"]
 
 _TEMPLATES = Path(__file__).parent / "templates"
 
@@ -129,7 +130,16 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     has_solver = q is not None and q.nc > 0
     macros = size_macros(ir, prefix)
     model = ir.model
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if has_solver else [])
+    method = q.method if has_solver else "dual"
+    solver_srcs = solver_sources(ir) if has_solver else []
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + solver_srcs
+    box = {}
+    if method == "box":
+        from .box_data import BOX_ARRAYS, box_scalars
+
+        names = [f"{prefix}_box_{f}" for f, _, _ in BOX_ARRAYS]
+        lines = [", ".join(box_scalars(q.box, real))] + [", ".join(names[i:i + 3]) for i in range(0, len(names), 3)]
+        box = {"box_init": ",\n    ".join(lines)}
     ctx = {
         "ir": ir, "dims": ir.dims, "q": q, "s": ir.settings, "kind_template": kind_template,
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
@@ -138,6 +148,8 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "arrays": arrays, "size_macros": macros, "workspace": workspace_decls(ir, prefix, macros),
         "data_bytes": data_bytes, "ws_bytes": workspace_bytes(ir, real), "sources": sources,
         "has_solver": has_solver, "uses_sqrt": has_solver or ir.uses_sqrt,
+        "qs": "mpcgen_box" if method == "box" else "mpcgen_qp", **box,
+        "solver_libs": [(Path(src).stem + "_" + real, src) for src in solver_srcs],
         "uses_math": has_solver or ir.uses_sqrt, "data_uses_math": any(a.may_hold_inf for a in ir.arrays),
         "row_groups": ROW_GROUPS,
         "problem_comment": problem_comment, "description": description, "problem_file": problem_file,
@@ -161,12 +173,39 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "README.md": env.get_template("README.md.j2").render(ctx),
     }
     if has_solver:
-        files.update(solver_files(real))
+        files.update(solver_files(real, method, dual=uses_dual_solver(ir)))
     return files
 
 
-def solver_files(real):
-    """The QP solver's files of ``src/``: the fixed sources and the configuration of the precision."""
+def uses_dual_solver(ir):
+    """Whether the controller's C calls the dual active-set solver (mpcgen_qp.c): its QP with
+    ``method = "dual"``, or the offset-free MPC's target QP (always the dual method)."""
+    q = ir.qp
+    return (q is not None and q.nc > 0 and q.method == "dual") or bool(getattr(ir.settings, "target_qp", False))
+
+
+def solver_sources(ir):
+    """The solver sources of a QP controller's ``src/`` that it compiles: ``src/mpcgen_qp.c`` for the dual
+    method (and the MPC's target QP), ``src/mpcgen_box.c`` for the bound-row method."""
+    out = ["src/mpcgen_qp.c"] if uses_dual_solver(ir) else []
+    return out + (["src/mpcgen_box.c"] if ir.qp is not None and ir.qp.nc and ir.qp.method == "box" else [])
+
+
+def solver_files(real, method="dual", dual=True):
+    """The QP solver's files of ``src/``: the fixed sources and the configuration of the precision.
+
+    ``method = "box"``: the bound-row solver's (``mpcgen_box.h``, ``mpcgen_box.c``, the header
+    ``mpcgen_qp.h`` it includes, the configuration with its macros) and, with ``dual``, ``mpcgen_qp.c``
+    (the offset-free MPC's target QP).
+    """
+    if method == "box":
+        from .box_data import BOX_SOURCES, box_config
+
+        paths = [path for path in SOLVER_SOURCES if dual or path.suffix == ".h"] + list(BOX_SOURCES)
+        files = {f"src/{path.name}": path.read_text() for path in paths}
+        files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(
+            real=real, qp_config=solver_config(real, c_number), box_config=box_config(real, c_number))
+        return files
     files = {f"src/{path.name}": path.read_text() for path in SOLVER_SOURCES}
     files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(
         real=real, qp_config=solver_config(real, c_number))
@@ -246,9 +285,12 @@ def _env():
 
 
 def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False, expected_body="    0.0", tol=1e-12):
-    """The files of ``qemu/`` (start-up, linker script, runner, vectors with the expected inputs, Makefile)."""
+    """The files of ``qemu/`` (start-up, linker script, runner, vectors with the expected inputs, Makefile);
+    ``has_solver``: whether the folder has a QP solver (True: ``src/mpcgen_qp.c``), or the list of its
+    solver sources (:func:`solver_sources`)."""
     env = _env()
-    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + (["src/mpcgen_qp.c"] if has_solver else [])
+    solver_srcs = (["src/mpcgen_qp.c"] if has_solver is True else list(has_solver)) if has_solver else []
+    sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + solver_srcs
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
            "fmt": "%.17g" if real == "double" else "%.9g", "sources": sources, "expected": expected_body,
            "tol": repr(float(tol))}

@@ -16,9 +16,25 @@ import numpy as np
 
 from ..errors import CodegenError
 from ..qp.dense import RowKind
-from .ir import (QP_STATUSES, ClarkeQPSettings, ConstArray, ControllerIR, Dimensions, OGPCSettings, SizeMacro,
-                 common_statuses, has_prev_field, int_field, model_context, ogpc_arrays, ogpc_comment_parts,
-                 ogpc_fields, real_field, sized_fields, status_field)
+from .ir import (
+    QP_STATUSES,
+    ClarkeQPSettings,
+    ConstArray,
+    ControllerIR,
+    Dimensions,
+    OGPCSettings,
+    SizeMacro,
+    common_statuses,
+    has_prev_field,
+    int_field,
+    model_context,
+    ogpc_arrays,
+    ogpc_comment_parts,
+    ogpc_fields,
+    real_field,
+    sized_fields,
+    status_field,
+)
 from .qp_data import qp_ir_data, solver_work_sizes
 
 __all__ = ["QP_KINDS", "MPCSettings", "ogpc_qp_ir", "mpc_ir", "clarke_qp_ir", "qp_arrays"]
@@ -38,8 +54,28 @@ def qp_arrays(q):
                       may_hold_inf=True)]
     if not q.nc:
         return out
-    out += [ConstArray(name="qp_J0", values=q.J0, doc="L^-1 with H = L L' (packed lower rows), the solver's initial J'"),
-            ConstArray(name="qp_H", values=q.H, doc="the QP Hessian H (packed lower rows), for the KKT refinement")]
+    if q.method == "box":
+        out += _box_arrays(q)
+    else:
+        out += _dual_arrays(q)
+    out += [ConstArray(name="l0", values=q.l0, doc="constant part of the lower bounds (the problem file's bounds)",
+                       may_hold_inf=True),
+            ConstArray(name="u0", values=q.u0, doc="constant part of the upper bounds", may_hold_inf=True)]
+    return out + _row_arrays(q)
+
+
+def _box_arrays(q):
+    """The bound-row solver's data (:func:`mpcgen.codegen.box_data.box_arrays`): ``NAME_box_Hp``, ..."""
+    from .box_data import box_arrays
+
+    return [ConstArray(name=f"box_{field}", values=values, ctype=ctype, doc=f"bound-row QP: {doc}")
+            for field, ctype, values, doc in box_arrays(q.box)]
+
+
+def _dual_arrays(q):
+    """The dual active-set solver's data (the fields of mpcgen_qp_data)."""
+    out = [ConstArray(name="qp_J0", values=q.J0, doc="L^-1 with H = L L' (packed lower rows), the solver's initial J'"),
+           ConstArray(name="qp_H", values=q.H, doc="the QP Hessian H (packed lower rows), for the KKT refinement")]
     if q.ng:
         out.append(ConstArray(name="qp_As", values=q.As, doc="general constraint rows divided by their norms"))
     out += [ConstArray(name="qp_kind", values=q.kind, doc="row kind: 0 general, 1 box (one nonzero), 2 zero",
@@ -47,10 +83,13 @@ def qp_arrays(q):
             ConstArray(name="qp_ref", values=q.ref, doc="box row: its column; general row: its row in qp_As",
                        ctype="int"),
             ConstArray(name="qp_sign", values=q.sign, doc="box row: the sign of its nonzero"),
-            ConstArray(name="qp_norm", values=q.norm, doc="Euclidean norm of each constraint row"),
-            ConstArray(name="l0", values=q.l0, doc="constant part of the lower bounds (the problem file's bounds)",
-                       may_hold_inf=True),
-            ConstArray(name="u0", values=q.u0, doc="constant part of the upper bounds", may_hold_inf=True)]
+            ConstArray(name="qp_norm", values=q.norm, doc="Euclidean norm of each constraint row")]
+    return out
+
+
+def _row_arrays(q):
+    """The bounds' parametric parts, the setters' groups and channels, the first move's rows."""
+    out = []
     if q.shifts.nnz:
         out += [ConstArray(name="shift_ptr", values=q.shifts.ptr, ctype="int",
                            doc="the distinct nonzero rows S of L and U as compressed rows: row k holds "
@@ -88,13 +127,30 @@ def _y_bound_arrays(q, ny):
                        doc="1 for the outputs with soft lower bound rows")]
 
 
+def qp_work_sizes(q):
+    """Lengths ``(real, int)`` of the QP solver's work arrays of a controller's QP (its method's)."""
+    if q.method == "box":
+        from .box_data import box_work_sizes
+
+        return box_work_sizes(q.box)
+    return solver_work_sizes(q.n, q.m)
+
+
+def _header(q):
+    return "mpcgen_box.h" if q.method == "box" else "mpcgen_qp.h"
+
+
+def _kept(q):
+    return "working set" if q.method == "box" else "active set"
+
+
 def _qp_fields_head(q):
     """The QP's fields of the workspace before the kind's own (reals)."""
     out = []
     if q.nc:
-        rwork, _ = solver_work_sizes(q.n, q.m)
+        rwork, _ = qp_work_sizes(q)
         out += [real_field("qp_x0", q.nz, "the unconstrained minimiser -(H^-1 F p + H^-1 f0)", "NZ"),
-                real_field("qp_real_work", rwork, "the QP solver's work arrays and kept factors (src/mpcgen_qp.h)"),
+                real_field("qp_real_work", rwork, f"the QP solver's work arrays and kept factors (src/{_header(q)})"),
                 real_field("lo0", q.nc, "constant part of the row bounds (set by the setters)", "NC"),
                 real_field("hi0", q.nc, "", "NC"),
                 real_field("lo", q.nc, "bounds of the last QP", "NC"),
@@ -113,8 +169,8 @@ def _qp_fields_tail(q, ints=()):
     """The QP's fields of the workspace after the kind's own (the last input, ints, the status)."""
     out = [real_field("u_last", None, "last valid input", "NU")]
     if q.nc:
-        out.append(int_field("qp_int_work", "the QP solver's active set and state (src/mpcgen_qp.h)",
-                        solver_work_sizes(q.n, q.m)[1]))
+        out.append(int_field("qp_int_work", f"the QP solver's {_kept(q)} and state (src/{_header(q)})",
+                        qp_work_sizes(q)[1]))
     return out + list(ints) + [
                   int_field("qp_iter", "iterations of the last QP (0 without constraints)"),
                   int_field("qp_status", "MPCGEN_QP_* status of the last QP (0 without constraints)"),
@@ -152,6 +208,11 @@ def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), setting
                         settings=settings)
 
 
+def _method(c):
+    """The QP method of the controller's C (:attr:`~mpcgen.control.base.QPControllerMixin.qp_method`)."""
+    return getattr(c, "qp_method", "dual")
+
+
 def _hot(c):
     """Whether the controller's QPs start hot (:attr:`~mpcgen.control.base.QPControllerMixin.qp_start`)."""
     return getattr(c, "qp_start", "hot") == "hot"
@@ -166,7 +227,7 @@ def ogpc_qp_ir(c):
     dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=g.N, d=g.d, nmeas=sysd.nx if g.measures == "state"
                       else sysd.ny)
     settings = OGPCSettings(observer=g.observer is not None, integrator=g.Jtilde is not None)
-    return _qp_ir("ogpc_qp", comment, dims, g.measures, sysd, qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c)),
+    return _qp_ir("ogpc_qp", comment, dims, g.measures, sysd, qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c), _method(c)),
                   ogpc_arrays(g, qp=True), ogpc_fields(settings, qp=True), settings, has_prev_field(settings))
 
 
@@ -281,7 +342,7 @@ def mpc_ir(c):
     """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`): state feedback, or offset-free output feedback with
     the steady-state Kalman filter of the augmented model and the steady-state target every sample."""
     sysd = c.sys
-    q = qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c))
+    q = qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c), _method(c))
     cons = c.constraints
     parts = [f"linear MPC (dense QP, DARE terminal weight), N = {c.N}, "
              + (f"blocks = {c.blocks}" if c.blocks is not None else f"Nu = {c.Nu}")]
@@ -316,4 +377,4 @@ def clarke_qp_ir(c):
     fields = [real_field("yhist", max(nF, 1), "y(t), y(t-1), ..."), real_field("vhist", max(nG, 1), "du(t-1), du(t-2), ...")]
     return _qp_ir("clarke_qp", f"Clarke's GPC with input bounds (dense QP on the moves), "
                   f"N1 = {cl.N1}, N2 = {cl.N2}, Nu = {cl.Nu}, lambda = {cl.lam:g}", dims, "output", c.sys,
-                  qp_ir_data(c.qp, 1, 1, _hot(c)), fields=fields, settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))
+                  qp_ir_data(c.qp, 1, 1, _hot(c), _method(c)), fields=fields, settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))

@@ -47,8 +47,9 @@ def compile_sources(files, tmp, compiler, what):
     return objs, frames
 
 
-#: The solver's entry point in each precision (``mpcgen_qp_solve`` with the suffix of mpcgen_qp_config.h).
-SOLVER_ENTRIES = ("mpcgen_qp_solve_d", "mpcgen_qp_solve_f")
+#: The solvers' entry points in each precision (``mpcgen_qp_solve``, ``mpcgen_box_solve`` with the suffix of
+#: mpcgen_qp_config.h).
+SOLVER_ENTRIES = ("mpcgen_qp_solve_d", "mpcgen_qp_solve_f", "mpcgen_box_solve_d", "mpcgen_box_solve_f")
 
 
 def worst_stack(prefix, frames):

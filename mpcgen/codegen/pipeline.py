@@ -105,7 +105,7 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     meta = {
         "generator": "mpcgen", "mpcgen_version": __version__, "prefix": prefix, "precision": precision,
         "target": target, "name": name,
-        "problem": None if problem is None else json.loads(problem.model_dump_json()), "problem_file": problem_file,
+        "problem": None if problem is None else _problem_record(problem), "problem_file": problem_file,
         "inputs_sha256": inputs_hash(*texts, precision, prefix, target, __version__),
         "sizes": ir.json_sizes,
         "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
@@ -115,6 +115,16 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     if certificate is not None:
         meta["certificate"] = certificate.as_dict()
     return write_folder(out, files, meta)
+
+
+def _problem_record(problem):
+    """The problem file as recorded in ``NAME.json``; ``[solver] method`` only when it is not the default
+    ``"dual"`` (the folders of the dual method are those from before the option, byte for byte)."""
+    record = json.loads(problem.model_dump_json())
+    solver = record.get("solver") or {}
+    if solver.get("method") == "dual":
+        del solver["method"]
+    return record
 
 
 def generate_problem(problem_path, out=None, precision="double", prefix=None, target="host"):

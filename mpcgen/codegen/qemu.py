@@ -21,7 +21,7 @@ QEMU_STEPS = 200
 def qemu_files(controller, ir, prefix, precision, files):
     """The qemu/ folder: runner, start-up, linker script, vectors, expected answers; README section."""
     from ..reference import closed_loop_inputs, reference_controller, tolerance
-    from .emit import c_array_body, render_qemu
+    from .emit import c_array_body, render_qemu, solver_sources
 
     rng = np.random.default_rng(0)
     dims = ir.dims
@@ -39,7 +39,7 @@ def qemu_files(controller, ir, prefix, precision, files):
                     for m, rr in zip(meas, r)]
     tol = tolerance(ir.qp.cond_H if ir.qp is not None else None, real)
     out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real),
-                      ir.qp is not None and ir.qp.nc > 0, expected_body=c_array_body(expected, "double"), tol=tol)
+                      solver_sources(ir) if ir.qp is not None and ir.qp.nc > 0 else [], expected_body=c_array_body(expected, "double"), tol=tol)
     out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
     files_now = dict(files)
     files_now.update(out)

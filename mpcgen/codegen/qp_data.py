@@ -28,7 +28,14 @@ import numpy as np
 
 from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
-from ..qp.solver import ACCEPT_TOL, DEFAULT_DEP_TOL, DEFAULT_TOL, DUAL_TOL, ROW_BOX, ROW_GENERAL
+from ..qp.solver import (
+    ACCEPT_TOL,
+    DEFAULT_DEP_TOL,
+    DEFAULT_TOL,
+    DUAL_TOL,
+    ROW_BOX,
+    ROW_GENERAL,
+)
 from .ir import ParamSegment, QPData, SparseRows
 
 __all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",

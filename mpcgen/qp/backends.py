@@ -14,8 +14,8 @@ qpsolvers rebuilds its solver on each call, which costs milliseconds):
   previous active set and factors;
 * ``"mpcgen-box"``: mpcgen's bound-row method (:mod:`mpcgen.qp.box`:
   primal-dual active sets on the box rows, an exact range-space dual stage),
-  hot-started likewise (Python only for now: the generated C is the
-  ``"mpcgen"`` method);
+  hot-started likewise (the reference of the generated C with ``[solver]
+  method = "box"``);
 * any other name: :func:`qpsolvers.solve_qp` with that solver.
 
 A backend that is not installed raises :class:`QPBackendError`, whose message
@@ -223,15 +223,63 @@ class _Mpcgen(QPBackend):
 
 class _MpcgenBox(_Mpcgen):
     """mpcgen.qp.box, parametric and hot-started like :class:`_Mpcgen`: ``x0 = -(K p + k0)`` and the final
-    working set and factor of the previous solve (:meth:`forget` makes the next solve cold)."""
+    working set and factor of the previous solve (:meth:`forget` makes the next solve cold).
+
+    The reference of the generated C with ``[solver] method = "box"``, so with ``p`` given it forms x0 and
+    the bounds in the C's order of operations, bit for bit (the PDAS stage's working-set choices can
+    turn on the last bit of a bound or of x0): ``x0 = -k0 - K[:, 0] p[0] - K[:, 1] p[1] - ...``, and each
+    bound ``s + l0`` with ``s`` the sum of a row of L (U) over its nonzeros in column order (a row
+    without nonzeros: ``l0``), then the rate/amplitude relaxation of :meth:`DenseQP.bounds_at`.
+    """
 
     name = "mpcgen-box"
+
+    def __init__(self, qp, hot=True):
+        super().__init__(qp, hot)
+        L, U = (np.asarray(M, dtype=float).reshape(qp.nc, -1) for M in (qp.L, qp.U))
+        self._rows = [[(np.flatnonzero(row), row[np.flatnonzero(row)]) for row in M] for M in (L, U)]
+        self._K_cols = np.asarray(self.K, dtype=float).reshape(qp.nz, -1)
+        self._k0 = np.asarray(self.k0, dtype=float).reshape(-1)
 
     @staticmethod
     def _method(qp):
         from .box import BoxQPWorkspace, solve_box
 
         return BoxQPWorkspace(qp.H, qp.Ac), solve_box
+
+    def unconstrained(self, p):
+        """``-(K p + k0)`` summed as the generated C sums it (column by column)."""
+        p = np.asarray(p, dtype=float).reshape(-1)
+        x = -self._k0
+        for j in range(p.size):
+            x = x - self._K_cols[:, j] * p[j]
+        return x
+
+    def _bounds(self, p):
+        """The row bounds at p as the generated C forms them (see the class)."""
+        p = np.asarray(p, dtype=float).reshape(-1)
+        out = []
+        for rows, const in zip(self._rows, (self.qp.l0, self.qp.u0)):
+            b = np.array(const, dtype=float, copy=True)
+            for i, (cols, vals) in enumerate(rows):
+                if cols.size:
+                    s = 0.0
+                    for c, v in zip(cols, vals):
+                        s += float(v) * float(p[c])
+                    b[i] = s + b[i]
+            out.append(b)
+        lo, hi = out
+        for i, j in self.qp.rate_amplitude_pairs:
+            if lo[i] > hi[j]:
+                lo[i] = hi[j]
+            if hi[i] < lo[j]:
+                hi[i] = lo[j]
+        return lo, hi
+
+    def solve(self, f, lo, hi, p=None):
+        if p is not None and self.qp.nc:
+            lo, hi = self._bounds(p)
+        return super().solve(f, lo, hi, p=p)
 
 
 class _Qpsolvers(QPBackend):
