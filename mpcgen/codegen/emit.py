@@ -22,7 +22,16 @@ from .. import __version__
 from ..errors import CodegenError
 from ..names import C_KEYWORDS
 from .ir import SizeMacro, workspace_bytes
-from .qp_data import ROW_GROUPS, SOLVER_CONFIG, SOLVER_SOURCES, solver_config
+from .qp_data import (
+    BOX_ARRAYS,
+    BOX_SOURCES,
+    ROW_GROUPS,
+    SOLVER_CONFIG,
+    SOLVER_SOURCES,
+    box_config,
+    box_scalars,
+    solver_config,
+)
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix",
            "size_macros", "workspace_decls", "workspace_bytes", "solver_files", "solver_sources",
@@ -135,10 +144,8 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + solver_srcs
     box = {}
     if method == "box":
-        from .box_data import BOX_ARRAYS, box_scalars
-
         names = [f"{prefix}_box_{f}" for f, _, _ in BOX_ARRAYS]
-        lines = [", ".join(box_scalars(q.box, real))] + [", ".join(names[i:i + 3]) for i in range(0, len(names), 3)]
+        lines = [", ".join(box_scalars(q.box, real, c_number))] + [", ".join(names[i:i + 3]) for i in range(0, len(names), 3)]
         box = {"box_init": ",\n    ".join(lines)}
     ctx = {
         "ir": ir, "dims": ir.dims, "q": q, "s": ir.settings, "kind_template": kind_template,
@@ -199,8 +206,6 @@ def solver_files(real, method="dual", dual=True):
     (the offset-free MPC's target QP).
     """
     if method == "box":
-        from .box_data import BOX_SOURCES, box_config
-
         paths = [path for path in SOLVER_SOURCES if dual or path.suffix == ".h"] + list(BOX_SOURCES)
         files = {f"src/{path.name}": path.read_text() for path in paths}
         files[f"src/{SOLVER_CONFIG}"] = _env().get_template(SOLVER_CONFIG + ".j2").render(

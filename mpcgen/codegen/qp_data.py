@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..qp import box as qp_box
 from ..qp import solver as qp_solver
 from ..qp.dense import RowKind
 from ..qp.solver import (
@@ -39,7 +40,8 @@ from ..qp.solver import (
 from .ir import ParamSegment, QPData, SparseRows
 
 __all__ = ["qp_solver_data", "qp_ir_data", "row_groups", "bound_shifts", "ROW_GROUPS", "SOLVER_SOURCES", "SOLVER_CONFIG", "solver_config", "solver_work_sizes",
-           "FLOAT_TOLERANCES"]
+           "FLOAT_TOLERANCES",
+           "BOX_SOURCES", "BOX_FLOAT_TOLERANCES", "BOX_ARRAYS", "box_config", "box_scalars"]
 
 #: The fixed C sources of the solver, shipped in the package and copied unchanged into ``src/``.
 SOLVER_SOURCES = tuple(Path(__file__).parent / "c" / name for name in ("mpcgen_qp.h", "mpcgen_qp.c"))
@@ -110,6 +112,70 @@ def solver_config(real, number):
                     f"acceptance of a solved answer: no row violated by more than this times max(1, |bound|) "
                     f"({where}: {'ACCEPT_TOL' if real == 'double' else 'accept_tol'})"),
     ]
+
+
+#: The fixed C sources of the bound-row solver (with those of :data:`mpcgen.codegen.qp_data.SOLVER_SOURCES`,
+#: whose header it includes for the statuses and the real type).
+BOX_SOURCES = tuple(Path(__file__).parent / "c" / name for name in ("mpcgen_box.h", "mpcgen_box.c"))
+
+#: The bound-row solver's tolerances in float: the relative pivot of a dependent row (the rounding of a
+#: Schur complement's pivot is of order eps sdiag, 1.2e-7 in float) and the refinement threshold.
+BOX_FLOAT_TOLERANCES = {"pivot_tol": 1e-5, "refine_tol": 1e-5}
+
+#: The arrays of an ``mpcgen_box_data`` in the order of its pointer fields: (field, C type, doc).
+BOX_ARRAYS = (
+    ("Hp", "real", "H, packed lower rows"),
+    ("Hip", "real", "H^-1, packed lower rows"),
+    ("kind", "unsigned char", "row kind: 0 zero, 1 box, 2 pair, 3 dense (MPCGEN_BOX_ROW_*)"),
+    ("enter", "unsigned char", "1: the row may enter a PDAS working set"),
+    ("col0", "int", "box and pair rows: their first column"),
+    ("col1", "int", "pair rows: their second column"),
+    ("val0", "real", "the normalised first nonzero of box and pair rows"),
+    ("val1", "real", "the normalised second nonzero of pair rows"),
+    ("row_norm", "real", "Euclidean norm of each row (1 for a zero row)"),
+    ("sdiag", "real", "As_i' H^-1 As_i of each normalised row"),
+    ("dslot", "int", "dense rows: their row in Ad and Pd, else -1"),
+    ("Ad", "real", "the normalised dense rows (ndense x n, row major)"),
+    ("Pd", "real", "H^-1 As_i of the dense rows (ndense x n)"),
+)
+
+
+def box_config(real, number):
+    """The bound-row macros of ``mpcgen_qp_config.h`` for a precision (``number(value, real)`` writes a
+    C literal): in double :data:`mpcgen.qp.box.DEFAULT_PIVOT_TOL`, :data:`~mpcgen.qp.box.REFINE_TOL` and
+    ``_EPS``, in float :data:`BOX_FLOAT_TOLERANCES` and the float epsilon; the default cap
+    :data:`~mpcgen.qp.box.DEFAULT_PDAS_MAX`."""
+    if real == "double":
+        pivot, refine, eps = qp_box.DEFAULT_PIVOT_TOL, qp_box.REFINE_TOL, qp_box._EPS
+        where = "mpcgen.qp.box"
+    else:
+        pivot, refine = BOX_FLOAT_TOLERANCES["pivot_tol"], BOX_FLOAT_TOLERANCES["refine_tol"]
+        eps = float(np.finfo(np.float32).eps)
+        where = "mpcgen.codegen.box_data.BOX_FLOAT_TOLERANCES"
+    return [
+        ConfigMacro("MPCGEN_BOX_FMA", "fma" if real == "double" else "fmaf",
+                    "the fused multiply-add of <math.h> (the compensated residuals of the refinement)"),
+        ConfigMacro("MPCGEN_BOX_PIVOT_TOL", number(pivot, real),
+                    f"default relative pivot of a dependent row of the RANGE factor ({where}: "
+                    f"{'DEFAULT_PIVOT_TOL' if real == 'double' else 'pivot_tol'})"),
+        ConfigMacro("MPCGEN_BOX_PDAS_MAX", str(int(qp_box.DEFAULT_PDAS_MAX)),
+                    "default cap on the PDAS solves of one call (mpcgen.qp.box: DEFAULT_PDAS_MAX)"),
+        ConfigMacro("MPCGEN_BOX_REFINE_TOL", number(refine, real),
+                    f"a reduced solve is refined when its error estimate exceeds this times max(1, |x|) "
+                    f"({where}: {'REFINE_TOL' if real == 'double' else 'refine_tol'})"),
+        ConfigMacro("MPCGEN_BOX_EPS", number(eps, real),
+                    "the unit roundoff of the error estimate (mpcgen.qp.box: _EPS in double)"),
+    ]
+
+
+def box_scalars(ws, real, number):
+    """The scalar fields of an ``mpcgen_box_data`` initialiser (C text), in order: n, m, q_max, the PDAS
+    cap, pdas_pair, fallback_cold, nlate, the pivot tolerance, cond(H); the pivot tolerance and the PDAS cap
+    are the configuration's macros when they are the defaults (tolerances are not typed in C)."""
+    pivot = "MPCGEN_BOX_PIVOT_TOL" if ws.pivot_tol == qp_box.DEFAULT_PIVOT_TOL else number(ws.pivot_tol, real)
+    pdas_max = "MPCGEN_BOX_PDAS_MAX" if ws.pdas_max == qp_box.DEFAULT_PDAS_MAX else str(ws.pdas_max)
+    return [str(ws.n), str(ws.m), str(ws.q_max), pdas_max, str(int(ws.pdas_pair)),
+            str(int(ws.fallback_start == "cold")), str(int(ws.nlate)), pivot, number(ws.cond_H, real)]
 
 
 def _packed_lower(M):
