@@ -1,8 +1,10 @@
 """The Python reference of a generated folder: what its C must compute, sample for sample.
 
 :func:`reference_controller` is a fresh copy of a controller that runs what the
-generated C runs (a QP controller with mpcgen's own solver, hot-started from the
-previous sample's active set and factors, cold after a reset); the caller's
+generated C runs (a QP controller with mpcgen's own solver of the C's method, the dual
+active-set method or, with ``[solver] method = "box"``, the bound-row method of
+:mod:`mpcgen.qp.box`, hot-started from the previous sample's active set and factors,
+cold after a reset); the caller's
 controller is never changed.  :func:`compare` runs the C library and the
 reference on the same inputs and reports the worst disagreement, where it
 happened, and the QP iterations there; ``mpcgen verify``, the QEMU vectors and
@@ -51,7 +53,8 @@ and the operating input, then the recovery; an input the C still computes at
 those two samples is checked for safety only, the two round such absurd scales
 differently); ``iteration_cap`` (QP
 controllers: the library rebuilt with ``-DNAME_QP_MAX_ITER=1`` and the
-reference's solver capped at 1: the fallback clamp); ``flipped_bounds`` (QP
+reference's solver capped at 1; for the bound-row method a cap on PDAS solves plus dual
+iterations, the same in both: the fallback clamp); ``flipped_bounds`` (QP
 controllers with amplitude bounds: ``NAME_set_u_bounds`` with the bounds
 swapped must return ``NAME_ERR_BOUNDS`` and change nothing).  A float C can
 overflow inside a sum where the double reference stays within the float range;
