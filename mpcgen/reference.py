@@ -350,7 +350,6 @@ def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
             ref = _prepared_reference(controller, precision)
             cons = ref.qp.constraints if getattr(ref, "qp", None) is not None else ref.constraints
             lo = np.broadcast_to(np.asarray(cons.u_min if cons.u_min is not None else -np.inf, dtype=float), (c.nu,))
-            hi = np.broadcast_to(np.asarray(cons.u_max if cons.u_max is not None else np.inf, dtype=float), (c.nu,))
             flipped = np.where(np.isfinite(lo), lo, -1.0) + 1.0, np.where(np.isfinite(lo), lo, -1.0)
             st = c.set_bounds("u", *flipped)
             res = _run_path("flipped_bounds", c, ref, normal(samples), tol, -1,
