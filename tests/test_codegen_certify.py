@@ -7,16 +7,18 @@ README and NAME.json.  Also on an unstable 2x2 plant with rate bounds made in Py
 """
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 from conftest import require_tool
+from textcompare import differences
 
 import mpcgen
 from mpcgen.certify.certificate import certify_controller
-from mpcgen.codegen import generate
+from mpcgen.codegen import MEASURED_BEGIN, MEASURED_END, generate
 from mpcgen.control.mpc import MPC
 from mpcgen.qp.rows import Constraints
 
@@ -44,6 +46,19 @@ def test_maglev_certified_folder(tmp_path):
     assert "## Certified worst case" in readme and f"At most {cert['max_iterations']} iterations" in readme
     src = (out / "src" / "maglev_mpc_certified.c").read_text()
     assert "_QP_MAX_ITER, 0, z);" in src                 # cold start every sample
+    # the committed folder is this generation (text exactly, numbers to their last digits, the measured
+    # costs aside: they are the machine's)
+    committed = ROOT / "generated" / "maglev_mpc_certified"
+    files = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file())
+    for rel in files:
+        a, b = (out / rel).read_text(), (committed / rel).read_text()
+        if rel.name == "README.md":
+            a, b = (re.sub(f"{MEASURED_BEGIN}.*?{MEASURED_END}", "", t, flags=re.S) for t in (a, b))
+        if rel.suffix == ".json" and '"certificate"' in a:
+            a, b = (json.dumps({**json.loads(t), "certificate": {**json.loads(t)["certificate"], "wcet": None}},
+                               indent=1, sort_keys=True) for t in (a, b))
+        assert differences(a, b) is None, f"generated/maglev_mpc_certified/{rel} is stale: {differences(a, b)}"
     # the Python reference of verify starts cold too: equal iteration counts
     res = subprocess.run([sys.executable, "-m", "mpcgen", "verify", str(out)], capture_output=True, text=True,
                          timeout=900)
