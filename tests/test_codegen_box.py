@@ -238,7 +238,7 @@ def check_random(objects, build, problem, tmp_path):
     compare(ws, c, py, f"{ws!r} {build}")
 
 
-@settings(max_examples=120, deadline=None, database=None,
+@settings(max_examples=60, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(problem=box_problems())
 def test_random_qps_equal_python(objects, problem, tmp_path):

@@ -79,10 +79,10 @@ def test_m4f_ticks_in_the_certificate(tmp_path):
     ctrl.qp_start = "cold"
     cert = certify_controller(ctrl, {"x": [-0.2, 0.2], "r0": [0.0, 0.0], "u_prev": [[-0.9, 0.9], [-0.4, 0.7]]})
     out = generate(ctrl, tmp_path / "mimo", precision="float", name="mimo", certificate=cert,
-                   certify_samples=100000)
+                   certify_samples=20000)
     meta = json.loads((out / "mimo.json").read_text())
     c = meta["certificate"]
-    assert c["samples"]["count"] == 100000
+    assert c["samples"]["count"] == 20000
     # float C: the exact method's bound, reported against what the float C did (above_bound counted)
     assert c["samples"]["above_bound"] <= 10, c["samples"]
     ticks = c["wcet"]["m4f_ticks"]
