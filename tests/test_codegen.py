@@ -1,7 +1,6 @@
 """Generated C: strict compilation, sanitizers, no heap, determinism, and equality with Python."""
 
 import json
-import re
 import shutil
 import subprocess
 import textwrap
@@ -11,7 +10,7 @@ import pytest
 
 from conftest import ROOT, require_tool
 from mpcgen.folders import controller_metadata
-from textcompare import differences
+from textcompare import generated_file_differences
 from mpcgen.compiled import STRICT_FLAGS, CController, build_library
 from mpcgen.reference import tolerance
 from mpcgen.codegen import MEASURED_BEGIN, MEASURED_END, CodegenError, generate
@@ -100,11 +99,7 @@ def test_repository_generated_folder_is_up_to_date(name, tmp_path):
         a, b = (fresh / rel).read_text(), (committed / rel).read_text()
         if rel.name == "README.md":   # the stack section depends on the local compiler's version
             assert MEASURED_BEGIN in a and MEASURED_BEGIN in b
-            a, b = (re.sub(f"{MEASURED_BEGIN}.*?{MEASURED_END}", "", t, flags=re.S) for t in (a, b))
-        if rel.suffix == ".json" and "certificate" in a:   # so do the certificate's measured costs
-            a, b = (json.dumps({**json.loads(t), "certificate": {**json.loads(t)["certificate"], "wcet": None}},
-                               indent=1, sort_keys=True) for t in (a, b))
-        diff = differences(a, b)
+        diff = generated_file_differences(rel, a, b, MEASURED_BEGIN, MEASURED_END)
         assert diff is None, f"{name}/{rel} is stale: {diff}"
 
 

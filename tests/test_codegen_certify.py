@@ -7,14 +7,13 @@ README and NAME.json.  Also on an unstable 2x2 plant with rate bounds made in Py
 """
 
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 from conftest import require_tool
-from textcompare import differences
+from textcompare import generated_file_differences
 
 import mpcgen
 from mpcgen.certify.certificate import certify_controller
@@ -52,13 +51,9 @@ def test_maglev_certified_folder(tmp_path):
     files = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file())
     for rel in files:
-        a, b = (out / rel).read_text(), (committed / rel).read_text()
-        if rel.name == "README.md":
-            a, b = (re.sub(f"{MEASURED_BEGIN}.*?{MEASURED_END}", "", t, flags=re.S) for t in (a, b))
-        if rel.suffix == ".json" and '"certificate"' in a:
-            a, b = (json.dumps({**json.loads(t), "certificate": {**json.loads(t)["certificate"], "wcet": None}},
-                               indent=1, sort_keys=True) for t in (a, b))
-        assert differences(a, b) is None, f"generated/maglev_mpc_certified/{rel} is stale: {differences(a, b)}"
+        diff = generated_file_differences(rel, (out / rel).read_text(), (committed / rel).read_text(),
+                                          MEASURED_BEGIN, MEASURED_END)
+        assert diff is None, f"generated/maglev_mpc_certified/{rel} is stale: {diff}"
     # the Python reference of verify starts cold too: equal iteration counts
     res = subprocess.run([sys.executable, "-m", "mpcgen", "verify", str(out)], capture_output=True, text=True,
                          timeout=900)

@@ -33,3 +33,17 @@ def differences(a, b, rtol=1e-9, atol=1e-12):
         if is_int or abs(fx - fy) > max(atol, rtol * max(abs(fx), abs(fy))):
             return f"number {x} against {y}"
     return None
+
+
+def generated_file_differences(rel, a, b, begin, end):
+    """:func:`differences` of a generated folder's file ``rel`` (texts ``a``, ``b``), leaving out what the
+    generating machine measured: the README's block between ``begin`` and ``end`` and a certificate's
+    measured costs (``certificate.wcet`` of ``NAME.json``)."""
+    import json
+
+    if rel.name == "README.md":
+        a, b = (re.sub(f"{begin}.*?{end}", "", t, flags=re.S) for t in (a, b))
+    if rel.suffix == ".json" and '"certificate"' in a:
+        a, b = (json.dumps({**json.loads(t), "certificate": {**json.loads(t)["certificate"], "wcet": None}},
+                           indent=1, sort_keys=True) for t in (a, b))
+    return differences(a, b)
