@@ -170,7 +170,10 @@ def _all_files(root):
 
 def _previous_files(out, legacy):
     """The files mpcgen wrote into an existing ``out`` (None when there is nothing there)."""
-    if not out.exists() or not any(out.iterdir()):
+    try:
+        if not out.exists() or not any(out.iterdir()):
+            return None
+    except FileNotFoundError:       # another writer is swapping it in right now: nothing there this instant
         return None
     previous = manifest_files(out)
     if previous is None:
@@ -224,8 +227,10 @@ def install_folder(out, write, kind, legacy=None):
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise FolderError(f"{out}: exists and is not a folder")
-    _previous_files(out, legacy)                    # refuse a foreign folder before any work
     parent = out.parent if str(out.parent) else Path(".")
+    if parent.is_dir():
+        with _locked(parent):                       # not while another writer swaps its folder in
+            _previous_files(out, legacy)            # refuse a foreign folder before any work
     try:
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -142,8 +142,23 @@ def daqp_sources(cache=None, download=True):
         elif not download:
             raise BenchError("DAQP C: no sdist in the cache and downloads are off")
         else:
-            tarball = _download(cache, version)
+            tarball = _download_into(cache, version)
     return _extract_csrc(tarball, csrc)
+
+
+def _download_into(cache, version):
+    """Download the sdist into a private folder, then move it into ``cache`` (concurrent runs never
+    see a half-written tarball)."""
+    tmp = Path(tempfile.mkdtemp(prefix="download_", dir=cache))
+    try:
+        got = _download(tmp, version)
+        target = cache / got.name
+        os.replace(got, target)
+        return target
+    except OSError as exc:
+        raise BenchError(f"DAQP C: cache folder {cache}: {exc.strerror or exc}") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def daqp_library(csrc, build, cache=None):
