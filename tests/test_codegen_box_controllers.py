@@ -107,9 +107,10 @@ def test_double_equals_the_box_reference_with_equal_iterations(folders, key, sta
 def test_clarke_hot_double_differs_only_where_the_loop_state_differs_in_its_last_bit(folders):
     """Clarke's GPC hot-started: the inputs agree to 1e-12 and the statuses everywhere; the iteration
     counts in all but a few samples (14 of 1000).  There the C's loop state (u(t-1) in p, from answers that agree to
-    1e-16, not bit for bit) has drifted in its last bit, and a PDAS multiplier test ``y > 0`` of a row at
-    its bound with a zero multiplier goes the other way: the Python solver on the C's own x0 and bounds
-    (read from its workspace) takes the C's iterations, so the port is exact."""
+    1e-16, not bit for bit) has drifted in its last bit: at a sample where the first move's rate row and its
+    amplitude row are the same constraint, the row that enters (and takes the multiplier) goes the other way,
+    and the next hot start begins from another working set.  The Python solver on the C's own x0, bounds
+    and working sets (read from its workspace) takes the C's iterations, so the port is exact."""
     path, folder = folders["clarke", "hot", "double"]
     ctrl = _controller(path)
     res = compare(CController(folder), ctrl, samples=1000)
