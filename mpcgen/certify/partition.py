@@ -41,6 +41,11 @@ exact path; its near-tie rule (``1e-9`` relative) can take the other branch
 only within a ``1e-9`` neighbourhood of a boundary.  The test
 ``tests/test_certify.py`` samples ``10^5`` parameters of a box and checks
 every count against the bound.
+
+:class:`DualExecution` is the execution of the dual method from a region
+with any starting active set; :mod:`mpcgen.certify.partition_box` runs it as
+the dual stage and fallback of the bound-row method (with that method's
+dependence test and row cap).
 """
 
 from __future__ import annotations
@@ -53,7 +58,8 @@ import numpy as np
 from ..errors import MpcgenError
 from ..qp.solver import DEFAULT_DEP_TOL, RATIO_TOL
 
-__all__ = ["AffineQP", "Leaf", "Partition", "certify_dual", "CertifyError", "EMPTY_RADIUS"]
+__all__ = ["AffineQP", "Leaf", "Partition", "certify_dual", "CertifyError", "EMPTY_RADIUS", "DualExecution",
+           "Region"]
 
 #: Radius (in the box scaled to [-1, 1]^d) of the largest inscribed ball below which a region is empty.
 EMPTY_RADIUS = 1e-7
@@ -169,10 +175,15 @@ class Partition:
         return [lf for lf in self.leaves if lf.contains(s, tol)]
 
 
-class _Region:
-    __slots__ = ("G", "g", "centre", "radius", "act", "X", "U", "it", "pend", "up", "path", "bbox")
+class Region:
+    """One open region of the symbolic execution: its polyhedron and the solver's state on it (affine in
+    ``s``); ``stage`` is ``None`` for the dual method, else the state of a stage before it (for
+    :mod:`mpcgen.certify.partition_box`)."""
 
-    def __init__(self, G, g, centre, radius, act, X, U, it, pend=None, up=None, path=(), bbox=None):
+    __slots__ = ("G", "g", "centre", "radius", "act", "X", "U", "it", "pend", "up", "path", "bbox", "stage")
+
+    def __init__(self, G, g, centre, radius, act, X, U, it, pend=None, up=None, path=(), bbox=None, stage=None):
+        self.stage = stage
         self.G, self.g = G, g
         self.bbox = bbox        # (low, high) of a box containing the region, or None
         self.centre, self.radius = centre, radius
@@ -223,7 +234,11 @@ class _LP:
         return True, x, float(np.dot(c, x))
 
 
-class _Certifier:
+class DualExecution:
+    """The symbolic execution of the dual method (:func:`certify_dual`); :mod:`mpcgen.certify.partition_box`
+    runs it from other starting active sets (``dep_ratio``: a pending row is dependent when ``ztn <=
+    dep_ratio |n|^2``; ``q_max``: an addition beyond this many rows ends the path as ``max_iter``)."""
+
     def __init__(self, qp, max_iter, max_regions, time_limit, progress):
         self.qp = qp
         self.max_iter = int(max_iter)
@@ -244,6 +259,8 @@ class _Certifier:
         self.has_hi = np.isfinite(qp.hi[:, -1])
         self.equal = self.has_lo & self.has_hi & np.all(np.abs(self.lo - self.hi) <= 0, axis=1)
         self.Lt = np.linalg.solve(self.Lc, self.As.T)          # L^-1 As^T: column i is L^-1 As_i
+        self.dep_ratio = DEFAULT_DEP_TOL * DEFAULT_DEP_TOL
+        self.q_max = qp.n
         self.lps = 0
         self.lp = _LP()
         self.t0 = time.monotonic()
@@ -352,11 +369,25 @@ class _Certifier:
 
     # -------------------------------------------------------------------- the symbolic execution
 
-    def run(self, X0):
+    def root(self, X0, stage=None):
+        """The region of the whole box, the empty active set and ``x = X0``."""
         d = self.d
         G0 = np.vstack([np.eye(d), -np.eye(d)])
         g0 = np.ones(2 * d)
-        root = _Region(G0, g0, np.zeros(d), 1.0, [], X0, np.zeros((0, d + 1)), 0)
+        return Region(G0, g0, np.zeros(d), 1.0, [], X0, np.zeros((0, d + 1)), 0, stage=stage)
+
+    def advance(self, R, stack, out):
+        """One decision on region ``R``: its children go to ``stack``, its leaves to ``out``."""
+        if R.pend is None:
+            self._scan(R, stack, out)
+        else:
+            self._step(R, stack, out)
+
+    def run(self, X0):
+        return self.run_from(self.root(X0))
+
+    def run_from(self, root):
+        """Execute from the region ``root`` until every region is a leaf; returns the :class:`Partition`."""
         stack = [root]
         out = Partition()
         while stack:
@@ -367,10 +398,7 @@ class _Certifier:
                 raise CertifyError(f"not finished within certify.time_limit = {self.time_limit:g} s "
                                    f"({len(out.leaves)} leaves, {len(stack)} open regions)")
             R = stack.pop()
-            if R.pend is None:
-                self._scan(R, stack, out)
-            else:
-                self._step(R, stack, out)
+            self.advance(R, stack, out)
             if self.progress is not None:
                 self.progress(len(out.leaves), len(stack))
         out.lps = self.lps
@@ -430,7 +458,7 @@ class _Certifier:
             h = self._region(R.G, R.g, R, cuts, strict=(0,))
             if h is None:
                 continue
-            stack.append(_Region(h[0], h[1], h[3], h[2], list(R.act), R.X, R.U, R.it,
+            stack.append(Region(h[0], h[1], h[3], h[2], list(R.act), R.X, R.U, R.it,
                                  (i, sigma), np.zeros(self.d + 1), R.path, R.bbox))
 
     def _step(self, R, stack, out):
@@ -438,14 +466,14 @@ class _Certifier:
         row, sigma = R.pend
         z, r, ztn, dn2 = self._directions(R.act, row, sigma)
         q = len(R.act)
-        dependent = q >= self.qp.n or ztn <= DEFAULT_DEP_TOL * DEFAULT_DEP_TOL * dn2
+        dependent = q >= self.qp.n or ztn <= self.dep_ratio * dn2
         rmax = max(1.0, float(np.max(np.abs(r)))) if q else 1.0
         block = [j for j in range(q) if not self.equal[R.act[j][0]] and r[j] > RATIO_TOL * rmax]
         t1 = {j: R.U[j] / r[j] for j in block}
         if dependent and not block:
             self._leaf(out, R.G, R.g, R.radius, R.centre, R, "infeasible")
             return
-        if R.it >= self.max_iter:
+        if R.it >= self.max_iter or (not dependent and q >= self.q_max):
             self._leaf(out, R.G, R.g, R.radius, R.centre, R, "max_iter")
             return
         options = []
@@ -479,12 +507,12 @@ class _Certifier:
             if kind == "full":
                 act = list(R.act) + [(row, sigma)]
                 U = np.vstack([U, up[None, :]])
-                stack.append(_Region(h[0], h[1], h[3], h[2], act, X, U, R.it + 1, None, None, path, R.bbox))
+                stack.append(Region(h[0], h[1], h[3], h[2], act, X, U, R.it + 1, None, None, path, R.bbox))
             else:
                 act = list(R.act)
                 del act[j]
                 U = np.delete(U, j, axis=0)
-                stack.append(_Region(h[0], h[1], h[3], h[2], act, X, U, R.it + 1, (row, sigma), up, path, R.bbox))
+                stack.append(Region(h[0], h[1], h[3], h[2], act, X, U, R.it + 1, (row, sigma), up, path, R.bbox))
 
 
 def certify_dual(qp, max_iter=1000, max_regions=200000, time_limit=None, progress=None):
@@ -506,6 +534,6 @@ def certify_dual(qp, max_iter=1000, max_regions=200000, time_limit=None, progres
     -------
     Partition
     """
-    cert = _Certifier(qp, max_iter, max_regions, time_limit, progress)
+    cert = DualExecution(qp, max_iter, max_regions, time_limit, progress)
     X0 = -cert.Hi @ np.asarray(qp.f, dtype=float)
     return cert.run(X0)
