@@ -227,8 +227,8 @@ def gains(problem_path, as_json):
 def certify(problem_path, samples, seed, as_json):
     """Certify the QP solver's iterations over the problem's [certify] box (no C needed).
 
-    Partitions the box into the regions where the cold-started solver takes one active-set
-    path and prints the largest iteration count of any region: a bound for every parameter of the
+    Partitions the box into the regions where the cold-started solver of the generated C (the dual
+    method, or the bound-row method with `[solver] method = "box"`) takes one path and prints the largest iteration count of any region: a bound for every parameter of the
     box.  `mpcgen generate` writes it, checked on the C and with its execution bound, into the
     generated README and JSON.  Exit code 1 when a sampled parameter needs more iterations.
     """
@@ -237,6 +237,7 @@ def certify(problem_path, samples, seed, as_json):
     from .app.problem import build, load_problem
     from .certify.certificate import certify_controller
     from .errors import ProblemError
+    from .qp.box import BoxQPWorkspace, solve_box
     from .qp.solver import QPWorkspace, solve
 
     problem = load_problem(problem_path)
@@ -253,18 +254,21 @@ def certify(problem_path, samples, seed, as_json):
         cert = certify_controller(built.controller, c.ranges, max_regions=c.max_regions, time_limit=c.time_limit,
                                   progress=step, where=f"{problem_path}: certify")
     qp = built.controller.qp
-    ws = QPWorkspace(qp.H, qp.Ac)
+    if cert.qp_method == "box":                   # the certified method's Python reference, cold
+        ws, run, name = BoxQPWorkspace(qp.H, qp.Ac), solve_box, "mpcgen.qp.box"
+    else:
+        ws, run, name = QPWorkspace(qp.H, qp.Ac), solve, "mpcgen.qp.solver"
     its = []
     for s in cert.box.sample(samples, seed):
         p = cert.box.p(s)
         _, f, _, _, _ = qp.at(p)
         lo, hi, _ = qp.bounds_at(p)
-        its.append(solve(ws, f, lo, hi).iterations)
+        its.append(run(ws, lo=lo, hi=hi, f=f).iterations)
     observed = int(max(its, default=0))
     above = int(np.sum(np.asarray(its) > cert.max_iterations)) if its else 0
     cert.samples = {"count": samples, "seed": seed, "max_observed": observed, "above_bound": above,
                     "ratio": float(cert.max_iterations / observed) if observed else float("inf"),
-                    "solver": "mpcgen.qp.solver (Python), cold"}
+                    "solver": f"{name} (Python), cold"}
     d = cert.as_dict()
     d["linear_programs"], d["seconds"] = cert.partition.lps, round(cert.partition.seconds, 2)
     if as_json:

@@ -213,17 +213,20 @@ def test_dual_is_the_default_and_byte_for_byte_what_it_was(tmp_path):
     assert "method" not in meta_a["problem"]["solver"]
 
 
-@pytest.mark.parametrize("extra, match", [
-    ('backend = "osqp"\n', "backend"),
-    ("", "certify"),
-])
-def test_impossible_combinations_are_refused_in_one_line(tmp_path, extra, match):
-    path = box_problem(tmp_path, "mpc", "cold", solver='method = "box"\n' + extra)
-    if match == "certify":
-        path.write_text(path.read_text() + "\n[certify]\nsamples = 10\n")
+def test_impossible_combinations_are_refused_in_one_line(tmp_path):
+    path = box_problem(tmp_path, "mpc", "cold", solver='method = "box"\nbackend = "osqp"\n')
     with pytest.raises(ProblemError, match=r"solver\.method") as exc:
         build(load_problem(path))
-    assert "\n" not in str(exc.value) and match in str(exc.value)
+    assert "\n" not in str(exc.value) and "backend" in str(exc.value)
+
+
+def test_certify_keeps_the_box_method_cold(tmp_path):
+    # [certify] with method = "box" certifies the bound-row method (tests/test_certify_box.py): the
+    # controller keeps it and starts cold
+    path = box_problem(tmp_path, "mpc", "cold")
+    path.write_text(path.read_text() + "\n[certify]\nsamples = 10\n")
+    ctrl = build(load_problem(path)).controller
+    assert ctrl.qp_method == "box" and ctrl.qp_start == "cold" and ctrl.to_ir().qp.hot_start is False
 
 
 def test_a_law_without_qp_refuses_the_box_method(tmp_path):

@@ -103,3 +103,33 @@ def test_double_mimo_never_above_the_bound(tmp_path):
     certify_folder_files(cert, files, "mimo2", samples=100000, seed=5, measure=False)
     s = cert.samples
     assert s["above_bound"] == 0 and s["max_observed"] <= cert.max_iterations <= 2 * s["max_observed"], s
+
+
+def test_box_method_certified_folder(tmp_path):
+    # [solver] method = "box" with [certify]: the bound-row method's certificate, its C run cold at 3000
+    # parameters of the box (none above the bound) and measured at every region's centre
+    require_tool("gcc")
+    text = (ROOT / "problems" / "maglev_mpc_certified.toml").read_text()
+    text = text.replace('path = "../models/', f'path = "{ROOT}/models/')
+    text = text.replace('name = "maglev_mpc_certified"', 'name = "maglev_box_certified"')
+    text = text.replace("\n[certify]\n", '\n[solver]\nmethod = "box"\n\n[certify]\n') + "samples = 3000\n"
+    problem = tmp_path / "maglev_box_certified.toml"
+    problem.write_text(text)
+    out = tmp_path / "mbc"
+    res = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(problem), "-o", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((out / "maglev_box_certified.json").read_text())
+    cert = meta["certificate"]
+    assert "bound-row" in cert["method"] and cert["max_iterations"] == 5 and cert["regions"] == 139
+    s = cert["samples"]
+    assert s["count"] == 3000 and s["above_bound"] == 0 and s["solved"] == 3000
+    assert s["max_observed"] <= cert["max_iterations"] <= 2 * s["max_observed"]
+    assert meta["qp"]["start"] == "cold"
+    w = cert["wcet"]["instructions"]
+    if isinstance(w, dict):                                # valgrind installed
+        assert w["bound"] >= w["max_measured"] > w["fixed"] > 0 and w["centres"] == cert["regions"]
+    src = (out / "src" / "maglev_box_certified.c").read_text()
+    assert "mpcgen_box_solve(" in src and "_QP_MAX_ITER, 0, z);  /* cold */" in src
+    readme = (out / "README.md").read_text()
+    assert "At most 5 iterations** (PDAS reduced solves plus" in readme

@@ -760,16 +760,14 @@ def _set_qp_start(problem, ctrl, where):
 
 def _set_qp_method(problem, ctrl, where):
     """``[solver] method``: the bound-row method puts the ``mpcgen-box`` backend (its Python reference)
-    behind the controller; refused with [certify] (a bound of the dual method) and other backends."""
+    behind the controller (with [certify] the certificate is the bound-row method's); refused with other
+    backends."""
     s = problem.solver
     if s.method == "dual":
         return
     if getattr(ctrl, "qp", None) is None:
         raise ProblemError(f"{where}: solver.method: the {problem.controller.type!r} controller solves no QP "
                            f"(method = \"box\" needs [constraints]; remove it)")
-    if problem.certify is not None:
-        raise ProblemError(f"{where}: solver.method: [certify] bounds the dual method's iterations, not the "
-                           f"bound-row method's; set method = \"dual\" or remove [certify]")
     if s.backend not in ("mpcgen", "mpcgen-box"):
         raise ProblemError(f"{where}: solver.method: method = \"box\" simulates with its own reference "
                            f"(backend \"mpcgen-box\"), not backend {s.backend!r}; remove backend or set it to "

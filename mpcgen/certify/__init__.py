@@ -2,7 +2,8 @@
 
 :mod:`mpcgen.certify.partition` partitions the parameter box into the regions
 where the cold-started dual active-set method takes one path and bounds its
-iterations exactly; :mod:`mpcgen.certify.parameters` maps a problem file's
+iterations exactly, :mod:`mpcgen.certify.partition_box` does the same for the
+cold-started bound-row method (:mod:`mpcgen.qp.box`); :mod:`mpcgen.certify.parameters` maps a problem file's
 ``[certify]`` box onto a controller's QP parameter; :mod:`mpcgen.certify.wcet`
 turns the bound into instructions and Cortex-M4F ticks.
 """
@@ -15,5 +16,6 @@ from .partition import (
     Partition,
     certify_dual,
 )
+from .partition_box import certify_box
 
-__all__ = ["AffineQP", "CertifyError", "Leaf", "Partition", "certify_dual", "EMPTY_RADIUS"]
+__all__ = ["AffineQP", "CertifyError", "Leaf", "Partition", "certify_dual", "certify_box", "EMPTY_RADIUS"]

@@ -1,7 +1,9 @@
 """The certificate of a QP controller: the partition's bound, its sample check and its execution bound.
 
-:func:`certify_controller` partitions a controller's parameter box
-(:mod:`mpcgen.certify.partition`); :func:`check_samples` runs the generated C
+:func:`certify_controller` partitions a controller's parameter box by the
+path of the QP method its C runs (:mod:`mpcgen.certify.partition` for the
+dual method, :mod:`mpcgen.certify.partition_box` for the bound-row method of
+``[solver] method = "box"``); :func:`check_samples` runs the generated C
 cold at many parameters of the box and checks every count against the bound;
 :func:`measure_wcet` turns the bound into instructions (callgrind, host gcc
 -O2) and Cortex-M4F ticks (QEMU ``-icount``) from the cost measured at the
@@ -21,6 +23,7 @@ import numpy as np
 
 from .parameters import affine_qp, parameter_box
 from .partition import CertifyError, certify_dual
+from .partition_box import certify_box
 
 __all__ = ["Certificate", "certify_controller", "check_samples", "measure_wcet", "resolve_ranges",
            "certify_folder_files", "MAX_MEASURED_CENTRES"]
@@ -41,6 +44,8 @@ class Certificate:
         The sample check (:func:`check_samples`), empty when not run.
     wcet : dict
         The execution bounds (:func:`measure_wcet`), empty when not measured.
+    qp_method : str
+        ``"dual"`` or ``"box"``: the QP method certified (``[solver] method``).
     """
 
     box: object
@@ -49,6 +54,7 @@ class Certificate:
     nz: int
     samples: dict = field(default_factory=dict)
     wcet: dict = field(default_factory=dict)
+    qp_method: str = "dual"
 
     @property
     def max_iterations(self):
@@ -58,8 +64,7 @@ class Certificate:
     def as_dict(self):
         part = self.partition
         return {
-            "method": "cold-started dual active-set method (mpcgen.qp.solver, mpcgen_qp.c), partition of the "
-                      "parameter box into the regions of one active-set path",
+            "method": _METHODS[self.qp_method],
             "box": self.box.as_dict(), "dimension": self.box.dimension,
             "max_iterations": int(self.max_iterations),
             "max_active_rows": int(max((len(lf.active) for lf in part.leaves), default=0)),
@@ -80,7 +85,7 @@ class Certificate:
             "The QP solver starts cold every sample (`[solver] start = \"cold\"`), and its iterations are "
             "certified over this parameter box (`[certify]` of the problem file):\n\n"
             "| parameter | low | high |\n|---|---|---|\n" + rows + "\n\n"
-            f"- **At most {d['max_iterations']} iterations** (additions plus removals of active rows) per "
+            f"- **At most {d['max_iterations']} iterations** ({_ITERATIONS[self.qp_method]}) per "
             f"sample for every parameter of the box: the box is partitioned into {d['regions']} regions "
             f"({by}) on each of which the solver takes one active-set path (`mpcgen.certify`; regions "
             "thinner than 1e-7 of the scaled box are not resolved).\n")
@@ -110,6 +115,20 @@ class Certificate:
             elif isinstance(v, str):
                 text += f"- Execution bound in {what}: {v}.\n"
         return text + f"{MEASURED_END}\n"
+
+
+_METHODS = {
+    "dual": "cold-started dual active-set method (mpcgen.qp.solver, mpcgen_qp.c), partition of the parameter "
+            "box into the regions of one active-set path",
+    "box": "cold-started bound-row method (mpcgen.qp.box, mpcgen_box.c: PDAS on the box rows, then the dual "
+           "method), partition of the parameter box into the regions of one working-set and active-set path",
+}
+
+#: What one iteration is, by QP method (the generated README's wording).
+_ITERATIONS = {
+    "dual": "additions plus removals of active rows",
+    "box": "PDAS reduced solves plus the dual stage's additions and removals of active rows",
+}
 
 
 def resolve_ranges(ranges, layout, where="certify"):
@@ -144,6 +163,10 @@ def resolve_ranges(ranges, layout, where="certify"):
 def certify_controller(ctrl, ranges, *, max_regions=100000, time_limit=None, progress=None, where="certify"):
     """Partition a QP controller's parameter box by the cold-started solver's path.
 
+    The solver is the one of the controller's C: the dual method, or the bound-row method when
+    ``ctrl.qp_method == "box"`` (``[solver] method = "box"``), with the workspace settings the generated C
+    uses.
+
     Parameters
     ----------
     ctrl : a QP controller (``ctrl.qp`` a :class:`~mpcgen.qp.dense.DenseQP`)
@@ -154,6 +177,7 @@ def certify_controller(ctrl, ranges, *, max_regions=100000, time_limit=None, pro
     -------
     Certificate
     """
+    from ..qp.box import BoxQPWorkspace
     from ..qp.solver import QPWorkspace
 
     qp = getattr(ctrl, "qp", None)
@@ -161,9 +185,20 @@ def certify_controller(ctrl, ranges, *, max_regions=100000, time_limit=None, pro
         raise CertifyError(f"{where}: the controller solves no QP")
     box = parameter_box(qp.layout, resolve_ranges(ranges, qp.layout, where), where)
     aqp = affine_qp(qp, box)
-    max_iter = QPWorkspace(qp.H, qp.Ac).max_iter_default
-    part = certify_dual(aqp, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit, progress=progress)
-    return Certificate(box, part, max_iter, qp.nz)
+    method = "box" if getattr(ctrl, "qp_method", "dual") == "box" and qp.nc else "dual"
+    if method == "box":
+        bws = BoxQPWorkspace(qp.H, qp.Ac)          # the settings of the generated C (mpcgen.codegen.qp_data)
+        max_iter = bws.max_iter_default
+        try:
+            part = certify_box(aqp, bws, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
+                               progress=progress)
+        except CertifyError as exc:
+            raise CertifyError(f"{where}: the bound-row method (solver.method = \"box\"): {exc}") from None
+    else:
+        max_iter = QPWorkspace(qp.H, qp.Ac).max_iter_default
+        part = certify_dual(aqp, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
+                            progress=progress)
+    return Certificate(box, part, max_iter, qp.nz, qp_method=method)
 
 
 class _Points:
