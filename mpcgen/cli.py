@@ -228,8 +228,8 @@ def certify(problem_path, samples, seed, as_json):
     """Certify the QP solver's iterations over the problem's [certify] box (no C needed).
 
     Partitions the box into the regions where the cold-started solver of the generated C (the dual
-    method, or the bound-row method with `[solver] method = "box"`) takes one path and prints the largest iteration count of any region: a bound for every parameter of the
-    box.  `mpcgen generate` writes it, checked on the C and with its execution bound, into the
+    method, or the bound-row method with `[solver] method = "box"`) takes one path and prints the
+    largest iteration count of any region: a bound for every parameter of the box.  `mpcgen generate` writes it, checked on the C and with its execution bound, into the
     generated README and JSON.  Exit code 1 when a sampled parameter needs more iterations.
     """
     import numpy as np
@@ -237,8 +237,7 @@ def certify(problem_path, samples, seed, as_json):
     from .app.problem import build, load_problem
     from .certify.certificate import certify_controller
     from .errors import ProblemError
-    from .qp.box import BoxQPWorkspace, solve_box
-    from .qp.solver import QPWorkspace, solve
+    from .qp.backends import make_solver
 
     problem = load_problem(problem_path)
     if problem.certify is None:
@@ -254,16 +253,16 @@ def certify(problem_path, samples, seed, as_json):
         cert = certify_controller(built.controller, c.ranges, max_regions=c.max_regions, time_limit=c.time_limit,
                                   progress=step, where=f"{problem_path}: certify")
     qp = built.controller.qp
-    if cert.qp_method == "box":                   # the certified method's Python reference, cold
-        ws, run, name = BoxQPWorkspace(qp.H, qp.Ac), solve_box, "mpcgen.qp.box"
-    else:
-        ws, run, name = QPWorkspace(qp.H, qp.Ac), solve, "mpcgen.qp.solver"
+    # the certified method's Python reference (the generated C's), cold
+    backend = "mpcgen-box" if cert.qp_method == "box" else "mpcgen"
+    solver = make_solver(qp, backend, hot=False)
+    name = "mpcgen.qp.box" if cert.qp_method == "box" else "mpcgen.qp.solver"
     its = []
     for s in cert.box.sample(samples, seed):
         p = cert.box.p(s)
         _, f, _, _, _ = qp.at(p)
         lo, hi, _ = qp.bounds_at(p)
-        its.append(run(ws, lo=lo, hi=hi, f=f).iterations)
+        its.append(solver.solve(f, lo, hi).iterations)
     observed = int(max(its, default=0))
     above = int(np.sum(np.asarray(its) > cert.max_iterations)) if its else 0
     cert.samples = {"count": samples, "seed": seed, "max_observed": observed, "above_bound": above,

@@ -79,14 +79,18 @@ def test_random_qps_every_sample_in_a_region_with_its_count(seed, n):
     assert its.max() <= part.max_iterations
 
 
-def test_infeasible_regions_are_certified_as_infeasible():
-    # 1 <= x0 + x1 <= 2 and x0 <= s, x1 <= s: infeasible for s < 0.5
+def infeasible_qp():
+    """1 <= x0 + x1 <= 2 and x0 <= s, x1 <= s: infeasible for s < 0.5 (also tests/test_certify_box.py)."""
     H = np.eye(2)
     A = np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
     f = np.array([[0.0, 0.0], [0.0, 0.0]])
     lo = np.array([[0.0, 1.0], [0.0, -np.inf], [0.0, -np.inf]])
     hi = np.array([[0.0, 2.0], [1.0, 0.0], [1.0, 0.0]])
-    aqp = AffineQP(H, A, f, lo, hi)
+    return AffineQP(H, A, f, lo, hi)
+
+
+def test_infeasible_regions_are_certified_as_infeasible():
+    aqp = infeasible_qp()
     part = certify_dual(aqp)
     assert part.count("infeasible") >= 1 and part.count("solved") >= 1
     _check_samples(aqp, part, 400)

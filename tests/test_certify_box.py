@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_certify import infeasible_qp
 
 from mpcgen.app.problem import build, load_problem
 from mpcgen.certify import AffineQP, CertifyError, certify_box
@@ -129,14 +130,8 @@ def test_iteration_caps_end_paths_as_max_iter(max_iter):
 
 
 def test_infeasible_regions_are_certified_as_infeasible():
-    # 1 <= x0 + x1 <= 2 and x0 <= s, x1 <= s: infeasible for s < 0.5 (found by the dual stage)
-    H = np.eye(2)
-    A = np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
-    f = np.array([[0.0, 0.0], [0.0, 0.0]])
-    lo = np.array([[0.0, 1.0], [0.0, -np.inf], [0.0, -np.inf]])
-    hi = np.array([[0.0, 2.0], [1.0, 0.0], [1.0, 0.0]])
-    aqp = AffineQP(H, A, f, lo, hi)
-    bws = BoxQPWorkspace(H, A)
+    aqp = infeasible_qp()               # infeasible for s < 0.5, found by the dual stage
+    bws = BoxQPWorkspace(aqp.H, aqp.A)
     part = certify_box(aqp, bws)
     assert part.count("infeasible") >= 1 and part.count("solved") >= 1
     _, seen = _check_samples(aqp, bws, part, 1000)
