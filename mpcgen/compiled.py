@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from .errors import MpcgenError, BuildError
 from .folders import controller_metadata
+from .native.compile import CompileFailure, compile_object, link
 
 __all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController"]
 
@@ -57,12 +57,14 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
         raise BuildError(f"C compiler {cc!r} not found")
     out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="mpcgen_build_"))
     lib = out_dir / f"lib{prefix}.so"
-    sources = sorted(str(s) for s in (folder / "src").glob("*.c"))
-    cmd = [cc, *STRICT_FLAGS, opt, "-fPIC", "-shared", *extra_flags, "-I", str(folder / "include"),
-           "-I", str(folder / "src"), *sources, "-o", str(lib), "-lm"]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        raise BuildError(f"compiling {folder} failed ({' '.join(cmd)}):\n{res.stderr.strip()}")
+    sources = sorted((folder / "src").glob("*.c"))
+    flags = [*STRICT_FLAGS, opt, "-fPIC", *extra_flags]
+    includes = [folder / "include", folder / "src"]
+    try:
+        objs = [compile_object(s, flags, includes, cc=cc)[0] for s in sources]
+        link(objs, lib, flags=[*flags, "-shared"], cc=cc)
+    except CompileFailure as exc:
+        raise BuildError(f"compiling {folder} failed ({' '.join(exc.command)}):\n{exc.stderr}") from None
     return lib
 
 

@@ -10,6 +10,31 @@ ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 
 
+def pytest_configure(config):
+    """One object cache for the whole session (:mod:`mpcgen.native.compile`): set in the controlling
+    process before the xdist workers start, so the workers and every ``python -m mpcgen`` they run
+    share it; each distinct C source is compiled once per flag set.  Nothing is downloaded by a test
+    (``MPCGEN_NO_DOWNLOAD``): the DAQP sources come from ``MPCGEN_DAQP_SDIST`` or the cache."""
+    if hasattr(config, "workerinput") or os.environ.get("MPCGEN_OBJECTS"):
+        return
+    import tempfile
+
+    folder = tempfile.mkdtemp(prefix="mpcgen_test_session_")
+    os.environ["MPCGEN_OBJECTS"] = os.path.join(folder, "objects")
+    os.environ["MPCGEN_TEST_SHARED"] = folder                   # tests/shipped.py: the shipped folders
+    os.environ.setdefault("MPCGEN_NO_DOWNLOAD", "1")
+    _SESSION_OBJECTS.append(folder)
+
+
+_SESSION_OBJECTS = []
+
+
+def pytest_unconfigure(config):
+    for folder in _SESSION_OBJECTS:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop("MPCGEN_OBJECTS", None)
+
+
 def require_tool(name):
     """Skip when a tool is absent locally; fail in CI (CI=true), where .ci/run installs it."""
     if shutil.which(name) is None:

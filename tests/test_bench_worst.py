@@ -2,6 +2,7 @@
 the reference and active-bound fixes, the worst-case table and targets.  Small sequences; nothing about time."""
 
 import json
+import os
 from types import SimpleNamespace
 
 import numpy as np
@@ -148,7 +149,9 @@ def _daqp_or_skip():
     require_tool("gcc")
     try:
         return daqp_sources()
-    except BenchError as exc:
+    except BenchError as exc:              # .ci/run downloads the sdist (MPCGEN_DAQP_SDIST): CI has it
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{exc} (required in CI)")
         pytest.skip(str(exc))
 
 

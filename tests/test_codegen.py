@@ -8,6 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from shipped import shipped_folder
 from conftest import ROOT, require_tool
 from mpcgen.folders import controller_metadata
 from textcompare import generated_file_differences
@@ -34,15 +35,10 @@ def _cc():
 
 
 @pytest.fixture(scope="module")
-def generated(tmp_path_factory):
-    base = tmp_path_factory.mktemp("gen")
-    out = {}
-    for name in SUPPORTED:
-        for precision in ("double", "float"):
-            folder = generate(ROOT / "problems" / f"{name}.toml", out=base / f"{name}_{precision}",
-                              precision=precision)
-            out[name, precision] = folder
-    return out
+def generated():
+    """Every shipped problem in both precisions, generated once per session (tests/shipped.py)."""
+    return {(name, precision): shipped_folder(name, precision) for name in SUPPORTED
+            for precision in ("double", "float")}
 
 
 def _python_controller(name):
@@ -90,7 +86,7 @@ class _Measurements:
 def test_repository_generated_folder_is_up_to_date(name, tmp_path):
     """generated/NAME in the repository equals a fresh generation: the same text, numbers to 1e-9
     relative (their last bits depend on the CPU kernel of the BLAS; see tests/textcompare.py)."""
-    fresh = generate(ROOT / "problems" / f"{name}.toml", out=tmp_path / name)
+    fresh = shipped_folder(name)
     committed = ROOT / "generated" / name
     files = sorted(p.relative_to(fresh) for p in fresh.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(committed) for p in committed.rglob("*")

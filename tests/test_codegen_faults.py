@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 
+from shipped import shipped_folder
 from conftest import ROOT, require_tool
 from mpcgen.app.problem import build, load_problem
 from mpcgen.compiled import CController
@@ -31,10 +32,8 @@ def _cc():
 
 
 @pytest.fixture(scope="module")
-def folders(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("faults")
-    return {(name, prec): generate(ROOT / "problems" / f"{name}.toml", out=tmp / f"{name}_{prec}", precision=prec)
-            for name in PROBLEMS for prec in PRECISIONS}
+def folders():
+    return {(name, prec): shipped_folder(name, prec) for name in PROBLEMS for prec in PRECISIONS}
 
 
 def _controller(name):

@@ -11,6 +11,7 @@ import textwrap
 import numpy as np
 import pytest
 
+from shipped import shipped_folder
 from conftest import ROOT, require_tool
 from mpcgen.folders import controller_metadata
 from mpcgen.reference import tolerance
@@ -58,9 +59,7 @@ def folders(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("qp")
     out = {}
     for name in QP:
-        out[name] = ROOT / "problems" / f"{name}.toml", {
-            prec: generate(ROOT / "problems" / f"{name}.toml", out=tmp / f"{name}_{prec}", precision=prec)
-            for prec in ("double", "float")}
+        out[name] = ROOT / "problems" / f"{name}.toml", {prec: shipped_folder(name, prec) for prec in ("double", "float")}
     for name in VARIANTS:
         path = _variant_file(tmp, name)
         out[name] = path, {prec: generate(path, out=tmp / f"{name}_{prec}", precision=prec)

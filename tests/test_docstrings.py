@@ -2,21 +2,19 @@
 
 import importlib
 import inspect
+import pkgutil
 
 import pytest
 
-MODULES = ["mpcgen", "mpcgen.errors", "mpcgen.plant.model", "mpcgen.plant.equilibrium", "mpcgen.plant.linearize",
-           "mpcgen.plant.symbolic", "mpcgen.plant.lti", "mpcgen.plant.prediction", "mpcgen.control", "mpcgen.control.ogpc",
-           "mpcgen.control.clarke", "mpcgen.control.frequency",
-           "mpcgen.control.strong_stability", "mpcgen.control.rls", "mpcgen.control.constrained",
-           "mpcgen.control.constrained_clarke", "mpcgen.control.mpc", "mpcgen.qp.dense", "mpcgen.qp.backends", "mpcgen.app.sim", "mpcgen.app.metrics",
-           "mpcgen.app.problem", "mpcgen.app.scenario", "mpcgen.output", "mpcgen.app.plots", "mpcgen.cli",
-           "mpcgen.codegen", "mpcgen.codegen.ir", "mpcgen.codegen.ir_polynomial", "mpcgen.codegen.emit", "mpcgen.compiled", "mpcgen.app.reproduce", "mpcgen.app.study", "mpcgen.app.study.figures", "mpcgen.qp", "mpcgen.qp.solver"]
-MODULES += ["mpcgen.bench", "mpcgen.bench.rows", "mpcgen.bench.machine", "mpcgen.bench.native",
-            "mpcgen.bench.sequences", "mpcgen.bench.python_backends", "mpcgen.bench.osqp_codegen",
-            "mpcgen.bench.c_driver", "mpcgen.bench.callgrind", "mpcgen.bench.qemu_cost", "mpcgen.bench.scaling",
-            "mpcgen.bench.targets", "mpcgen.bench.report", "mpcgen.bench.suite", "mpcgen.bench.footprint",
-            "mpcgen.bench.box_c", "mpcgen.codegen.box_data"]
+import mpcgen
+
+#: every module of the package, found by walking it (python-control's docstring test does the same)
+MODULES = ["mpcgen"] + sorted(m.name for m in pkgutil.walk_packages(mpcgen.__path__, "mpcgen.")
+                              if not m.name.endswith("__main__"))
+
+
+def test_the_module_list_is_the_package():
+    assert len(MODULES) > 90 and "mpcgen.control.base" in MODULES and "mpcgen.native.compile" in MODULES
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -1,0 +1,1 @@
+"""The application layer: problem files, simulation, studies, reproduction of the papers."""

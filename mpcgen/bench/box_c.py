@@ -12,7 +12,6 @@ solve's info.
 
 from __future__ import annotations
 
-import subprocess
 import tempfile
 from pathlib import Path
 
@@ -175,12 +174,17 @@ def build_box_object(folder, real="double", flags=("-O2",), solver_flags=(), cc=
     folder.mkdir(parents=True, exist_ok=True)
     for fname, text in box_solver_files(real).items():
         (folder / fname).write_text(text)
-    obj = folder / "mpcgen_box.o"
-    cmd = [cc, "-std=c99", *solver_flags, *flags, f"-I{folder}", "-c", str(folder / "mpcgen_box.c"), "-o", str(obj)]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        raise BenchError(f"compiling mpcgen_box.c failed ({' '.join(cmd)}):\n{res.stderr.strip()[-3000:]}")
-    return obj
+    return _object(folder / "mpcgen_box.c", [*solver_flags, *flags], folder, cc)
+
+
+def _object(src, flags, folder, cc):
+    """``src`` compiled through the object cache into ``src.o`` beside it."""
+    from ..native.compile import CompileFailure, compile_object
+
+    try:
+        return compile_object(src, ["-std=c99", *flags], [folder], cc=cc, out=Path(src).with_suffix(".o"))[0]
+    except CompileFailure as exc:
+        raise BenchError(f"compiling {Path(src).name} failed ({' '.join(exc.command)}):\n{exc.stderr[-3000:]}") from None
 
 
 def build_box_check(ws, folder, real="double", flags=("-O2",), solver_flags=(), cc="gcc", solver_obj=None):
@@ -193,12 +197,7 @@ def build_box_check(ws, folder, real="double", flags=("-O2",), solver_flags=(), 
     srcs = write_box_sources(folder, ws, real)
     objs = [] if solver_obj is None else [Path(solver_obj)]
     for src in srcs[1:] if solver_obj is not None else srcs:
-        obj = src.with_suffix(".o")
-        cmd = [cc, "-std=c99", *solver_flags, *flags, f"-I{folder}", "-c", str(src), "-o", str(obj)]
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0:
-            raise BenchError(f"compiling {src} failed ({' '.join(cmd)}):\n{res.stderr.strip()[-3000:]}")
-        objs.append(obj)
+        objs.append(_object(src, [*solver_flags, *flags], folder, cc))
     drv = folder / "check.c"
     drv.write_text(CHECK_DRIVER.replace("@IO@", DRIVER_IO_C).replace("@HEAD@", _head(ws)))
     return compile_c(objs + [drv], folder / "check", list(flags), [folder], cc=cc)

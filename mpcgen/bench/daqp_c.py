@@ -2,7 +2,7 @@
 
 The sources are not shipped with mpcgen (DAQP is MIT licensed, a separate
 project): :func:`daqp_sources` fetches the sdist at run time with
-``pip download --no-binary :all: --no-deps daqp==VERSION`` (VERSION: the
+``pip download --no-binary daqp --no-deps daqp==VERSION`` (VERSION: the
 installed ``daqp`` package's, else the newest) into a cache folder
 (``$MPCGEN_CACHE/daqp``, default ``~/.cache/mpcgen/daqp``), extracts only its
 ``csrc/`` and archives the objects per build (``libdaqp.a``, gcc with the
@@ -101,7 +101,8 @@ def _extract_csrc(tarball, dest):
 
 def _download(folder, version, timeout=300):
     spec = f"daqp=={version}" if version else "daqp"
-    cmd = [sys.executable, "-m", "pip", "download", "--no-binary", ":all:", "--no-deps", "--no-build-isolation",
+    # --no-binary daqp, not :all: (that would build every build dependency from source as well)
+    cmd = [sys.executable, "-m", "pip", "download", "--no-binary", "daqp", "--no-deps", "--no-build-isolation",
            "--disable-pip-version-check", "-q", spec, "-d", str(folder)]
     for attempt in (cmd, [c for c in cmd if c != "--no-build-isolation"]):
         try:
@@ -115,11 +116,16 @@ def _download(folder, version, timeout=300):
     raise BenchError(f"DAQP C: pip download {spec} failed ({last[-1] if last else 'no output'})")
 
 
-def daqp_sources(cache=None, download=True):
+def daqp_sources(cache=None, download=None):
     """The folder holding DAQP's ``src/`` and ``include/`` (fetched and extracted on first use).
 
-    Raises :class:`BenchError` with a one-line reason when the sdist cannot be obtained.
+    The sdist is ``$MPCGEN_DAQP_SDIST`` when set, else one in the cache, else downloaded with pip
+    unless ``download`` is false (by default it is, when ``MPCGEN_NO_DOWNLOAD`` is set: the tests set
+    it, so that no test needs the network).  Raises :class:`BenchError` with a one-line reason when
+    the sdist cannot be obtained.
     """
+    if download is None:
+        download = not os.environ.get("MPCGEN_NO_DOWNLOAD")
     cache = Path(cache) if cache is not None else cache_dir()
     version = _version()
     tag = version or "latest"
@@ -140,7 +146,8 @@ def daqp_sources(cache=None, download=True):
         if have:
             tarball = have[-1]
         elif not download:
-            raise BenchError("DAQP C: no sdist in the cache and downloads are off")
+            raise BenchError("DAQP C: no sdist in the cache and downloads are off (MPCGEN_NO_DOWNLOAD; give "
+                             "the file with MPCGEN_DAQP_SDIST=daqp-VERSION.tar.gz)")
         else:
             tarball = _download_into(cache, version)
     return _extract_csrc(tarball, csrc)

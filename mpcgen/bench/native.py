@@ -141,14 +141,19 @@ def results_by_mode(rec, K):
 
 
 def compile_c(sources, exe, flags, includes=(), libs=("-lm",), cc="gcc"):
-    """Compile C sources into an executable; the compiler's errors in a :class:`BenchError`."""
+    """Compile C sources (objects ``.o`` are linked as they are) into an executable, each source
+    through the object cache (:func:`mpcgen.native.compile.compile_object`); the compiler's errors in a
+    :class:`BenchError`."""
+    from ..native.compile import CompileFailure, compile_object, link
+
     if shutil.which(cc) is None:
         raise BenchError(f"C compiler {cc!r} not found")
-    cmd = [cc, "-std=c99", *flags, *[f"-I{i}" for i in includes], *map(str, sources), "-o", str(exe), *libs]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    if res.returncode != 0:
-        raise BenchError(f"compiling {exe} failed ({' '.join(cmd)}):\n{res.stderr.strip()[-3000:]}")
-    return Path(exe)
+    flags = ["-std=c99", *flags]
+    try:
+        objs = [Path(s) if str(s).endswith(".o") else compile_object(s, flags, includes, cc=cc)[0] for s in sources]
+        return link(objs, exe, flags=flags, libs=libs, cc=cc)
+    except CompileFailure as exc:
+        raise BenchError(f"compiling {exe} failed ({' '.join(exc.command)}):\n{exc.stderr[-3000:]}") from None
 
 
 def run_driver(cmd, timeout=600, cwd=None):

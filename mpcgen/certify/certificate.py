@@ -62,6 +62,7 @@ class Certificate:
         return self.partition.max_iterations
 
     def as_dict(self):
+        """The certificate as JSON data (``NAME.json``'s ``certificate``)."""
         part = self.partition
         return {
             "method": _METHODS[self.qp_method],

@@ -74,6 +74,7 @@ class ParameterBox:
         return rng.uniform(-1.0, 1.0, (int(count), self.dimension))
 
     def as_dict(self):
+        """The box as JSON data: names, low and high."""
         return {"names": list(self.names), "low": [float(v) for v in self.low],
                 "high": [float(v) for v in self.high]}
 

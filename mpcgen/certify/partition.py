@@ -168,6 +168,7 @@ class Partition:
         return max((lf.iterations for lf in self.leaves), default=0)
 
     def count(self, status):
+        """The number of leaves with this status."""
         return sum(lf.status == status for lf in self.leaves)
 
     def locate(self, s, tol=1e-9):
@@ -384,6 +385,7 @@ class DualExecution:
             self._step(R, stack, out)
 
     def run(self, X0):
+        """Execute the solver symbolically over the box ``X0`` from its cold start (:meth:`run_from` of its root)."""
         return self.run_from(self.root(X0))
 
     def run_from(self, root):

@@ -25,23 +25,21 @@ def compile_sources(files, tmp, compiler, what):
     ``compiler`` is the command and its flags before ``-I``; returns the
     object files and the stack frame of every function (bytes, by name).
     """
-    import subprocess
+    from ..native.compile import CompileFailure, compile_object
 
     tmp = Path(tmp)
     for rel, text in files.items():
         (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp / rel).write_text(text)
-    (tmp / "obj").mkdir(exist_ok=True)
     objs, frames = [], {}
+    cc, flags = compiler[0], [*compiler[1:], "-fstack-usage"]
     for rel in sorted(r for r in files if r.startswith("src/") and r.endswith(".c")):
-        obj = tmp / "obj" / (Path(rel).stem + ".o")
-        res = subprocess.run([*compiler, "-fstack-usage", "-I", str(tmp / "include"), "-I", str(tmp / "src"),
-                              "-c", str(tmp / rel), "-o", str(obj)], capture_output=True, text=True, cwd=tmp)
-        if res.returncode != 0:
-            raise CodegenError(f"{what} {Path(rel).name} failed:\n{res.stderr.strip()}")
+        try:
+            obj, su = compile_object(tmp / rel, flags, [tmp / "include", tmp / "src"], cc=cc)
+        except CompileFailure as exc:
+            raise CodegenError(f"{what} {Path(rel).name} failed:\n{exc.stderr}") from None
         objs.append(obj)
-        su = obj.with_suffix(".su")
-        for line in su.read_text().splitlines() if su.exists() else []:
+        for line in su.read_text().splitlines():
             where, nbytes = line.split("\t")[:2]
             frames[where.rsplit(":", 1)[-1]] = int(nbytes)
     return objs, frames

@@ -1,0 +1,1 @@
+"""The plant stages: model, equilibrium, linearisation, discretisation, prediction."""

@@ -37,15 +37,18 @@ class FigureSection:
 
 
 def num(x):
+    """A finite float, or None (JSON null) for NaN and infinities."""
     x = float(x)
     return x if math.isfinite(x) else None
 
 
 def fmt(x, digits=4):
+    """``x`` with ``digits`` significant digits, ``-`` for None and non-finite values."""
     return "-" if x is None or not math.isfinite(float(x)) else f"{float(x):.{digits}g}"
 
 
 def complex_list(z):
+    """Complex numbers as ``[[re, im], ...]`` (JSON; non-finite parts as None)."""
     return [[num(np.real(v)), num(np.imag(v))] for v in np.atleast_1d(z)]
 
 
@@ -71,6 +74,7 @@ def fmt_poles(z, digits=4):
 
 
 def y_op(built):
+    """The first output at the operating point of a built problem (0 without one)."""
     return float(np.atleast_1d(built.op.y)[0]) if getattr(built.op, "y", None) is not None and \
         np.size(built.op.y) else 0.0
 
