@@ -1,16 +1,17 @@
 """The mpcgen command line: output shapes and bad input (one line on stderr, exit 2)."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
+from clirun import run_mpcgen
 from conftest import ROOT
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "mpcgen", *args], capture_output=True, text=True, cwd=ROOT)
+    """``mpcgen ARGS`` in the repository, in process (tests/clirun.py; test_startup.py and
+    test_json_output.py keep real processes for exit codes, start-up and stdout purity)."""
+    return run_mpcgen(*args, cwd=ROOT)
 
 
 def test_linearize_text():

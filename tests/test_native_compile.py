@@ -69,3 +69,10 @@ def test_the_cache_can_be_turned_off(tmp_path, monkeypatch):
     lib, _ = _sources(tmp_path, 2)
     obj, _ = compile_object(lib, ["-O2"], [tmp_path / "inc"], out=tmp_path / "out" / "lib.o")
     assert obj == tmp_path / "out" / "lib.o" and obj.is_file()
+
+
+def test_relative_paths_are_those_of_the_callers_folder(cache, tmp_path, monkeypatch):
+    lib, _ = _sources(tmp_path / "rel", 5)
+    monkeypatch.chdir(tmp_path)
+    obj, _ = compile_object("rel/lib.c", ["-O2"], ["rel/inc"])
+    assert obj.is_file()

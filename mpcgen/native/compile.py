@@ -136,9 +136,9 @@ def compile_object(source, flags=(), include_dirs=(), cc="cc", out=None):
     CompileFailure
         The compiler exited non-zero (nothing is cached).
     """
-    source = Path(source)
+    source = Path(source).resolve()               # the compiler runs in a private folder
     flags = [str(f) for f in flags]
-    include_dirs = [Path(d) for d in include_dirs]
+    include_dirs = [Path(d).resolve() for d in include_dirs]
     stack = "-fstack-usage" in flags
     root = cache_root()
     key = _key(cc, flags, source, include_dirs)
@@ -191,9 +191,10 @@ def link(objects, out, flags=(), libs=("-lm",), cc="cc"):
     CompileFailure
         The linker exited non-zero.
     """
-    out = Path(out)
+    out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [compiler_identity(cc)[0], *map(str, flags), *map(str, objects), "-o", str(out), *libs]
+    cmd = [compiler_identity(cc)[0], *map(str, flags), *(str(Path(o).resolve()) for o in objects), "-o", str(out),
+           *libs]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise CompileFailure(cmd, res.stderr.strip())
