@@ -503,11 +503,8 @@ def _is_study_file(path):
     return "base" in data and "sweep" in data
 
 
-@cli.command()
-@click.argument("path", metavar="FILE")
-@json_option("Print what the file defines as JSON.")
-def check(path, as_json):
-    """Validate a model (.py), problem (.toml) or study (.toml with base and sweep) file; print what it defines."""
+def _check_file(path):
+    """What ``mpcgen check`` reports on one model, problem or study file, as a dict (MpcgenError if it is invalid)."""
     from .plant.loader import load_model
     from pathlib import Path
 
@@ -558,17 +555,57 @@ def check(path, as_json):
                 "qp": None if qp is None else {"variables": qp.nz, "rows": qp.nc, "parameters": qp.np},
                 "simulation_steps": None if problem.simulation is None else problem.simulation.steps}
     else:
-        raise MpcgenError(f"{path}: expected a model file (.py) or a problem file (.toml)")
-    if as_json:
-        echo_json(info, indent=2)
-        return
+        raise MpcgenError(f"{path}: expected a model file (.py), a problem file or a study file (.toml)")
+    return info
+
+
+def _print_check(path, info):
     click.echo(f"{path}: ok ({info['kind']} {info['name']})")
     for k, v in info.items():
-        if k not in ("kind", "name", "equilibrium", "parameters"):
+        if k not in ("kind", "name", "equilibrium", "parameters", "path", "ok"):
             click.echo(f"  {k}: {v}")
     if "parameters" in info:
         click.echo("  parameters: " + ", ".join(f"{n} = {d['value']:g} {d['unit']}".rstrip()
                                                 for n, d in info["parameters"].items()))
+
+
+@cli.command()
+@click.argument("paths", nargs=-1, required=True, metavar="FILE...")
+@json_option("Print what the file defines as one JSON object (several files: a list of them).")
+def check(paths, as_json):
+    """Validate model (.py), problem (.toml) or study (.toml with base and sweep) files; print what each defines.
+
+    With several files each is checked and reported (a failing one as `FILE: FAILED` on stdout and its
+    one-line error on stderr), and the exit code is 2 if any failed.  With --json, one file gives one
+    object and several give a list of objects, each with its "path" and "ok" (a failed one: "error").
+    """
+    if len(paths) == 1:           # one file: its error is the command's error (one line, exit 2)
+        info = {"path": paths[0], "ok": True, **_check_file(paths[0])}
+        if as_json:
+            echo_json(info, indent=2)
+        else:
+            _print_check(paths[0], info)
+        return
+    results, failed = [], 0
+    for path in paths:
+        try:
+            results.append({"path": path, "ok": True, **_check_file(path)})
+        except MpcgenError as exc:
+            failed += 1
+            message = str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}"
+            click.echo(f"mpcgen: error: {message}", err=True)
+            results.append({"path": path, "ok": False, "error": message})
+            if not as_json:
+                click.echo(f"{path}: FAILED")
+            continue
+        if not as_json:
+            _print_check(path, results[-1])
+    if as_json:
+        echo_json(results, indent=2)
+    else:
+        click.echo(f"checked {len(paths)} files: {len(paths) - failed} ok, {failed} failed")
+    if failed:
+        raise SystemExit(2)
 
 
 @cli.command()

@@ -111,6 +111,27 @@ def test_check_study_with_a_bad_setting_names_it(tmp_path):
     assert "lam" in r.stderr and "bad.toml" in r.stderr
 
 
+def test_check_takes_several_files_and_reports_each(tmp_path):
+    """check models/*.py: every file is checked and reported; one bad file makes the exit code 2."""
+    r = run("check", "models/two_tank.py", "models/first_order.py")
+    assert r.returncode == 0, r.stderr
+    assert "models/two_tank.py: ok (model" in r.stdout and "models/first_order.py: ok (model" in r.stdout
+    assert "checked 2 files: 2 ok, 0 failed" in r.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \"x\"\n")
+    r = run("check", "models/two_tank.py", str(bad), "problems/tank_ogpc.toml")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert f"{bad}: FAILED" in r.stdout and "problems/tank_ogpc.toml: ok (problem" in r.stdout
+    assert len(r.stderr.strip().splitlines()) == 1 and str(bad) in r.stderr
+    r = run("check", "models/two_tank.py", str(bad), "--json")
+    assert r.returncode == 2
+    out = json.loads(r.stdout)
+    assert [d["ok"] for d in out] == [True, False]
+    assert out[0]["kind"] == "model" and out[0]["path"] == "models/two_tank.py" and str(bad) in out[1]["error"]
+    r = run("check", "models/two_tank.py", "--json")           # one file: one object, as before
+    assert r.returncode == 0 and json.loads(r.stdout)["kind"] == "model"
+
+
 def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     import shutil
 
