@@ -421,7 +421,8 @@ def _simulate_text(built, res, rm):
 @click.argument("problem_path", metavar="PROBLEM.toml")
 @click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
-              help="Write a PNG of the run: every output and input, with its bounds.")
+              help="Write a figure of the run, every output and input with its bounds, in the format the "
+                   "name's suffix says (.png, .svg or .pdf).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
               help="Write the trajectories as CSV (headers with units).")
 @json_option("Print t, y, u, r, x, units, events and the metrics of every output and input as JSON.")
@@ -437,6 +438,10 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
     from .app.problem import build, load_problem
     from .app.scenario import AGGREGATES, problem_bounds, run_metrics, run_problem
 
+    if plot_path:                # a bad suffix fails before the run, not after it
+        from .app.plots import figure_format
+
+        figure_format(plot_path, "--plot")
     built = build(load_problem(problem_path))
     res = run_problem(built, steps)
     bounds = problem_bounds(built.problem, res)

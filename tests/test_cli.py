@@ -132,6 +132,24 @@ def test_check_takes_several_files_and_reports_each(tmp_path):
     assert r.returncode == 0 and json.loads(r.stdout)["kind"] == "model"
 
 
+@pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF"), (".png", b"\x89PNG"),
+                                           (".SVG", b"<?xml")])
+def test_simulate_plot_writes_the_format_its_suffix_names(tmp_path, suffix, magic):
+    plot = tmp_path / f"run{suffix}"
+    r = run("simulate", "problems/tank_ogpc.toml", "--steps", "20", "--plot", str(plot))
+    assert r.returncode == 0, r.stderr
+    assert plot.read_bytes()[:len(magic)] == magic
+
+
+@pytest.mark.parametrize("name", ["run.gif", "run"])
+def test_simulate_plot_with_an_unsupported_suffix_is_one_line(tmp_path, name):
+    r = run("simulate", "problems/tank_ogpc.toml", "--steps", "20", "--plot", str(tmp_path / name))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stdout == ""
+    line, = r.stderr.strip().splitlines()
+    assert "--plot" in line and name in line and ".png, .svg, .pdf" in line
+    assert not (tmp_path / name).exists()
+
+
 def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     import shutil
 

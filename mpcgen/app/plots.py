@@ -1,6 +1,7 @@
-"""Figures of closed-loop runs and of the analyses behind them (matplotlib, PNG without a display).
+"""Figures of closed-loop runs and of the analyses behind them (matplotlib without a display).
 
-The functions here only draw: they take arrays (and labels) and write a PNG,
+The functions here only draw: they take arrays (and labels) and write a PNG, SVG or PDF
+(the format the file name's suffix says, :data:`FIGURE_FORMATS`),
 or return the figure when no path is given.  What to compute and which runs to
 show is decided by their callers (:mod:`mpcgen.app.study`, :mod:`mpcgen.app.study.figures`).
 """
@@ -15,17 +16,57 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..errors import MpcgenError  # noqa: E402
 from ..output import atomic_write_bytes  # noqa: E402
 
-__all__ = ["plot_run", "save_figure", "plot_gain_characteristics", "plot_pole_loci", "plot_responses",
-           "plot_activity", "plot_strong_stability", "plot_parameter_estimates", "plot_spectra"]
+__all__ = ["FIGURE_FORMATS", "figure_format", "plot_run", "save_figure", "plot_gain_characteristics",
+           "plot_pole_loci", "plot_responses", "plot_activity", "plot_strong_stability", "plot_parameter_estimates", "plot_spectra"]
+
+
+#: The formats a figure is written in, by the suffix of its file name.
+FIGURE_FORMATS = ("png", "svg", "pdf")
+
+#: No creation date in the file: the same figure gives the same bytes.
+_NO_DATE = {"png": None, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
+
+
+def figure_format(path, what="figure"):
+    """The format of a figure file from its suffix (``.png``, ``.svg`` or ``.pdf``, any case).
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str, optional
+        What names the file in the error (a command-line option, say).
+
+    Returns
+    -------
+    str
+        One of :data:`FIGURE_FORMATS`.
+
+    Raises
+    ------
+    MpcgenError
+        Any other suffix, or none.
+    """
+    from pathlib import Path
+
+    suffix = Path(str(path)).suffix.lower().lstrip(".")
+    if suffix not in FIGURE_FORMATS:
+        got = f"suffix '.{suffix}'" if suffix else "no suffix"
+        raise MpcgenError(f"{what} {path}: {got} is not a supported figure format; expected a name ending in "
+                          + ", ".join(f".{f}" for f in FIGURE_FORMATS))
+    return suffix
 
 
 def save_figure(fig, path, dpi=110):
-    """Save a figure as PNG atomically and close it."""
+    """Save a figure atomically in the format its suffix names (:func:`figure_format`) and close it."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        fmt = figure_format(path)
+        fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight", metadata=_NO_DATE[fmt])
+    finally:
+        plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
 
