@@ -98,6 +98,45 @@ def _format_matrix(M, rows, cols):
     return "\n".join(lines)
 
 
+def _format_matrix_blocks(M, rows, cols, per=8):
+    """A labelled matrix printed ``per`` columns at a time (each block with its own header)."""
+    import numpy as np
+    M = np.atleast_2d(M) + 0.0
+    if M.size == 0:
+        return "  (empty)"
+    label = max(10, *(len(r) for r in rows))
+    width = max(12, *(len(c) + 2 for c in cols))
+    blocks = []
+    for j0 in range(0, M.shape[1], per):
+        j1 = min(j0 + per, M.shape[1])
+        lines = [" " * (label + 2) + "".join(f"{c:>{width}s}" for c in cols[j0:j1])]
+        for name, row in zip(rows, M[:, j0:j1]):
+            lines.append(f"  {name:<{label}s}" + "".join(f"{v:>{width}.6g}" for v in row))
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
+def _qp_rows(qp, z, lo, hi, sysd):
+    """The constraint rows of a QP at one parameter and solution: kind, channel, lo, Ac z, hi, active."""
+    import numpy as np
+
+    channels = {"u": sysd.input_names, "u_cum": sysd.input_names, "du0": sysd.input_names,
+                "du": sysd.input_names, "y_max": sysd.output_names, "y_min": sysd.output_names,
+                "slack": sysd.output_names, "x_max": sysd.state_names, "x_min": sysd.state_names}
+    Az = qp.Ac @ z
+    rows = []
+    for i, (kind, ch) in enumerate(zip(qp.row_kinds, qp.row_channels)):
+        names = channels.get(str(kind), ())
+        at_lo = bool(np.isfinite(lo[i]) and abs(Az[i] - lo[i]) <= 1e-8 * max(1.0, abs(lo[i])))
+        at_hi = bool(np.isfinite(hi[i]) and abs(Az[i] - hi[i]) <= 1e-8 * max(1.0, abs(hi[i])))
+        rows.append({"row": i, "kind": str(kind), "channel": names[ch] if ch < len(names) else str(ch),
+                     "lo": float(lo[i]) if np.isfinite(lo[i]) else str(lo[i]), "value": float(Az[i]),
+                     "hi": float(hi[i]) if np.isfinite(hi[i]) else str(hi[i]),
+                     "active": "lo" if at_lo else "hi" if at_hi else None,
+                     "terms": {qp.z_names[j]: float(qp.Ac[i, j]) for j in np.flatnonzero(qp.Ac[i])}})
+    return rows
+
+
 def _parse_params(items):
     from .plant.loader import parse_assignments
     params = parse_assignments(items, "--param")
@@ -305,6 +344,11 @@ def _floats(text, what):
 def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
     """Print the problem's QP (H, F, constraint rows) and its solution at one parameter.
 
+    The QP is min 1/2 z'Hz + (F p + f0)'z subject to L p + l0 <= Ac z <= U p + u0.  The text
+    prints H, F (and f0 when it is not zero), then every constraint row at p: its kind and channel,
+    lo <= Ac z <= hi with the value at the solution, the bound it is active at and its terms, then
+    the solution.  --json holds the same (H, F, f0, Ac, L, l0, U, u0 and "rows").
+
     The parameter p is packed from the options by segment (x, the set points R or r0, u(t-1),
     the integrator state sigma); a segment without its option is zero.
     """
@@ -351,17 +395,39 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
     u_clamped = (qp.constraints.clip_input(u_applied) if info["solved"] else
                  qp.constraints.clip_fallback(u_applied, p[layout.slice("u_prev")] if "u_prev" in layout else None))
     out["u_applied"] = np.asarray(u_clamped, dtype=float).tolist()
+    out["rows"] = _qp_rows(qp, z, lo, hi, built.sysd)
     if as_json:
         echo_json(out)
         return
     click.echo(f"QP of {built.name}: {qp.nz} variables, {qp.nc} rows, {qp.np} parameters")
+    click.echo("  min 1/2 z'Hz + (F p + f0)'z  subject to  L p + l0 <= Ac z <= U p + u0")
     click.echo("parameters: " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(qp.p_names, p)))
+    z_names, p_names = list(qp.z_names), list(qp.p_names)
+    click.echo(f"\nH ({qp.nz} x {qp.nz}) =")
+    click.echo(_format_matrix_blocks(qp.H, z_names, z_names))
+    click.echo(f"\nF ({qp.nz} x {qp.np}) =")
+    click.echo(_format_matrix_blocks(qp.F, z_names, p_names))
+    if np.any(qp.f0 != 0):
+        click.echo("\nf0 = " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(z_names, qp.f0 + 0.0)))
+    click.echo(f"\nconstraint rows at p ({qp.nc}): lo <= Ac z <= hi, the value of Ac z at the solution"
+               + ("" if qp.nc else ": none"))
+    if qp.nc:
+        click.echo(f"  {'row':>3s} {'kind':<6s} {'channel':<8s} {'lo':>12s}    {'Ac z':>12s}    {'hi':<12s} "
+                   f"{'':<9s} terms of Ac")
+    for row in out["rows"]:
+        terms = " ".join(f"{v:+.6g} {n}" for n, v in row["terms"].items())
+        lo_t = row["lo"] if isinstance(row["lo"], str) else f"{row['lo']:.6g}"
+        hi_t = row["hi"] if isinstance(row["hi"], str) else f"{row['hi']:.6g}"
+        click.echo(f"  {row['row']:>3d} {row['kind']:<6s} {row['channel']:<8s} {lo_t:>12s} <= {row['value']:>12.6g} "
+                   f"<= {hi_t:<12s} {('active ' + row['active']) if row['active'] else '':<9s} Ac: {terms}")
+    click.echo("")
     click.echo(f"status: {info['status']}" + ("" if info["solved"] else
                                                " (the controller applies its fallback: the unconstrained "
                                                "minimiser, clamped)"))
     click.echo("applied input u(t), a deviation from the operating point, clamped as the controller does: " + ", ".join(
         f"{n} = {v:.9g}" for n, v in zip(built.sysd.input_names, out["u_applied"])))
     n_moves = qp.n_moves
+    click.echo("solution z:")
     for k, (n, v, u0) in enumerate(zip(qp.z_names, z, out["unconstrained"])):
         # the slacks' unconstrained values (negative, unbounded below) mean nothing: not printed
         click.echo(f"  {n:<18s} {v: .9g}" + (f"   (unconstrained {u0: .6g})" if k < n_moves else ""))
