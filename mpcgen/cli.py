@@ -702,7 +702,8 @@ def verify(folder, problem_path, samples, seed, as_json):
     operating input, the recovery), the QP's iteration cap (the library rebuilt with
     NAME_QP_MAX_ITER=1: the fallback clamp) and flipped bounds through the setters (refused);
     each must equal the reference and keep every input finite and inside the amplitude bounds.
-    Exit code 1 on a mismatch.
+    Each check prints one line (passed or MISMATCH); the last line is the verdict on all of them,
+    `verify FOLDER: ok` or `verify FOLDER: FAILED (...)` naming what failed.  Exit code 1 on a mismatch.
     """
     from pathlib import Path
 
@@ -731,22 +732,33 @@ def verify(folder, problem_path, samples, seed, as_json):
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
     paths = fault_paths(folder, built.controller, seed=seed)
+    failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
-        echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths]})
+        echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths],
+                   "verdict": "FAILED" if failed else "ok", "failed_checks": failed})
     else:
+        # each check's line says passed or MISMATCH; the verdict on all of them is the last line alone
         where = f"worst at sample {res.worst_sample}, input {res.worst_channel}"
         if res.worst_iterations is not None:
             where += f" (QP iterations C {res.worst_iterations[0]}, Python {res.worst_iterations[1]})"
         its = f", QP iteration counts differ in {res.iteration_mismatches} samples" if c.nz is not None else ""
-        click.echo(f"{folder}: {samples} random samples, max relative error {res.max_rel_error:.3g} "
+        click.echo(f"random samples: {samples}, max relative error {res.max_rel_error:.3g} "
                    f"(tolerance {res.tolerance:.3g}), {where}{its}"
                    + (f", statuses differ in {res.status_mismatches} samples" if res.status_mismatches else "")
-                   + f": {'ok' if res.ok else 'MISMATCH'}")
+                   + f": {'passed' if res.ok else 'MISMATCH'}")
         for pc in paths:
-            click.echo(f"  fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
+            click.echo(f"fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
                        f"error {pc.max_rel_error:.3g} at sample {pc.worst_sample}, statuses differ in "
-                       f"{pc.status_mismatches}, unsafe inputs {pc.unsafe}: {'ok' if pc.ok else 'MISMATCH'}")
-    if not res.ok or not all(pc.ok for pc in paths):
+                       f"{pc.status_mismatches}, unsafe inputs {pc.unsafe}: {'passed' if pc.ok else 'MISMATCH'}")
+        total = 1 + len(paths)
+        if failed:
+            names = [f for f in failed if not f.startswith("fault path ")]
+            fp = [f[len("fault path "):] for f in failed if f.startswith("fault path ")]
+            what = "; ".join(names + ([f"fault paths: {', '.join(fp)}"] if fp else []))
+            click.echo(f"verify {folder}: FAILED ({len(failed)} of {total} checks mismatch: {what})")
+        else:
+            click.echo(f"verify {folder}: ok")
+    if failed:
         raise SystemExit(1)
 
 

@@ -165,6 +165,36 @@ def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     data.write_text(text[:i] + "1.0 + " + text[i:])      # tamper with a gain
     r = run("verify", str(bad), "--problem", "problems/tank_ogpc.toml", "--samples", "50")
     assert r.returncode == 1 and "MISMATCH" in r.stdout
+    last = r.stdout.splitlines()[-1]
+    assert last.startswith(f"verify {bad}: FAILED (") and "random samples" in last, last
+
+
+def test_verify_ends_with_one_verdict_and_says_ok_only_there(monkeypatch):
+    """A folder whose random samples pass and whose fault paths fail: no line says ok, the last line is the
+    verdict naming the failed fault paths, exit code 1; a passing folder ends with `verify FOLDER: ok`."""
+    from click.testing import CliRunner
+
+    import mpcgen.reference as reference
+    from mpcgen.cli import cli
+
+    def failing(folder, controller, seed=0, **kw):
+        return [reference.PathCheck("overflow", 60, 2, 1.0, 30, 2, 1, False, "tampered"),
+                reference.PathCheck("iteration_cap", 60, 60, 0.0, 0, 0, 0, True, ""),
+                reference.PathCheck("flipped_bounds", 60, 1, 0.5, 3, 1, 0, False, "")]
+
+    monkeypatch.chdir(ROOT)
+    r = CliRunner().invoke(cli, ["verify", "generated/tank_ogpc", "--samples", "20"])
+    assert r.exit_code == 0, r.output
+    assert r.output.splitlines()[-1] == "verify generated/tank_ogpc: ok"
+    assert sum(" ok" in ln for ln in r.output.splitlines()) == 1
+    monkeypatch.setattr(reference, "fault_paths", failing)
+    r = CliRunner().invoke(cli, ["verify", "generated/tank_ogpc", "--samples", "20"])
+    assert r.exit_code == 1, r.output
+    lines = r.output.splitlines()
+    assert lines[0].startswith("random samples: 20") and lines[0].endswith(": passed")
+    assert not any(" ok" in ln for ln in lines), r.output
+    assert lines[-1] == ("verify generated/tank_ogpc: FAILED (2 of 4 checks mismatch: fault paths: overflow, "
+                         "flipped_bounds)")
 
 
 def test_quiet_and_verbose():

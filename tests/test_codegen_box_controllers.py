@@ -159,7 +159,8 @@ def test_verify_with_the_fault_paths_passes(folders):
     assert res.returncode == 0, res.stdout + res.stderr
     for path in ("overflow", "iteration_cap", "flipped_bounds"):
         line = next(ln for ln in res.stdout.splitlines() if f"fault path {path}:" in ln)
-        assert line.endswith(": ok"), line
+        assert line.endswith(": passed"), line
+    assert res.stdout.splitlines()[-1] == f"verify {folder}: ok"
     cap = next(ln for ln in res.stdout.splitlines() if "fault path iteration_cap:" in ln)
     assert int(re.search(r"(\d+) took it", cap).group(1)) > 0
 

@@ -58,7 +58,8 @@ def test_maglev_certified_folder(tmp_path):
     res = subprocess.run([sys.executable, "-m", "mpcgen", "verify", str(out)], capture_output=True, text=True,
                          timeout=900)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "QP iteration counts differ in 0 samples: ok" in res.stdout
+    assert "QP iteration counts differ in 0 samples: passed" in res.stdout
+    assert res.stdout.splitlines()[-1] == f"verify {out}: ok"
 
 
 def test_m4f_ticks_in_the_certificate(tmp_path):

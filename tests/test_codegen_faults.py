@@ -227,5 +227,8 @@ def test_a_build_with_an_edited_fallback_clamp_fails_verify(folders, tmp_path):
                          capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 1, res.stdout + res.stderr
     lines = res.stdout.splitlines()
-    assert lines[0].endswith(": ok")          # the random samples alone pass, as before
+    assert lines[0].startswith("random samples: ") and lines[0].endswith(": passed")   # they alone pass
     assert any("fault path iteration_cap" in ln and ln.endswith("MISMATCH") for ln in lines), res.stdout
+    assert not any(ln.endswith(": ok") or " ok" in ln for ln in lines)       # no "ok" on a failing folder
+    assert lines[-1].startswith(f"verify {folder}: FAILED (") and "fault paths: " in lines[-1]
+    assert "iteration_cap" in lines[-1] and "random samples" not in lines[-1]

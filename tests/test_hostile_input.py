@@ -218,7 +218,8 @@ def test_the_largest_soft_weight_keeps_the_c_equal_to_the_reference(tmp_path):
     assert res.returncode == 0, res.stderr
     res = cli("verify", tmp_path / "out", "--problem", path, "--samples", "300")
     assert res.returncode == 0, res.stdout + res.stderr
-    assert "QP iteration counts differ in 0 samples: ok" in res.stdout
+    assert "QP iteration counts differ in 0 samples: passed" in res.stdout
+    assert res.stdout.splitlines()[-1].endswith(": ok")
 
 
 STUDY = ROOT / "problems" / "studies" / "tank_constrained.toml"
