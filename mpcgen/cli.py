@@ -554,7 +554,8 @@ def generate(problem_path, out, precision, prefix, target):
     """Generate standalone C99 for the problem's controller."""
     from .codegen import generate_problem
 
-    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target)
+    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target,
+                              record_out=True)
     from .folders import controller_metadata
 
     for w in controller_metadata(folder)[1].get("warnings", []):

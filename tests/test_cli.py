@@ -197,6 +197,36 @@ def test_verify_ends_with_one_verdict_and_says_ok_only_there(monkeypatch):
                          "flipped_bounds)")
 
 
+def _regenerate_line(folder):
+    return next(ln for ln in (folder / "README.md").read_text().splitlines() if ln.startswith("Do not edit"))
+
+
+def test_generated_readme_names_the_options_it_was_made_with(tmp_path):
+    """The regenerate line keeps -o (unless it is the default generated/NAME) and --target."""
+    out = tmp_path / "qemu folder"
+    r = run("generate", "problems/tank_ogpc.toml", "-o", str(out), "--precision", "float",
+            "--target", "cortex-m4-qemu")
+    assert r.returncode == 0, r.stderr
+    line = _regenerate_line(out)
+    assert line == (f"Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml -o '{out.as_posix()}' "
+                    "--precision float --target cortex-m4-qemu`."), line
+    r = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(ROOT / "problems" / "tank_ogpc.toml"),
+                        "-o", "generated/tank_ogpc"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert _regenerate_line(tmp_path / "generated" / "tank_ogpc") == \
+        "Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml`."
+
+
+def test_a_folder_made_in_python_says_so(tmp_path):
+    import mpcgen
+
+    sysd = mpcgen.load_model(ROOT / "models" / "two_tank.py").linearize().discretize(2.0)
+    folder = mpcgen.generate(mpcgen.OptimalGPC(sysd, N=10, lam=0.1), tmp_path / "py")
+    text = (folder / "README.md").read_text()
+    assert "made in Python" in text and "(made in Python)" not in text
+    assert "mpcgen generate" not in text
+
+
 def test_quiet_and_verbose():
     r = run("-q", "linearize", "models/maglev.py", "--at", "I_z=I0")
     assert r.returncode == 0 and r.stderr == ""

@@ -10,6 +10,7 @@ Python; :func:`generate_problem` is the thin wrapper for a problem file.
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,8 @@ __all__ = ["generate", "generate_problem", "precision_warnings"]
 
 
 def generate(controller, out=None, precision="double", prefix=None, target="host", *, name=None,
-             description="", problem=None, source_texts=(), certificate=None, certify_samples=0):
+             description="", problem=None, source_texts=(), certificate=None, certify_samples=0,
+             record_out=False):
     """Generate the C of a controller.
 
     Parameters
@@ -59,6 +61,11 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
         A certified iteration bound of the controller's (cold-started) QP solver; the generated C is
         run on ``certify_samples`` parameters of its box against it, measured at the centre of every
         region for the execution bound, and all of it is written into the README and ``NAME.json``.
+    record_out : bool, optional
+        Write ``-o OUT`` into the README's regenerate line (``mpcgen generate -o OUT`` does) unless
+        ``out`` is the default folder ``generated/NAME``.  The line names the problem file and the
+        options that change the output (``--precision``, ``--prefix``, ``--target``); a controller made
+        in Python has no such command, and its README says so.
 
     Returns
     -------
@@ -79,22 +86,28 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     name = check_identifier(name or "controller", "controller")
     prefix = check_prefix(prefix or name.lower())
     ir = controller.to_ir()
-    out = Path("generated") / name if out is None else Path(out)
-    options = "" if precision == "double" else " --precision float"
+    default_out = Path("generated") / name
+    out_given, out = out is not None, default_out if out is None else Path(out)
+    options = ""
+    if record_out and out_given and out.resolve() != default_out.resolve():
+        options += f" -o {shlex.quote(out.as_posix())}"
+    if precision != "double":
+        options += " --precision float"
     if prefix != name:
         options += f" --prefix {prefix}"
+    if target != "host":
+        options += f" --target {target}"
     problem_file = None
     if problem is not None and problem.path is not None:
         path = problem.path
         problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
     what = f"{name} ({problem_file})" if problem_file else name
-    files = render(ir, prefix, precision, what, description or name, problem_file or "(made in Python)", options)
+    files = render(ir, prefix, precision, what, description or name, problem_file, options)
     warnings = precision_warnings(ir, precision)
     if warnings:
         files["README.md"] += "\n## Warnings\n\n" + "".join(f"- {w}\n" for w in warnings)
     files["README.md"] += host_stack_report(prefix, files)
     if target == "cortex-m4-qemu":
-        options += " --target cortex-m4-qemu"
         files.update(qemu_files(controller, ir, prefix, precision, files))
     if certificate is not None:
         from ..certify.certificate import certify_folder_files
@@ -127,11 +140,11 @@ def _problem_record(problem):
     return record
 
 
-def generate_problem(problem_path, out=None, precision="double", prefix=None, target="host"):
+def generate_problem(problem_path, out=None, precision="double", prefix=None, target="host", *, record_out=False):
     """Generate the C controller of a problem file (:func:`generate` on its built controller).
 
     ``out`` defaults to ``generated/NAME`` in the current folder; the problem
-    and model files are recorded and hashed in ``NAME.json``.
+    and model files are recorded and hashed in ``NAME.json``.  ``record_out``: see :func:`generate`.
     """
     from ..app.problem import build, load_problem
 
@@ -158,7 +171,8 @@ def generate_problem(problem_path, out=None, precision="double", prefix=None, ta
         samples = c.samples
     return generate(built.controller, out=out, precision=precision, prefix=prefix or built.name, target=target,
                     name=built.name, description=problem.description, problem=problem,
-                    source_texts=(problem.path.read_text(), model_text), certificate=cert, certify_samples=samples)
+                    source_texts=(problem.path.read_text(), model_text), certificate=cert, certify_samples=samples,
+                    record_out=record_out)
 
 
 def precision_warnings(ir, precision):
