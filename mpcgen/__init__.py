@@ -22,7 +22,8 @@ _EXPORTS = {
     # plant stages
     "Model": "plant.model", "ModelBuilder": "plant.model", "Parameter": "plant.model", "Variable": "plant.model", "load_model": "plant.loader",
     "OperatingPoint": "plant.equilibrium", "find_equilibrium": "plant.equilibrium", "operating_point": "plant.equilibrium",
-    "ContinuousLTI": "plant.lti", "DiscreteLTI": "plant.lti", "ss": "plant.lti", "discretize": "plant.lti",
+    "ContinuousLTI": "plant.lti", "DiscreteLTI": "plant.lti", "ss": "plant.lti", "as_lti": "plant.lti",
+    "discretize": "plant.lti",
     "controllable_canonical": "plant.lti", "similarity_transform": "plant.lti", "ss_to_tf": "plant.lti", "tf_to_ss": "plant.lti",
     "SymbolicLinearization": "plant.linearize", "linearize": "plant.linearize", "symbolic_linearization": "plant.linearize",
     "prediction_matrices": "plant.prediction",

@@ -4,11 +4,14 @@ Kept free of heavy imports, so that ``mpcgen --help`` does not load numpy,
 SciPy or CasADi to list them.
 """
 
-__all__ = ["DISCRETIZATION_METHODS", "PRECISIONS", "TARGETS", "QP_BACKENDS", "DEFAULT_QP_BACKEND",
+__all__ = ["DISCRETIZATION_METHODS", "METHOD_ALIASES", "PRECISIONS", "TARGETS", "QP_BACKENDS", "DEFAULT_QP_BACKEND",
            "BACKEND_EXTRAS", "MAX_SOFT_WEIGHT", "soft_weight_problem"]
 
 #: Discretisation methods of :func:`mpcgen.plant.lti.discretize`.
 DISCRETIZATION_METHODS = ("zoh", "euler", "backward", "tustin", "prewarp")
+
+#: Other names of the discretisation methods: python-control's ``c2d`` and scipy's ``cont2discrete``.
+METHOD_ALIASES = {"bilinear": "tustin", "backward_diff": "backward", "forward_diff": "euler"}
 
 #: Real types of the generated C.
 PRECISIONS = ("double", "float")

@@ -12,7 +12,7 @@ import sys
 import click
 
 from . import __version__
-from .choices import DISCRETIZATION_METHODS, PRECISIONS, TARGETS
+from .choices import DISCRETIZATION_METHODS, METHOD_ALIASES, PRECISIONS, TARGETS
 from .errors import MpcgenError
 from .jsonout import echo_json, json_stdout
 
@@ -156,8 +156,9 @@ def _parse_params(items):
 @click.option("--guess", "guess", multiple=True, metavar="NAME=VALUE",
               help="Start Newton's search for a solved variable from VALUE (default: the model's declared value).")
 @click.option("--discretize", "Ts", type=float, default=None, metavar="TS", help="Discretise with sampling time TS.")
-@click.option("--method", type=click.Choice(DISCRETIZATION_METHODS), default="zoh", show_default=True,
-              help="Discretisation method.")
+@click.option("--method", type=click.Choice(DISCRETIZATION_METHODS + tuple(METHOD_ALIASES)), default="zoh",
+              show_default=True, help="Discretisation method (python-control's bilinear = tustin, backward_diff = "
+                                      "backward and forward_diff = euler are accepted).")
 @click.option("--prewarp", type=float, default=None, metavar="RAD_S", help="Prewarp frequency (method prewarp).")
 @click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
 @click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
@@ -205,7 +206,7 @@ def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbo
         return
     header = f"linearisation ({kind}"
     if Ts is not None:
-        header += f", Ts = {Ts:g} s, {method}"
+        header += f", Ts = {Ts:g} s, {sys_.method}"
     elif model.time == "discrete":
         header += f", Ts = {model.Ts:g}"
     click.echo("\n" + header + ")")

@@ -572,3 +572,85 @@ def test_ss_factory_and_names():
     np.testing.assert_allclose(dd.B, [[0.5]])
     with pytest.raises(DimensionError, match="state_names has 2 names"):
         ss([[-1.0]], [[1.0]], [[1.0]], state_names=["a", "b"])
+
+
+# ------------------------------------------------------------------ python-control and scipy systems
+def test_ss_of_a_python_control_state_space_keeps_matrices_and_names():
+    import control
+
+    s = control.ss([[0, 1], [-2, -3]], [[0], [1]], [[1, 0]], 0, inputs=["F"], outputs=["pos"], states=["p", "v"])
+    sys = mpcgen.ss(s)
+    assert isinstance(sys, ContinuousLTI) and np.array_equal(sys.A, s.A) and np.array_equal(sys.B, s.B)
+    assert sys.input_names == ("F",) and sys.output_names == ("pos",) and sys.state_names == ("p", "v")
+    d = mpcgen.ss(control.c2d(s, 0.1))
+    assert isinstance(d, DiscreteLTI) and d.Ts == 0.1
+    plain = mpcgen.ss(control.ss([[0, 1], [-2, -3]], [[0], [1]], [[1, 0]], 0))
+    assert plain.input_names == ("u",) and plain.state_names == ("x1", "x2")   # control's u[0] are not kept
+
+
+def test_transfer_functions_of_control_and_scipy_become_the_canonical_form():
+    import control
+    import scipy.signal as sig
+
+    A, B, C, D = mpcgen.controllable_canonical([1.0, 2.0], [1.0, 3.0, 2.0])
+    for tf in (control.tf([1, 2], [1, 3, 2]), sig.lti([1, 2], [1, 3, 2]), sig.lti([-2.0], [-1.0, -2.0], 1.0)):
+        sys = mpcgen.ss(tf)
+        assert isinstance(sys, ContinuousLTI)
+        assert np.allclose(sys.A, A) and np.allclose(sys.B, B) and np.allclose(sys.C, C), tf
+    d = mpcgen.ss(sig.dlti([0.8], [1, -0.9], dt=0.5))
+    assert isinstance(d, DiscreteLTI) and d.Ts == 0.5 and d.A[0, 0] == pytest.approx(0.9)
+    sd = mpcgen.ss(sig.StateSpace(np.eye(2) * 0.5, np.ones((2, 1)), np.ones((1, 2)), 0, dt=0.2))
+    assert isinstance(sd, DiscreteLTI) and sd.Ts == 0.2
+
+
+def test_controllers_and_plants_take_python_control_and_scipy_systems():
+    import control
+    import scipy.signal as sig
+
+    s = control.ss([[0.9, 0.1], [0.0, 0.8]], [[0.0], [1.0]], [[1.0, 0.0]], 0, dt=1.0)
+    ours = DiscreteLTI(s.A, s.B, s.C, Ts=1.0)
+    assert np.allclose(mpcgen.OptimalGPC(s, N=10, lam=0.1).F, mpcgen.OptimalGPC(ours, N=10, lam=0.1).F)
+    assert mpcgen.LinearPlant(sig.dlti([0.8], [1, -0.9], dt=1.0)).nx == 1
+    assert mpcgen.MPC(s, 5).qp.nz == 5
+    assert np.allclose(mpcgen.lqr(s, 1.0, 1.0).K, mpcgen.lqr(ours, 1.0, 1.0).K)
+    assert mpcgen.ClarkeGPC.from_lti(control.tf([0.8], [1, -0.9], 1.0), 1, 5, 2, 0.1).N2 == 5
+    d = mpcgen.discretize(control.ss([[0, 1], [-2, -3]], [[0], [1]], [[1, 0]], 0), 0.1)
+    assert isinstance(d, DiscreteLTI) and d.method == "zoh"
+
+
+@pytest.mark.parametrize("make, fragment", [
+    (lambda: mpcgen.ss(__import__("scipy.signal").signal.dlti([1], [1, -0.5])), "unspecified sampling time"),
+    (lambda: mpcgen.ss(__import__("control").ss([[0]], [[1]], [[1]], 0), Ts=1.0), "continuous"),
+    (lambda: mpcgen.ss(__import__("control").ss([[0.5]], [[1]], [[1]], 0, dt=0.1), Ts=0.2), "disagrees"),
+    (lambda: mpcgen.OptimalGPC(__import__("control").ss([[0]], [[1]], [[1]], 0), N=3, lam=1.0), "discrete-time system"),
+    (lambda: mpcgen.as_lti("plant"), "expected a ContinuousLTI"),
+    (lambda: mpcgen.ss(3), "ss needs A, B and C"),
+])
+def test_foreign_systems_that_do_not_fit_are_one_clear_error(make, fragment):
+    with pytest.raises(LTIError, match=fragment):
+        make()
+
+
+@pytest.mark.parametrize("alias, method", [("bilinear", "tustin"), ("backward_diff", "backward"),
+                                           ("forward_diff", "euler")])
+def test_discretize_takes_python_controls_method_names(mimo_plant, alias, method):
+    import control
+
+    a, b = mimo_plant.discretize(0.1, alias), mimo_plant.discretize(0.1, method)
+    assert a.method == method and np.array_equal(a.A, b.A) and np.array_equal(a.E, b.E)
+    siso = mpcgen.ss([[0, 1], [-2, -3]], [[0], [1]], [[1, 0]])
+    ref = control.c2d(siso.to_control(), 0.1, method=alias if alias != "forward_diff" else "euler")
+    assert np.allclose(siso.discretize(0.1, alias).A, ref.A, atol=1e-12)
+
+
+def test_cli_method_takes_the_aliases():
+    import json
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    r = subprocess.run([sys.executable, "-m", "mpcgen", "linearize", "models/two_tank.py", "--discretize", "2",
+                        "--method", "bilinear", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["method"] == "tustin"

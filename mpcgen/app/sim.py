@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import DimensionError, MpcgenError
 from ..normalize import as_rows
-from ..plant.lti import DiscreteLTI
+from ..plant.lti import as_discrete_lti
 
 __all__ = ["LinearPlant", "NonlinearPlant", "SimResult", "simulate", "signal_onsets"]
 
@@ -61,8 +61,7 @@ class LinearPlant:
     """
 
     def __init__(self, sysd, op=None):
-        if not isinstance(sysd, DiscreteLTI):
-            raise MpcgenError(f"LinearPlant needs a DiscreteLTI, got {type(sysd).__name__}")
+        sysd = as_discrete_lti(sysd, "LinearPlant", error=MpcgenError)
         self.sys = sysd
         self.op = op
         self.Ts = sysd.Ts

@@ -281,10 +281,9 @@ class ClarkeGPC(Controller):
         LTIError
             If ``sys`` is not a SISO DiscreteLTI, or has direct feed-through.
         """
-        from ..plant.lti import DiscreteLTI
+        from ..plant.lti import as_discrete_lti
 
-        if not isinstance(sys, DiscreteLTI):
-            raise LTIError(f"sys must be a DiscreteLTI, got {type(sys).__name__}")
+        sys = as_discrete_lti(sys, "ClarkeGPC.from_lti")
         if sys.nu != 1 or sys.ny != 1:
             raise LTIError(f"sys must be SISO, got {sys.nu} inputs and {sys.ny} outputs")
         A, B = cls.polynomials_from_lti(sys)

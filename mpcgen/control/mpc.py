@@ -47,7 +47,7 @@ import scipy.linalg as sla
 from ..choices import DEFAULT_QP_BACKEND, MAX_SOFT_WEIGHT
 from ..errors import QPDefinitionError
 from ..normalize import as_vector, as_weight
-from ..plant.lti import DiscreteLTI
+from ..plant.lti import as_discrete_lti
 from ..qp.dense import DenseQP, ParameterLayout, Segment
 from ..qp.rows import (
     Constraints,
@@ -145,8 +145,7 @@ class MPC(QPControllerMixin, Controller):
 
     def __init__(self, sysd, N, Q=None, R=1.0, S=None, P="dare", Qy=None, constraints=None, Nu=None,
                  solver=DEFAULT_QP_BACKEND, *, blocks=None, estimator=None, y_scale=None, u_scale=None):
-        if not isinstance(sysd, DiscreteLTI):
-            raise QPDefinitionError(f"MPC needs a DiscreteLTI, got {type(sysd).__name__}")
+        sysd = as_discrete_lti(sysd, "MPC", error=QPDefinitionError)
         if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
             raise QPDefinitionError(f"N must be a positive integer, got {N!r}")
         A, B, C = sysd.A, sysd.B, sysd.C

@@ -34,7 +34,7 @@ import scipy.linalg as sla
 
 from ..errors import DimensionError, LTIError
 from ..normalize import as_weight
-from ..plant.lti import DiscreteLTI
+from ..plant.lti import DiscreteLTI, as_discrete_lti
 from ..plant.prediction import horizon_length, prediction_matrices
 from .base import Controller, complex_list
 
@@ -50,6 +50,7 @@ def steady_state_gains(sysd):
         If the plant is not square or has a zero at z = 1 (the matrix of
         eq 18 is singular).
     """
+    sysd = as_discrete_lti(sysd, "steady_state_gains")
     A, B, C = sysd.A, sysd.B, sysd.C
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if m != p:
@@ -83,6 +84,7 @@ class KalmanPredictor:
     """
 
     def __init__(self, sysd, process_cov=None, meas_var=1e-3):
+        sysd = as_discrete_lti(sysd, "KalmanPredictor")
         A, B, C = sysd.A, sysd.B, sysd.C
         n, p = A.shape[0], C.shape[0]
         Q = B @ B.T if process_cov is None else np.asarray(process_cov, dtype=float)
@@ -152,8 +154,7 @@ class OptimalGPC(Controller):
     kind = "ogpc"
 
     def __init__(self, sysd, N, lam, d=None, xi=None, observer=None):
-        if not isinstance(sysd, DiscreteLTI):
-            raise LTIError(f"OptimalGPC needs a DiscreteLTI plant, got {type(sysd).__name__}")
+        sysd = as_discrete_lti(sysd, "OptimalGPC")
         self.sys = sysd
         self.G1, self.G2 = prediction_matrices(sysd, N, d)
         self.d = sysd.delay(jmax=N) if d is None else int(d)

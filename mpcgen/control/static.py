@@ -120,7 +120,10 @@ def lqr(sysd, Q, R, Qy=None):
     """
     import control as ct
 
+    from ..plant.lti import as_discrete_lti
     from .ogpc import steady_state_gains
+
+    sysd = as_discrete_lti(sysd, "lqr")
 
     Qm = as_weight(Q, sysd.nx, "Q")
     if Qy is not None:

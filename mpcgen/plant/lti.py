@@ -23,13 +23,13 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as ssig
 
-from ..choices import DISCRETIZATION_METHODS
+from ..choices import DISCRETIZATION_METHODS, METHOD_ALIASES
 from ..errors import DimensionError, LTIError
 from ..normalize import as_matrix
 
 __all__ = [
-    "ContinuousLTI", "DiscreteLTI", "ss", "discretize", "DISCRETIZATION_METHODS",
-    "controllable_canonical", "similarity_transform", "tf_to_ss", "ss_to_tf",
+    "ContinuousLTI", "DiscreteLTI", "ss", "as_lti", "as_discrete_lti", "discretize", "DISCRETIZATION_METHODS",
+    "METHOD_ALIASES", "controllable_canonical", "similarity_transform", "tf_to_ss", "ss_to_tf",
 ]
 
 
@@ -339,11 +339,180 @@ class DiscreteLTI(_LTI):
         return f"DiscreteLTI(nx={self.nx}, nu={self.nu}, ny={self.ny}, nw={self.nw}, Ts={self.Ts:g})"
 
 
-def ss(A, B, C, D=None, Ts=None, **kw):
-    """Make a :class:`ContinuousLTI` (``Ts=None``) or :class:`DiscreteLTI`."""
+def ss(A, B=None, C=None, D=None, Ts=None, **kw):
+    """Make a :class:`ContinuousLTI` (``Ts=None``) or :class:`DiscreteLTI`.
+
+    Parameters
+    ----------
+    A : array_like or system
+        The state matrix; or a whole system, converted by :func:`as_lti` (then B, C, D are not given):
+        a python-control ``StateSpace`` or ``TransferFunction``, a ``scipy.signal`` ``lti`` or ``dlti``.
+    B, C : array_like
+        Input and output matrices (with a matrix ``A``).
+    D : array_like, optional
+        Feed-through, zeros by default.
+    Ts : float, optional
+        Sampling time: a discrete system.
+    **kw
+        Names, units, ``op``, ``time_unit`` (see :class:`ContinuousLTI`).
+
+    Returns
+    -------
+    ContinuousLTI or DiscreteLTI
+    """
+    if B is None and C is None and D is None and _is_system(A):
+        return as_lti(A, Ts, **kw)
+    if B is None or C is None:
+        raise LTIError(f"ss needs A, B and C (or one system object), got a {type(A).__name__} and "
+                       f"B = {'missing' if B is None else 'given'}, C = {'missing' if C is None else 'given'}")
     if Ts is None:
         return ContinuousLTI(A, B, C, D, **kw)
     return DiscreteLTI(A, B, C, D, Ts=Ts, **kw)
+
+
+def _is_system(obj):
+    """Whether ``obj`` is a system :func:`as_lti` converts (mpcgen's own, python-control's or scipy's)."""
+    if isinstance(obj, (_LTI, ssig.lti, ssig.dlti)):
+        return True
+    module = type(obj).__module__ or ""
+    return module.split(".")[0] == "control" and hasattr(obj, "dt")
+
+
+def _labels(labels):
+    """python-control's signal names when they are the user's (identifiers), else None (mpcgen's defaults)."""
+    labels = list(labels or [])
+    return tuple(labels) if labels and all(isinstance(n, str) and n.isidentifier() for n in labels) else None
+
+
+def _siso_tf_matrices(num, den, what):
+    num = np.atleast_1d(np.squeeze(np.asarray(num, dtype=float)))
+    den = np.atleast_1d(np.squeeze(np.asarray(den, dtype=float)))
+    if num.ndim != 1 or den.ndim != 1:
+        raise LTIError(f"{what}: expected a SISO transfer function")
+    A, B, C, D = controllable_canonical(num, den)
+    return A, B, C, D
+
+
+def as_lti(sys, Ts=None, *, what="system", **kw):
+    """A system of mpcgen, python-control or scipy as a :class:`ContinuousLTI` or :class:`DiscreteLTI`.
+
+    Parameters
+    ----------
+    sys : ContinuousLTI, DiscreteLTI, control.StateSpace, control.TransferFunction, scipy.signal.lti or dlti
+        mpcgen's own systems are returned as they are.  A python-control system is continuous for
+        ``dt = 0`` (or ``None``, unspecified, without ``Ts``) and discrete for ``dt > 0`` (``dt = True``,
+        discrete with an unspecified sampling time, needs ``Ts``); its signal names are kept when they
+        are identifiers.  scipy's ``lti`` is continuous, ``dlti`` discrete.  A SISO transfer function
+        (or zeros-poles-gain) becomes its controllable canonical form
+        (:func:`controllable_canonical`); a MIMO one is realised by python-control (which needs slycot).
+    Ts : float, optional
+        The sampling time of a discrete system whose own is unspecified; if the system has one, they must
+        agree.  A continuous system is not discretised here (:func:`discretize` does that).
+    what : str, optional
+        What the system is for, in error messages.
+    **kw
+        Names, units, ``op``, ``time_unit`` for a converted system (see :class:`ContinuousLTI`); they
+        override the names it carries.
+
+    Returns
+    -------
+    ContinuousLTI or DiscreteLTI
+
+    Raises
+    ------
+    LTIError
+        Anything else, a sampling time that is missing or disagrees, a transfer function that cannot be
+        realised.
+    """
+    if isinstance(sys, _LTI):
+        if Ts is not None and (sys.continuous or not math.isclose(float(Ts), sys.Ts, rel_tol=1e-12)):
+            raise LTIError(f"{what}: Ts = {Ts!r} given with a {'continuous' if sys.continuous else 'discrete'} "
+                           f"{type(sys).__name__}" + ("" if sys.continuous else f" of Ts = {sys.Ts:g}")
+                           + "; discretise a continuous system with discretize(sys, Ts)")
+        return sys
+    if not _is_system(sys):
+        raise LTIError(f"{what}: expected a ContinuousLTI or DiscreteLTI, a python-control StateSpace or "
+                       f"TransferFunction, or a scipy.signal lti or dlti system, got {type(sys).__name__}")
+    names = {}
+    if isinstance(sys, (ssig.lti, ssig.dlti)):
+        dt = sys.dt if isinstance(sys, ssig.dlti) else 0
+        if isinstance(sys, ssig.StateSpace):
+            A, B, C, D = sys.A, sys.B, sys.C, sys.D
+        else:
+            tf = sys if isinstance(sys, ssig.TransferFunction) else sys.to_tf()
+            if np.ndim(tf.num) > 1 and np.shape(tf.num)[0] > 1:
+                r = tf.to_ss()
+                A, B, C, D = r.A, r.B, r.C, r.D
+            else:
+                A, B, C, D = _siso_tf_matrices(tf.num, tf.den, what)
+    else:
+        dt = sys.dt
+        if hasattr(sys, "A"):                       # control.StateSpace
+            A, B, C, D = sys.A, sys.B, sys.C, sys.D
+            names = {"state_names": _labels(getattr(sys, "state_labels", None))}
+        elif hasattr(sys, "num") and hasattr(sys, "den"):   # control.TransferFunction
+            if sys.ninputs == 1 and sys.noutputs == 1:
+                A, B, C, D = _siso_tf_matrices(sys.num[0][0], sys.den[0][0], what)
+            else:
+                import control
+
+                try:
+                    r = control.ss(sys)
+                except Exception as exc:            # python-control: ControlMIMONotImplemented without slycot
+                    raise LTIError(f"{what}: a {sys.noutputs}x{sys.ninputs} transfer function could not be "
+                                   f"realised ({type(exc).__name__}: {exc}); convert it to a StateSpace "
+                                   "first") from None
+                A, B, C, D = r.A, r.B, r.C, r.D
+        else:
+            raise LTIError(f"{what}: a python-control {type(sys).__name__} is not a linear system mpcgen "
+                           "takes; expected a StateSpace or a TransferFunction")
+        names["input_names"] = _labels(getattr(sys, "input_labels", None))
+        names["output_names"] = _labels(getattr(sys, "output_labels", None))
+    names = {k: v for k, v in names.items() if v is not None}
+    names.update(kw)
+    if dt is None:                                  # python-control: unspecified timebase
+        dt = Ts if Ts is not None else 0
+    if dt is True:
+        if Ts is None:
+            raise LTIError(f"{what}: the {type(sys).__name__} is discrete with an unspecified sampling time "
+                           "(dt=True); pass Ts")
+        dt = Ts
+    if not dt:
+        if Ts is not None:
+            raise LTIError(f"{what}: Ts = {Ts!r} given with a continuous {type(sys).__name__}; discretise it "
+                           "with discretize(as_lti(sys), Ts)")
+        return ContinuousLTI(A, B, C, D, **names)
+    if Ts is not None and not math.isclose(float(Ts), float(dt), rel_tol=1e-12):
+        raise LTIError(f"{what}: Ts = {Ts!r} disagrees with the {type(sys).__name__}'s sampling time {dt!r}")
+    return DiscreteLTI(A, B, C, D, Ts=float(dt), **names)
+
+
+def as_discrete_lti(sys, what, error=LTIError):
+    """The discrete-time system a plant or controller takes: :func:`as_lti`, a continuous one refused.
+
+    Parameters
+    ----------
+    sys : DiscreteLTI or a discrete python-control or scipy system
+    what : str
+        Who needs it, in error messages (``"OptimalGPC"``).
+    error : type, optional
+        The exception raised (an :class:`~mpcgen.errors.MpcgenError`).
+
+    Returns
+    -------
+    DiscreteLTI
+    """
+    if not _is_system(sys):
+        raise error(f"{what} needs a DiscreteLTI (or a discrete python-control or scipy.signal system), "
+                    f"got {type(sys).__name__}")
+    try:
+        sys = as_lti(sys, what=what)
+    except LTIError as exc:
+        raise error(str(exc)) from None
+    if sys.continuous:
+        raise error(f"{what} needs a DiscreteLTI (a discrete-time system), got a continuous {type(sys).__name__}; "
+                    "discretise it first (discretize(sys, Ts))")
+    return sys
 
 
 def discretize(sys, Ts, method="zoh", prewarp=None):
@@ -352,6 +521,7 @@ def discretize(sys, Ts, method="zoh", prewarp=None):
     Parameters
     ----------
     sys : ContinuousLTI
+        Or a continuous python-control or scipy.signal system (:func:`as_lti`).
     Ts : float
         Sampling time.
     method : {"zoh", "euler", "backward", "tustin", "prewarp"}
@@ -360,6 +530,9 @@ def discretize(sys, Ts, method="zoh", prewarp=None):
         s = 2/Ts (z - 1)/(z + 1), and Tustin prewarped at ``prewarp`` rad/s,
         s = w/tan(w Ts/2) (z - 1)/(z + 1) (Kosaka 2015, chapter 2).  The
         disturbance w is treated as one more input held over the sample.
+        python-control's and scipy's names are aliases (:data:`METHOD_ALIASES`):
+        ``bilinear`` is ``tustin``, ``backward_diff`` is ``backward``, ``forward_diff`` is ``euler``;
+        the result records the canonical name.
     prewarp : float, optional
         Prewarping frequency in rad/s (method "prewarp" only), below the
         Nyquist frequency pi/Ts.
@@ -369,12 +542,16 @@ def discretize(sys, Ts, method="zoh", prewarp=None):
     DiscreteLTI
         Computed with ``scipy.signal.cont2discrete``.
     """
+    if _is_system(sys) and not isinstance(sys, _LTI):
+        sys = as_lti(sys, what="discretize")
     if not isinstance(sys, ContinuousLTI):
         raise LTIError(f"discretize needs a ContinuousLTI, got {type(sys).__name__}")
+    method = METHOD_ALIASES.get(method, method) if isinstance(method, str) else method
     if isinstance(Ts, bool) or not isinstance(Ts, (int, float, np.integer, np.floating)) or not math.isfinite(Ts) or Ts <= 0:
         raise LTIError(f"sampling time Ts must be a positive number, got {Ts!r}")
     if method not in DISCRETIZATION_METHODS:
-        raise LTIError(f"unknown discretisation method {method!r}; expected one of {', '.join(DISCRETIZATION_METHODS)}")
+        raise LTIError(f"unknown discretisation method {method!r}; expected one of {', '.join(DISCRETIZATION_METHODS)} "
+                       f"(or {', '.join(f'{k} = {v}' for k, v in METHOD_ALIASES.items())})")
     Bfull = np.hstack([sys.B, sys.E])
     Dfull = np.hstack([sys.D, sys.Dw])
     dt = float(Ts)
@@ -458,6 +635,7 @@ def similarity_transform(sys, T):
     Ā = T A T⁻¹, B̄ = T B, C̄ = C T⁻¹ (the book prints C A T⁻¹, a misprint: the
     output y = C x = C T⁻¹ x̄ must not change), Ē = T E.
     """
+    sys = as_lti(sys, what="similarity_transform")
     T = as_matrix(T, "T", rows=sys.nx, cols=sys.nx)
     if np.linalg.cond(T) > 1e12:
         raise LTIError("the transformation T is singular or nearly so")

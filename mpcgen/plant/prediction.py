@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import LTIError
-from .lti import DiscreteLTI
+from .lti import as_discrete_lti
 
 __all__ = ["prediction_matrices", "horizon_length"]
 
@@ -62,8 +62,7 @@ def prediction_matrices(sysd, N, d=None, Nu=None):
     LTIError
         N < d, Nu out of range, or C A^(j-1) B = 0 for all j <= N.
     """
-    if not isinstance(sysd, DiscreteLTI):
-        raise LTIError(f"prediction_matrices needs a DiscreteLTI, got {type(sysd).__name__}")
+    sysd = as_discrete_lti(sysd, "prediction_matrices")
     N = _positive_int(N, "N")
     if N < 1:
         raise LTIError(f"N must be >= 1, got {N}")
