@@ -263,3 +263,40 @@ def test_shipped_reports_show_their_figures(toml):
         assert (out / f"{name}.png").is_file() and f"]({name}.png)" in report, name
     if study.get("report", {}).get("extra"):
         assert set(json.loads((out / "figures.json").read_text())) == set(study["report"]["extra"])
+
+
+# ------------------------------------------------------------------------------ metric bar charts
+
+def test_metric_bars_mark_missing_values_and_keep_the_legend_outside(tmp_path, monkeypatch):
+    """A run too short to settle has no settling time: its bar is a hatched stub tagged n/s at the baseline
+    (the axis label says what n/s means), and the legend of a chart with several series sits beside the axes."""
+    import mpcgen.app.plots as plots
+
+    figures = {}
+
+    def keep(fig, path, dpi=110):
+        fig.canvas.draw()
+        figures[path.name] = fig
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    path = tmp_path / "short.toml"
+    path.write_text(f'name = "short_run"\nbase = "{PROBLEMS / "quadruple_tank_ogpc.toml"}"\nsteps = 12\n'
+                    '[sweep]\nmode = "grid"\n[sweep.fields]\n"controller.lam" = [0.01, 1.0]\n'
+                    '[report]\nmetrics = ["settling_time", "iae"]\n')
+    study, runs = run_study(path, workers=1)
+    write_study_outputs(study, runs, tmp_path / "out")
+    fig = figures["metric_settling_time.png"]
+    ax = fig.axes[0]
+    missing = sum(1 for r in runs for v in r["outputs"].values() if v["settling_time"] is None
+                  or not np.isfinite(v["settling_time"]))
+    assert missing > 0
+    tags = [t for t in ax.texts if t.get_text() == "n/s"]
+    assert len(tags) >= missing and "n/s: did not settle" in ax.get_xlabel()
+    for t in tags:                                        # at the baseline, inside the axes
+        assert 0 <= t.get_position()[0] < 0.1 * max(ax.get_xlim())
+    for name in ("metric_settling_time.png", "metric_iae.png"):
+        fig = figures[name]
+        ax = fig.axes[0]
+        legend = ax.get_legend()
+        assert legend is not None and len(legend.get_texts()) == 3        # y1, y2 and the aggregate
+        assert legend.get_window_extent().x0 >= ax.get_window_extent().x1, name

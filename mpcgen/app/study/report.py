@@ -269,6 +269,10 @@ def _response_groups(study, runs):
 
 _OVERLAY_MAX = 8
 
+#: How a bar chart marks a setting without a value (NaN or None) of a metric: its tag and what it means.
+_MISSING = {"settling_time": ("n/s", "did not settle"), "rise_time": ("n/r", "did not rise to 90 %"),
+            "overshoot_pct": ("n/a", "no set-point step")}
+
 
 def _plots(study, runs, out):
     """Overlaid responses with their bounds, then one bar chart per metric; returns (label, file) pairs."""
@@ -302,17 +306,29 @@ def _plots(study, runs, out):
         k = len(series)
         fig, ax = plt.subplots(figsize=(7, (0.35 if k == 1 else 0.22 * k + 0.15) * len(labels) + 1.2))
         height = 0.8 / k
+        finite = [v for _, vals in series for v in vals if v is not None and np.isfinite(v)]
+        span = max([abs(v) for v in finite] + [0.0]) or 1.0
+        tag, meaning = _MISSING.get(m, ("n/a", "no value"))
+        missing = 0
         for i, (sname, vals) in enumerate(series):
             pos = np.arange(len(labels)) + (i - (k - 1) / 2) * height
-            ax.barh(pos, [np.nan if v is None else v for v in vals], height=height,
+            vals = [np.nan if v is None else v for v in vals]
+            ax.barh(pos, vals, height=height, color=f"C{i}",
                     label=sname if k > 1 else None, hatch="//" if k > 1 and i == k - 1 else None)
+            for y, v in zip(pos, vals):   # a bar without a value: a hatched stub and its tag at the baseline
+                if not np.isfinite(v):
+                    missing += 1
+                    ax.barh(y, 0.03 * span, height=height * 0.9, left=0.0, facecolor="none", edgecolor="0.45",
+                            hatch="xxx", linewidth=0.6)
+                    ax.text(0.04 * span, y, tag, va="center", ha="left", fontsize=7, color="0.25")
         ax.set_yticks(range(len(labels)))
         ax.set_yticklabels(labels, fontsize=7)
         ax.invert_yaxis()
-        ax.set_xlabel(m + _unit(r0["metric_units"].get(m, "")))
+        ax.set_xlabel(m + _unit(r0["metric_units"].get(m, ""))
+                      + (f"  ({tag}: {meaning})" if missing else ""))
         ax.grid(True, axis="x", alpha=0.3)
-        if k > 1:
-            ax.legend(fontsize=7)
+        if k > 1:        # beside the axes, never over the bars
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, frameon=False)
         fig.suptitle(f"{study.name}: {m}")
         save_figure(fig, out / f"metric_{m}.png")
         names.append((m, f"metric_{m}.png"))
