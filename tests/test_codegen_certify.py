@@ -27,9 +27,12 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_maglev_certified_folder(tmp_path):
     require_tool("gcc")
     require_tool("valgrind")
-    out = tmp_path / "mc"
+    # into the default folder generated/NAME (of a scratch folder), so that the README's regenerate line is the
+    # committed one (an -o elsewhere is written into it)
+    out = tmp_path / "generated" / "maglev_mpc_certified"
     res = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(ROOT / "problems" / "maglev_mpc_certified.toml"),
-                          "-o", str(out)], capture_output=True, text=True, timeout=900)
+                          "-o", "generated/maglev_mpc_certified"], capture_output=True, text=True, timeout=900,
+                         cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     meta = json.loads((out / "maglev_mpc_certified.json").read_text())
     cert = meta["certificate"]
