@@ -12,7 +12,7 @@ import sys
 import click
 
 from . import __version__
-from .choices import DISCRETIZATION_METHODS, PRECISIONS, TARGETS
+from .choices import DISCRETIZATION_METHODS, METHOD_ALIASES, PRECISIONS, TARGETS
 from .errors import MpcgenError
 from .jsonout import echo_json, json_stdout
 
@@ -98,6 +98,45 @@ def _format_matrix(M, rows, cols):
     return "\n".join(lines)
 
 
+def _format_matrix_blocks(M, rows, cols, per=8):
+    """A labelled matrix printed ``per`` columns at a time (each block with its own header)."""
+    import numpy as np
+    M = np.atleast_2d(M) + 0.0
+    if M.size == 0:
+        return "  (empty)"
+    label = max(10, *(len(r) for r in rows))
+    width = max(12, *(len(c) + 2 for c in cols))
+    blocks = []
+    for j0 in range(0, M.shape[1], per):
+        j1 = min(j0 + per, M.shape[1])
+        lines = [" " * (label + 2) + "".join(f"{c:>{width}s}" for c in cols[j0:j1])]
+        for name, row in zip(rows, M[:, j0:j1]):
+            lines.append(f"  {name:<{label}s}" + "".join(f"{v:>{width}.6g}" for v in row))
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
+
+
+def _qp_rows(qp, z, lo, hi, sysd):
+    """The constraint rows of a QP at one parameter and solution: kind, channel, lo, Ac z, hi, active."""
+    import numpy as np
+
+    channels = {"u": sysd.input_names, "u_cum": sysd.input_names, "du0": sysd.input_names,
+                "du": sysd.input_names, "y_max": sysd.output_names, "y_min": sysd.output_names,
+                "slack": sysd.output_names, "x_max": sysd.state_names, "x_min": sysd.state_names}
+    Az = qp.Ac @ z
+    rows = []
+    for i, (kind, ch) in enumerate(zip(qp.row_kinds, qp.row_channels)):
+        names = channels.get(str(kind), ())
+        at_lo = bool(np.isfinite(lo[i]) and abs(Az[i] - lo[i]) <= 1e-8 * max(1.0, abs(lo[i])))
+        at_hi = bool(np.isfinite(hi[i]) and abs(Az[i] - hi[i]) <= 1e-8 * max(1.0, abs(hi[i])))
+        rows.append({"row": i, "kind": str(kind), "channel": names[ch] if ch < len(names) else str(ch),
+                     "lo": float(lo[i]) if np.isfinite(lo[i]) else str(lo[i]), "value": float(Az[i]),
+                     "hi": float(hi[i]) if np.isfinite(hi[i]) else str(hi[i]),
+                     "active": "lo" if at_lo else "hi" if at_hi else None,
+                     "terms": {qp.z_names[j]: float(qp.Ac[i, j]) for j in np.flatnonzero(qp.Ac[i])}})
+    return rows
+
+
 def _parse_params(items):
     from .plant.loader import parse_assignments
     params = parse_assignments(items, "--param")
@@ -117,8 +156,9 @@ def _parse_params(items):
 @click.option("--guess", "guess", multiple=True, metavar="NAME=VALUE",
               help="Start Newton's search for a solved variable from VALUE (default: the model's declared value).")
 @click.option("--discretize", "Ts", type=float, default=None, metavar="TS", help="Discretise with sampling time TS.")
-@click.option("--method", type=click.Choice(DISCRETIZATION_METHODS), default="zoh", show_default=True,
-              help="Discretisation method.")
+@click.option("--method", type=click.Choice(DISCRETIZATION_METHODS + tuple(METHOD_ALIASES)), default="zoh",
+              show_default=True, help="Discretisation method (python-control's bilinear = tustin, backward_diff = "
+                                      "backward and forward_diff = euler are accepted).")
 @click.option("--prewarp", type=float, default=None, metavar="RAD_S", help="Prewarp frequency (method prewarp).")
 @click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
 @click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
@@ -166,7 +206,7 @@ def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbo
         return
     header = f"linearisation ({kind}"
     if Ts is not None:
-        header += f", Ts = {Ts:g} s, {method}"
+        header += f", Ts = {Ts:g} s, {sys_.method}"
     elif model.time == "discrete":
         header += f", Ts = {model.Ts:g}"
     click.echo("\n" + header + ")")
@@ -305,6 +345,11 @@ def _floats(text, what):
 def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
     """Print the problem's QP (H, F, constraint rows) and its solution at one parameter.
 
+    The QP is min 1/2 z'Hz + (F p + f0)'z subject to L p + l0 <= Ac z <= U p + u0.  The text
+    prints H, F (and f0 when it is not zero), then every constraint row at p: its kind and channel,
+    lo <= Ac z <= hi with the value at the solution, the bound it is active at and its terms, then
+    the solution.  --json holds the same (H, F, f0, Ac, L, l0, U, u0 and "rows").
+
     The parameter p is packed from the options by segment (x, the set points R or r0, u(t-1),
     the integrator state sigma); a segment without its option is zero.
     """
@@ -351,17 +396,39 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
     u_clamped = (qp.constraints.clip_input(u_applied) if info["solved"] else
                  qp.constraints.clip_fallback(u_applied, p[layout.slice("u_prev")] if "u_prev" in layout else None))
     out["u_applied"] = np.asarray(u_clamped, dtype=float).tolist()
+    out["rows"] = _qp_rows(qp, z, lo, hi, built.sysd)
     if as_json:
         echo_json(out)
         return
     click.echo(f"QP of {built.name}: {qp.nz} variables, {qp.nc} rows, {qp.np} parameters")
+    click.echo("  min 1/2 z'Hz + (F p + f0)'z  subject to  L p + l0 <= Ac z <= U p + u0")
     click.echo("parameters: " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(qp.p_names, p)))
+    z_names, p_names = list(qp.z_names), list(qp.p_names)
+    click.echo(f"\nH ({qp.nz} x {qp.nz}) =")
+    click.echo(_format_matrix_blocks(qp.H, z_names, z_names))
+    click.echo(f"\nF ({qp.nz} x {qp.np}) =")
+    click.echo(_format_matrix_blocks(qp.F, z_names, p_names))
+    if np.any(qp.f0 != 0):
+        click.echo("\nf0 = " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(z_names, qp.f0 + 0.0)))
+    click.echo(f"\nconstraint rows at p ({qp.nc}): lo <= Ac z <= hi, the value of Ac z at the solution"
+               + ("" if qp.nc else ": none"))
+    if qp.nc:
+        click.echo(f"  {'row':>3s} {'kind':<6s} {'channel':<8s} {'lo':>12s}    {'Ac z':>12s}    {'hi':<12s} "
+                   f"{'':<9s} terms of Ac")
+    for row in out["rows"]:
+        terms = " ".join(f"{v:+.6g} {n}" for n, v in row["terms"].items())
+        lo_t = row["lo"] if isinstance(row["lo"], str) else f"{row['lo']:.6g}"
+        hi_t = row["hi"] if isinstance(row["hi"], str) else f"{row['hi']:.6g}"
+        click.echo(f"  {row['row']:>3d} {row['kind']:<6s} {row['channel']:<8s} {lo_t:>12s} <= {row['value']:>12.6g} "
+                   f"<= {hi_t:<12s} {('active ' + row['active']) if row['active'] else '':<9s} Ac: {terms}")
+    click.echo("")
     click.echo(f"status: {info['status']}" + ("" if info["solved"] else
                                                " (the controller applies its fallback: the unconstrained "
                                                "minimiser, clamped)"))
     click.echo("applied input u(t), a deviation from the operating point, clamped as the controller does: " + ", ".join(
         f"{n} = {v:.9g}" for n, v in zip(built.sysd.input_names, out["u_applied"])))
     n_moves = qp.n_moves
+    click.echo("solution z:")
     for k, (n, v, u0) in enumerate(zip(qp.z_names, z, out["unconstrained"])):
         # the slacks' unconstrained values (negative, unbounded below) mean nothing: not printed
         click.echo(f"  {n:<18s} {v: .9g}" + (f"   (unconstrained {u0: .6g})" if k < n_moves else ""))
@@ -421,7 +488,8 @@ def _simulate_text(built, res, rm):
 @click.argument("problem_path", metavar="PROBLEM.toml")
 @click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
-              help="Write a PNG of the run: every output and input, with its bounds.")
+              help="Write a figure of the run, every output and input with its bounds, in the format the "
+                   "name's suffix says (.png, .svg or .pdf).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
               help="Write the trajectories as CSV (headers with units).")
 @json_option("Print t, y, u, r, x, units, events and the metrics of every output and input as JSON.")
@@ -437,6 +505,10 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
     from .app.problem import build, load_problem
     from .app.scenario import AGGREGATES, problem_bounds, run_metrics, run_problem
 
+    if plot_path:                # a bad suffix fails before the run, not after it
+        from .app.plots import figure_format
+
+        figure_format(plot_path, "--plot")
     built = build(load_problem(problem_path))
     res = run_problem(built, steps)
     bounds = problem_bounds(built.problem, res)
@@ -483,7 +555,8 @@ def generate(problem_path, out, precision, prefix, target):
     """Generate standalone C99 for the problem's controller."""
     from .codegen import generate_problem
 
-    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target)
+    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target,
+                              record_out=True)
     from .folders import controller_metadata
 
     for w in controller_metadata(folder)[1].get("warnings", []):
@@ -503,11 +576,8 @@ def _is_study_file(path):
     return "base" in data and "sweep" in data
 
 
-@cli.command()
-@click.argument("path", metavar="FILE")
-@json_option("Print what the file defines as JSON.")
-def check(path, as_json):
-    """Validate a model (.py), problem (.toml) or study (.toml with base and sweep) file; print what it defines."""
+def _check_file(path):
+    """What ``mpcgen check`` reports on one model, problem or study file, as a dict (MpcgenError if it is invalid)."""
     from .plant.loader import load_model
     from pathlib import Path
 
@@ -558,17 +628,57 @@ def check(path, as_json):
                 "qp": None if qp is None else {"variables": qp.nz, "rows": qp.nc, "parameters": qp.np},
                 "simulation_steps": None if problem.simulation is None else problem.simulation.steps}
     else:
-        raise MpcgenError(f"{path}: expected a model file (.py) or a problem file (.toml)")
-    if as_json:
-        echo_json(info, indent=2)
-        return
+        raise MpcgenError(f"{path}: expected a model file (.py), a problem file or a study file (.toml)")
+    return info
+
+
+def _print_check(path, info):
     click.echo(f"{path}: ok ({info['kind']} {info['name']})")
     for k, v in info.items():
-        if k not in ("kind", "name", "equilibrium", "parameters"):
+        if k not in ("kind", "name", "equilibrium", "parameters", "path", "ok"):
             click.echo(f"  {k}: {v}")
     if "parameters" in info:
         click.echo("  parameters: " + ", ".join(f"{n} = {d['value']:g} {d['unit']}".rstrip()
                                                 for n, d in info["parameters"].items()))
+
+
+@cli.command()
+@click.argument("paths", nargs=-1, required=True, metavar="FILE...")
+@json_option("Print what the file defines as one JSON object (several files: a list of them).")
+def check(paths, as_json):
+    """Validate model (.py), problem (.toml) or study (.toml with base and sweep) files; print what each defines.
+
+    With several files each is checked and reported (a failing one as `FILE: FAILED` on stdout and its
+    one-line error on stderr), and the exit code is 2 if any failed.  With --json, one file gives one
+    object and several give a list of objects, each with its "path" and "ok" (a failed one: "error").
+    """
+    if len(paths) == 1:           # one file: its error is the command's error (one line, exit 2)
+        info = {"path": paths[0], "ok": True, **_check_file(paths[0])}
+        if as_json:
+            echo_json(info, indent=2)
+        else:
+            _print_check(paths[0], info)
+        return
+    results, failed = [], 0
+    for path in paths:
+        try:
+            results.append({"path": path, "ok": True, **_check_file(path)})
+        except MpcgenError as exc:
+            failed += 1
+            message = str(exc) if str(exc).startswith(str(path)) else f"{path}: {exc}"
+            click.echo(f"mpcgen: error: {message}", err=True)
+            results.append({"path": path, "ok": False, "error": message})
+            if not as_json:
+                click.echo(f"{path}: FAILED")
+            continue
+        if not as_json:
+            _print_check(path, results[-1])
+    if as_json:
+        echo_json(results, indent=2)
+    else:
+        click.echo(f"checked {len(paths)} files: {len(paths) - failed} ok, {failed} failed")
+    if failed:
+        raise SystemExit(2)
 
 
 @cli.command()
@@ -594,7 +704,8 @@ def verify(folder, problem_path, samples, seed, as_json):
     operating input, the recovery), the QP's iteration cap (the library rebuilt with
     NAME_QP_MAX_ITER=1: the fallback clamp) and flipped bounds through the setters (refused);
     each must equal the reference and keep every input finite and inside the amplitude bounds.
-    Exit code 1 on a mismatch.
+    Each check prints one line (passed or MISMATCH); the last line is the verdict on all of them,
+    `verify FOLDER: ok` or `verify FOLDER: FAILED (...)` naming what failed.  Exit code 1 on a mismatch.
     """
     from pathlib import Path
 
@@ -623,22 +734,33 @@ def verify(folder, problem_path, samples, seed, as_json):
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
     paths = fault_paths(folder, built.controller, seed=seed)
+    failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
-        echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths]})
+        echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths],
+                   "verdict": "FAILED" if failed else "ok", "failed_checks": failed})
     else:
+        # each check's line says passed or MISMATCH; the verdict on all of them is the last line alone
         where = f"worst at sample {res.worst_sample}, input {res.worst_channel}"
         if res.worst_iterations is not None:
             where += f" (QP iterations C {res.worst_iterations[0]}, Python {res.worst_iterations[1]})"
         its = f", QP iteration counts differ in {res.iteration_mismatches} samples" if c.nz is not None else ""
-        click.echo(f"{folder}: {samples} random samples, max relative error {res.max_rel_error:.3g} "
+        click.echo(f"random samples: {samples}, max relative error {res.max_rel_error:.3g} "
                    f"(tolerance {res.tolerance:.3g}), {where}{its}"
                    + (f", statuses differ in {res.status_mismatches} samples" if res.status_mismatches else "")
-                   + f": {'ok' if res.ok else 'MISMATCH'}")
+                   + f": {'passed' if res.ok else 'MISMATCH'}")
         for pc in paths:
-            click.echo(f"  fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
+            click.echo(f"fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
                        f"error {pc.max_rel_error:.3g} at sample {pc.worst_sample}, statuses differ in "
-                       f"{pc.status_mismatches}, unsafe inputs {pc.unsafe}: {'ok' if pc.ok else 'MISMATCH'}")
-    if not res.ok or not all(pc.ok for pc in paths):
+                       f"{pc.status_mismatches}, unsafe inputs {pc.unsafe}: {'passed' if pc.ok else 'MISMATCH'}")
+        total = 1 + len(paths)
+        if failed:
+            names = [f for f in failed if not f.startswith("fault path ")]
+            fp = [f[len("fault path "):] for f in failed if f.startswith("fault path ")]
+            what = "; ".join(names + ([f"fault paths: {', '.join(fp)}"] if fp else []))
+            click.echo(f"verify {folder}: FAILED ({len(failed)} of {total} checks mismatch: {what})")
+        else:
+            click.echo(f"verify {folder}: ok")
+    if failed:
         raise SystemExit(1)
 
 

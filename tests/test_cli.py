@@ -112,6 +112,45 @@ def test_check_study_with_a_bad_setting_names_it(tmp_path):
     assert "lam" in r.stderr and "bad.toml" in r.stderr
 
 
+def test_check_takes_several_files_and_reports_each(tmp_path):
+    """check models/*.py: every file is checked and reported; one bad file makes the exit code 2."""
+    r = run("check", "models/two_tank.py", "models/first_order.py")
+    assert r.returncode == 0, r.stderr
+    assert "models/two_tank.py: ok (model" in r.stdout and "models/first_order.py: ok (model" in r.stdout
+    assert "checked 2 files: 2 ok, 0 failed" in r.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \"x\"\n")
+    r = run("check", "models/two_tank.py", str(bad), "problems/tank_ogpc.toml")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert f"{bad}: FAILED" in r.stdout and "problems/tank_ogpc.toml: ok (problem" in r.stdout
+    assert len(r.stderr.strip().splitlines()) == 1 and str(bad) in r.stderr
+    r = run("check", "models/two_tank.py", str(bad), "--json")
+    assert r.returncode == 2
+    out = json.loads(r.stdout)
+    assert [d["ok"] for d in out] == [True, False]
+    assert out[0]["kind"] == "model" and out[0]["path"] == "models/two_tank.py" and str(bad) in out[1]["error"]
+    r = run("check", "models/two_tank.py", "--json")           # one file: one object, as before
+    assert r.returncode == 0 and json.loads(r.stdout)["kind"] == "model"
+
+
+@pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF"), (".png", b"\x89PNG"),
+                                           (".SVG", b"<?xml")])
+def test_simulate_plot_writes_the_format_its_suffix_names(tmp_path, suffix, magic):
+    plot = tmp_path / f"run{suffix}"
+    r = run("simulate", "problems/tank_ogpc.toml", "--steps", "20", "--plot", str(plot))
+    assert r.returncode == 0, r.stderr
+    assert plot.read_bytes()[:len(magic)] == magic
+
+
+@pytest.mark.parametrize("name", ["run.gif", "run"])
+def test_simulate_plot_with_an_unsupported_suffix_is_one_line(tmp_path, name):
+    r = run("simulate", "problems/tank_ogpc.toml", "--steps", "20", "--plot", str(tmp_path / name))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and r.stdout == ""
+    line, = r.stderr.strip().splitlines()
+    assert "--plot" in line and name in line and ".png, .svg, .pdf" in line
+    assert not (tmp_path / name).exists()
+
+
 def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     import shutil
 
@@ -127,6 +166,66 @@ def test_verify_generated_folder_and_detect_a_mismatch(tmp_path):
     data.write_text(text[:i] + "1.0 + " + text[i:])      # tamper with a gain
     r = run("verify", str(bad), "--problem", "problems/tank_ogpc.toml", "--samples", "50")
     assert r.returncode == 1 and "MISMATCH" in r.stdout
+    last = r.stdout.splitlines()[-1]
+    assert last.startswith(f"verify {bad}: FAILED (") and "random samples" in last, last
+
+
+def test_verify_ends_with_one_verdict_and_says_ok_only_there(monkeypatch):
+    """A folder whose random samples pass and whose fault paths fail: no line says ok, the last line is the
+    verdict naming the failed fault paths, exit code 1; a passing folder ends with `verify FOLDER: ok`."""
+    from click.testing import CliRunner
+
+    import mpcgen.reference as reference
+    from mpcgen.cli import cli
+
+    def failing(folder, controller, seed=0, **kw):
+        return [reference.PathCheck("overflow", 60, 2, 1.0, 30, 2, 1, False, "tampered"),
+                reference.PathCheck("iteration_cap", 60, 60, 0.0, 0, 0, 0, True, ""),
+                reference.PathCheck("flipped_bounds", 60, 1, 0.5, 3, 1, 0, False, "")]
+
+    monkeypatch.chdir(ROOT)
+    r = CliRunner().invoke(cli, ["verify", "generated/tank_ogpc", "--samples", "20"])
+    assert r.exit_code == 0, r.output
+    assert r.output.splitlines()[-1] == "verify generated/tank_ogpc: ok"
+    assert sum(" ok" in ln for ln in r.output.splitlines()) == 1
+    monkeypatch.setattr(reference, "fault_paths", failing)
+    r = CliRunner().invoke(cli, ["verify", "generated/tank_ogpc", "--samples", "20"])
+    assert r.exit_code == 1, r.output
+    lines = r.output.splitlines()
+    assert lines[0].startswith("random samples: 20") and lines[0].endswith(": passed")
+    assert not any(" ok" in ln for ln in lines), r.output
+    assert lines[-1] == ("verify generated/tank_ogpc: FAILED (2 of 4 checks mismatch: fault paths: overflow, "
+                         "flipped_bounds)")
+
+
+def _regenerate_line(folder):
+    return next(ln for ln in (folder / "README.md").read_text().splitlines() if ln.startswith("Do not edit"))
+
+
+def test_generated_readme_names_the_options_it_was_made_with(tmp_path):
+    """The regenerate line keeps -o (unless it is the default generated/NAME) and --target."""
+    out = tmp_path / "qemu folder"
+    r = run("generate", "problems/tank_ogpc.toml", "-o", str(out), "--precision", "float",
+            "--target", "cortex-m4-qemu")
+    assert r.returncode == 0, r.stderr
+    line = _regenerate_line(out)
+    assert line == (f"Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml -o '{out.as_posix()}' "
+                    "--precision float --target cortex-m4-qemu`."), line
+    r = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(ROOT / "problems" / "tank_ogpc.toml"),
+                        "-o", "generated/tank_ogpc"], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert _regenerate_line(tmp_path / "generated" / "tank_ogpc") == \
+        "Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml`."
+
+
+def test_a_folder_made_in_python_says_so(tmp_path):
+    import mpcgen
+
+    sysd = mpcgen.load_model(ROOT / "models" / "two_tank.py").linearize().discretize(2.0)
+    folder = mpcgen.generate(mpcgen.OptimalGPC(sysd, N=10, lam=0.1), tmp_path / "py")
+    text = (folder / "README.md").read_text()
+    assert "made in Python" in text and "(made in Python)" not in text
+    assert "mpcgen generate" not in text
 
 
 def test_quiet_and_verbose():
