@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, require_tool
+from shipped import tank_bench_run
 from mpcgen.bench import BenchOptions
 from mpcgen.bench.rows import Row, RunData, Stats, mode_result
 
@@ -289,13 +290,10 @@ def test_targets_say_met_missed_or_not_measured():
     assert verdicts[5].startswith("met")
 
 
-def test_cli_bench_smoke_json_and_markdown(tmp_path, capsys):
-    from mpcgen.cli import main
-
-    code = main(["bench", str(TANK), "--repeat", "1", "--steps", "12", "--no-scaling", "--no-footprint", "--json",
-                 "--out", str(tmp_path)])
-    out = json.loads(capsys.readouterr().out)
-    assert code in (0, None)
+def test_cli_bench_smoke_json_and_markdown():
+    res, tmp_path = tank_bench_run()      # bench TANK --steps 12 --json --out, once per session (tests/shipped.py)
+    out = json.loads(res.stdout)
+    assert res.returncode == 0, res.stderr
     assert set(out) >= {"machine", "command", "options", "problems", "scaling", "targets", "seconds"}
     assert out["machine"]["cpu"] and out["scaling"] is None
     (p,) = out["problems"]

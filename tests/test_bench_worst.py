@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import ROOT, require_tool
+from shipped import tank_bench_run
 
 from mpcgen.bench.rows import ModeResult, Row, RunData, Stats, mode_result
 
@@ -280,13 +281,10 @@ def _no_constant(name):
     raise ValueError(f"not strict JSON: {name}")
 
 
-def test_cli_bench_json_is_strict_and_has_the_worst_case(capsys):
-    from mpcgen.cli import main
-
-    code = main(["bench", str(TANK), "--repeat", "1", "--steps", "8", "--no-scaling", "--no-footprint",
-                 "--against", "daqp", "--json"])
-    out = json.loads(capsys.readouterr().out, parse_constant=_no_constant)
-    assert code in (0, None)
+def test_cli_bench_json_is_strict_and_has_the_worst_case():
+    res, _ = tank_bench_run()             # the session's one bench run of the tank against every solver
+    out = json.loads(res.stdout, parse_constant=_no_constant)
+    assert res.returncode == 0, res.stderr
     (p,) = out["problems"]
     rows = {r["solver"]: r for r in p["rows"] if r["build"] == "gcc -O2"}
     assert {"mpcgen", "mpcgen-box", "floor", "floor-active", "daqp-c"} <= set(rows)

@@ -17,7 +17,6 @@ from shipped import shipped_folder
 from conftest import ROOT, require_tool
 from mpcgen.app.problem import build, load_problem
 from mpcgen.compiled import CController
-from mpcgen.codegen import generate
 from mpcgen.control.base import FLOAT_LIMIT, c_status
 from mpcgen.reference import fault_paths
 

@@ -7,14 +7,13 @@ same frame, each channel's unit and the model's time unit.
 """
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from conftest import ROOT
+from clirun import run_mpcgen
 from mpcgen.app.metrics import step_segments
 from mpcgen.app.problem import ProblemError, build, load_problem
 from mpcgen.app.scenario import problem_bounds, run_metrics, run_problem, scenario_metrics
@@ -127,8 +126,7 @@ def test_unknown_channel_is_one_error_naming_file_and_key(tmp_path, key, text, f
         run_problem(build(load_problem(p)), steps=5)
     msg = str(info.value)
     assert msg.startswith(str(p)) and fragment in msg and "\n" not in msg
-    r = subprocess.run([sys.executable, "-m", "mpcgen", "simulate", str(p), "--steps", "5"], capture_output=True,
-                       text=True, cwd=ROOT)
+    r = run_mpcgen("simulate", p, "--steps", "5")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and fragment in r.stderr
 
 
@@ -211,7 +209,7 @@ def test_metrics_per_output_and_input_and_their_aggregates(tmp_path):
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, "-m", "mpcgen", *args], capture_output=True, text=True, cwd=ROOT)
+    return run_mpcgen(*args)
 
 
 def test_simulate_text_json_and_csv_of_a_mimo_run_in_minutes(tmp_path):

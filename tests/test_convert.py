@@ -1,19 +1,16 @@
 """mpcgen convert: SISO transfer function <-> state space (Kosaka 2015, section 1.1), the textbook's examples."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from clirun import run_mpcgen
 
 
 def test_convert_command():
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "mpcgen", "convert", *args], capture_output=True, text=True,
-                              cwd=ROOT)
+        return run_mpcgen("convert", *args)
 
     r = run("--num", "4 4 8", "--den", "2 4 6 1", "--json")        # Kosaka 2015 example 1.4 (1)
     assert r.returncode == 0, r.stderr
@@ -40,5 +37,5 @@ def test_convert_command():
     (["--num", "x", "--den", "1 2"], "expected numbers"),
 ])
 def test_convert_bad_input_exit_2(args, fragment):
-    r = subprocess.run([sys.executable, "-m", "mpcgen", "convert", *args], capture_output=True, text=True, cwd=ROOT)
+    r = run_mpcgen("convert", *args)
     assert r.returncode == 2 and fragment in r.stderr, r.stderr

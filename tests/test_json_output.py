@@ -7,6 +7,7 @@ import sys
 import pytest
 
 from conftest import ROOT, require_tool
+from shipped import reproduce_run, tank_bench_run
 
 
 def _no_constants(name):
@@ -90,14 +91,15 @@ def test_study_json(tmp_path):
 
 
 def test_reproduce_json():
-    r = run("reproduce", "--json")
+    r, _ = reproduce_run()            # the session's one run of mpcgen reproduce --json (tests/shipped.py)
     assert r.returncode in (0, 1), r.stderr
     assert len(strict_json(r.stdout)) >= 25
 
 
 def test_bench_json(tmp_path):
+    """The session's one bench run (tests/shipped.py), in a real process: OSQP's C prints on fd 1 while
+    it solves, and stdout must still hold only the JSON document."""
     require_tool("cc")
-    r = run("bench", "problems/maglev_mpc.toml", "--against", "osqp", "--repeat", "1", "--steps", "15",
-            "--no-scaling", "--no-footprint", "--json")
+    r, _ = tank_bench_run()
     assert r.returncode == 0, r.stderr
     assert strict_json(r.stdout)["problems"]

@@ -22,6 +22,8 @@ import re
 import control
 import numpy as np
 import pytest
+
+from clirun import run_mpcgen
 import scipy.linalg as sla
 import scipy.signal as ssig
 from hypothesis import given, settings
@@ -645,12 +647,7 @@ def test_discretize_takes_python_controls_method_names(mimo_plant, alias, method
 
 def test_cli_method_takes_the_aliases():
     import json
-    import subprocess
-    import sys
 
-    from conftest import ROOT
-
-    r = subprocess.run([sys.executable, "-m", "mpcgen", "linearize", "models/two_tank.py", "--discretize", "2",
-                        "--method", "bilinear", "--json"], capture_output=True, text=True, cwd=ROOT)
+    r = run_mpcgen("linearize", "models/two_tank.py", "--discretize", "2", "--method", "bilinear", "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["method"] == "tustin"

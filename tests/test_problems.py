@@ -1,8 +1,6 @@
 """Problem files: the schema's errors, every shipped problem, and the gains/simulate commands."""
 
 import json
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -11,6 +9,7 @@ from scipy.signal import welch
 
 import mpcgen
 from conftest import ROOT
+from clirun import run_mpcgen
 from mpcgen.app.problem import ProblemError, build, load_problem
 from mpcgen.app.scenario import run_problem
 
@@ -100,7 +99,7 @@ def test_build_errors(tmp_path):
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "mpcgen", *args], capture_output=True, text=True, cwd=ROOT)
+    return run_mpcgen(*args)
 
 
 def test_gains_json_ogpc():

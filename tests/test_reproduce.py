@@ -2,25 +2,23 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from conftest import ROOT
+from shipped import reproduce_run
 from textcompare import differences
 from mpcgen.app.reproduce import Check, markdown_table, summary
 from mpcgen.app.reproduce.table import VERDICTS, half_unit
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    r = subprocess.run([sys.executable, "-m", "mpcgen", "reproduce", "--out", str(out), "--json"],
-                       capture_output=True, text=True, cwd=ROOT)
-    return r, out
+def report():
+    """``mpcgen reproduce --out OUT --json`` in a real process, run once per session (tests/shipped.py;
+    test_json_output.py reads the same run)."""
+    return reproduce_run()
 
 
 def test_exit_code_and_verdicts(report):
