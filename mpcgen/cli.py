@@ -599,6 +599,7 @@ def verify(folder, problem_path, samples, seed, as_json):
     from pathlib import Path
 
     from .app.problem import build, load_problem
+    from .codegen.pipeline import find_problem_file
     from .compiled import CController
     from .reference import compare, fault_paths
 
@@ -611,14 +612,10 @@ def verify(folder, problem_path, samples, seed, as_json):
         if not recorded:
             raise MpcgenError(f"{folder}: made from a controller in Python (no problem file recorded); verify it "
                               "with mpcgen.reference.compare(CController(folder), controller), or pass --problem")
-        # recorded relative to the repository (problems/NAME.toml) or as a bare name: look from here,
-        # and from the folder's parents (generated/NAME sits two levels below the repository)
-        places = [Path.cwd(), folder.resolve().parent, folder.resolve().parent.parent]
-        found = [p / recorded for p in places if (p / recorded).is_file()]
-        if not found:
+        problem_path = find_problem_file(folder, meta)
+        if problem_path is None:
             raise MpcgenError(f"{meta_path}: problem_file {recorded!r} is found neither here nor beside the folder; "
                               "pass --problem PROBLEM.toml")
-        problem_path = found[0]
     c = CController(folder)
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)

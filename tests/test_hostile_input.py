@@ -342,3 +342,42 @@ def test_constraints_a_controller_would_ignore_are_refused(tmp_path, controller)
     with pytest.raises(ProblemError) as err:
         build(load_problem(path))
     assert "constraints: the " in str(err.value) and "would ignore them" in str(err.value)
+
+
+@pytest.mark.parametrize("folder", ["elsewhere", "problems"])
+def test_verify_finds_a_problem_outside_the_repository(tmp_path, folder):
+    """generate then verify, for a problem file outside the repository's problems/ (in a folder of any name,
+    also one named problems), generated anywhere and verified from an unrelated folder, then with the
+    problem and the generated folder moved together."""
+    import json
+    import shutil
+
+    src = tmp_path / "a" / folder
+    src.mkdir(parents=True)
+    path = src / "p.toml"
+    path.write_text((ROOT / "problems" / "first_order_gpc.toml").read_text().replace("../models", str(MODELS)))
+    out = tmp_path / "b" / "c" / "out"
+    res = cli("generate", path, "-o", out, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((out / "first_order_gpc.json").read_text())
+    assert meta["problem_file"] == ("problems/p.toml" if folder == "problems" else "p.toml")
+    assert meta["problem_location"] == {"relative": "../../../a/" + folder + "/p.toml", "absolute": path.as_posix()}
+    elsewhere = tmp_path / "d"
+    elsewhere.mkdir()
+    res = cli("verify", out, "--samples", "5", cwd=elsewhere)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[0].endswith(": ok")
+    moved = tmp_path / "moved"
+    shutil.move(tmp_path / "a", moved / "a")
+    shutil.move(tmp_path / "b", moved / "b")
+    res = cli("verify", moved / "b" / "c" / "out", "--samples", "5", cwd=elsewhere)
+    assert res.returncode == 0, res.stderr
+
+
+def test_a_shipped_problem_records_no_location(tmp_path):
+    """The repository's own problems keep NAME.json independent of the output folder (the committed folders)."""
+    import json
+
+    out = mpcgen.generate_problem(ROOT / "problems" / "first_order_gpc.toml", out=tmp_path / "x")
+    meta = json.loads((out / "first_order_gpc.json").read_text())
+    assert meta["problem_file"] == "problems/first_order_gpc.toml" and "problem_location" not in meta

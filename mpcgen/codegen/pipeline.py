@@ -22,7 +22,8 @@ from .emit import check_prefix, inputs_hash, render, write_folder
 from .measure import host_stack_report
 from .qemu import qemu_files
 
-__all__ = ["generate", "generate_problem", "precision_warnings"]
+__all__ = ["find_problem_file", "generate", "generate_problem", "precision_warnings", "problem_location",
+           "repository_problems"]
 
 
 def generate(controller, out=None, precision="double", prefix=None, target="host", *, name=None,
@@ -83,10 +84,9 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     options = "" if precision == "double" else " --precision float"
     if prefix != name:
         options += f" --prefix {prefix}"
-    problem_file = None
+    problem_file = location = None
     if problem is not None and problem.path is not None:
-        path = problem.path
-        problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
+        problem_file, location = problem_location(problem.path, out)
     what = f"{name} ({problem_file})" if problem_file else name
     files = render(ir, prefix, precision, what, description or name, problem_file or "(made in Python)", options)
     warnings = precision_warnings(ir, precision)
@@ -106,6 +106,7 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
         "generator": "mpcgen", "mpcgen_version": __version__, "prefix": prefix, "precision": precision,
         "target": target, "name": name,
         "problem": None if problem is None else _problem_record(problem), "problem_file": problem_file,
+        **({} if location is None else {"problem_location": location}),
         "inputs_sha256": inputs_hash(*texts, precision, prefix, target, __version__),
         "sizes": ir.json_sizes,
         "measures": ir.measures, "controller": ir.kind, "warnings": warnings,
@@ -115,6 +116,80 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     if certificate is not None:
         meta["certificate"] = certificate.as_dict()
     return write_folder(out, files, meta)
+
+
+def repository_problems():
+    """The ``problems/`` folder of the source checkout mpcgen runs from (``None`` when it has none)."""
+    folder = Path(__file__).resolve().parents[2] / "problems"
+    return folder if folder.is_dir() else None
+
+
+def problem_location(path, out):
+    """How ``NAME.json`` names the problem file a folder was generated from.
+
+    Parameters
+    ----------
+    path : Path
+        The problem file.
+    out : Path
+        The generated folder.
+
+    Returns
+    -------
+    problem_file : str
+        The name shown in the README: ``problems/FILE`` for a file in a folder named ``problems``,
+        the bare file name otherwise.
+    location : dict or None
+        ``{"relative": the path from the generated folder, "absolute": the absolute path}``, which
+        ``mpcgen verify`` tries first; ``None`` for a problem of the repository's own ``problems/``
+        folder, which verify finds by ``problem_file`` (from the current folder or from the generated
+        folder's parents), so that the committed folders do not depend on
+        where they were generated.
+    """
+    import os
+
+    path = Path(path).resolve()
+    problem_file = f"problems/{path.name}" if path.parent.name == "problems" else path.name
+    shipped = repository_problems()
+    if shipped is not None and path.parent == shipped:
+        return problem_file, None
+    folder = Path(out).resolve()
+    try:
+        relative = Path(os.path.relpath(path, folder)).as_posix()
+    except ValueError:          # another drive (Windows)
+        relative = None
+    return problem_file, {"relative": relative, "absolute": path.as_posix()}
+
+
+def find_problem_file(folder, meta):
+    """The problem file a generated folder records, or ``None`` when none of its places holds it.
+
+    Tried in order: ``problem_location`` (relative to the folder, then absolute), then
+    ``problem_file`` from the current folder, the folder's parent and grandparent
+    (``generated/NAME`` sits two levels below a repository).
+
+    Parameters
+    ----------
+    folder : Path
+    meta : dict
+        The folder's ``NAME.json``.
+
+    Returns
+    -------
+    Path or None
+    """
+    folder = Path(folder).resolve()
+    candidates = []
+    location = meta.get("problem_location") or {}
+    if isinstance(location, dict):
+        if isinstance(location.get("relative"), str):
+            candidates.append(folder / location["relative"])
+        if isinstance(location.get("absolute"), str):
+            candidates.append(Path(location["absolute"]))
+    recorded = meta.get("problem_file")
+    if isinstance(recorded, str) and recorded:
+        candidates += [p / recorded for p in (Path.cwd(), folder.parent, folder.parent.parent)]
+    return next((c for c in candidates if c.is_file()), None)
 
 
 def _problem_record(problem):
