@@ -247,7 +247,11 @@ class MPCSettings:
     target_qp : bool
         Whether input bounds can make the closed-form target infeasible (then the small target QP).
     tq_n, tq_max_iter : int
-        Variables (= rows, the input bounds) and iteration cap of the target QP.
+        Variables and iteration cap of the target QP (its rows are the input bounds).
+    tq_box : bool
+        Whether its variables are the steady inputs (no integrator; then its rows are box rows).
+    tq_general, tq_zero_rows : bool, int
+        Otherwise whether it has general rows (``tq_As``) and how many zero rows.
     has_x : bool
         Whether the QP has state bound rows (then ``NAME_set_x_bounds``).
     x_max_channels, x_min_channels : tuple of int
@@ -263,6 +267,9 @@ class MPCSettings:
     target_qp: bool = False
     tq_n: int = 0
     tq_max_iter: int = 0
+    tq_box: bool = True
+    tq_general: bool = False
+    tq_zero_rows: int = 0
     has_x: bool = False
     x_max_channels: tuple = ()
     x_min_channels: tuple = ()
@@ -295,29 +302,57 @@ def _mpc_estimator_parts(c, q, x_settings):
     ints = []
     settings = dict(observer=True, disturbance=dm.kind, nd=nd, nxa=nxa, **x_settings)
     if tg.bounded:
-        tws = QPWorkspace(tg.Hs, np.eye(nu))
+        tws = QPWorkspace(tg.Hs, tg.Su)
+        k = tg.ntheta
         W = -tg.G.T @ tg.Qs                       # the product Python forms first in -G' Qs (r - y_d)
-        arrays += [ConstArray(name="tg_W", values=W, doc="-G' Qs with G = C (I - A)^-1 B, the DC gain: the bounded "
-                                                         "target's linear term is f = W (r - y_d)"),
-                   ConstArray(name="tg_Sxu", values=tg.Sx_u, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 B)")]
-        if nd:
-            arrays += [ConstArray(name="tg_Gd", values=tg.Gd, doc="y_d = Gd d^ (C (I - A)^-1 Bd + Cd)"),
-                       ConstArray(name="tg_Sxd", values=tg.Sx_d, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 Bd)")]
+        if tg.box:
+            arrays += [ConstArray(name="tg_W", values=W, doc="-G' Qs with G = C (I - A)^-1 B, the DC gain: the "
+                                                             "bounded target's linear term is f = W (r - y_d)"),
+                       ConstArray(name="tg_Sxu", values=tg.Sx_u, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 B)")]
+            if nd:
+                arrays += [ConstArray(name="tg_Gd", values=tg.Gd, doc="y_d = Gd d^ (C (I - A)^-1 Bd + Cd)"),
+                           ConstArray(name="tg_Sxd", values=tg.Sx_d, doc="x_s = Sxu u_s + Sxd d^ ((I - A)^-1 Bd)")]
+        else:
+            arrays += [ConstArray(name="tg_W", values=W, doc="-G' Qs with G = C Sxu: the bounded target's linear "
+                                                             "term is f = W (r - y_d)"),
+                       ConstArray(name="tg_Sxu", values=tg.Sx_u, doc="x_s = Sxu theta + Sxd d^ ([Sxu; Su]: the "
+                                                                     "null space of [A - I, B])"),
+                       ConstArray(name="tg_Su", values=tg.Su, doc="u_s = Su theta + Sud d^, the rows of the target QP")]
+            if nd:
+                arrays += [ConstArray(name="tg_Gd", values=tg.Gd, doc="y_d = Gd d^ (C Sxd + Cd)"),
+                           ConstArray(name="tg_Sxd", values=tg.Sx_d, doc="x_s = Sxu theta + Sxd d^ ([Sxd; Sud]: a "
+                                                                         "steady state with the disturbance)"),
+                           ConstArray(name="tg_Sud", values=tg.Su_d, doc="u_s = Su theta + Sud d^")]
+            general = [i for i in range(tws.m) if tws.kind[i] == 0]
+            ref = np.array([tws.box_col[i] if tws.kind[i] == 1 else (general.index(i) if tws.kind[i] == 0 else 0)
+                            for i in range(tws.m)], dtype=int)
+            if general:
+                arrays.append(ConstArray(name="tq_As", values=tws.As[general],
+                                         doc="target QP: its general rows (of Su) divided by their norms"))
         arrays += [ConstArray(name="tq_J0", values=_packed_lower(tws.J0),
                               doc="target QP: L^-1 with Hs = L L' (packed lower rows), Hs = G' Qs G + eps I"),
                    ConstArray(name="tq_H", values=_packed_lower(tws.H), doc="target QP: Hs (packed lower rows)"),
                    ConstArray(name="tq_kind", values=tws.kind, ctype="unsigned char",
-                              doc="target QP: row kinds (box rows u_min <= u_s <= u_max)"),
-                   ConstArray(name="tq_ref", values=tws.box_col, ctype="int", doc="target QP: the column of each box row"),
-                   ConstArray(name="tq_sign", values=tws.box_sign, doc="target QP: the sign of each box row"),
-                   ConstArray(name="tq_norm", values=tws.row_norm, doc="target QP: the norm of each row")]
-        rwork, iwork = solver_work_sizes(nu, nu)
+                              doc="target QP: row kinds (box rows u_min <= u_s <= u_max)" if tg.box else
+                              "target QP: row kinds of u_min - Sud d^ <= Su theta <= u_max - Sud d^")]
+        if tg.box:
+            arrays += [ConstArray(name="tq_ref", values=tws.box_col, ctype="int",
+                                  doc="target QP: the column of each box row"),
+                       ConstArray(name="tq_sign", values=tws.box_sign, doc="target QP: the sign of each box row")]
+        else:
+            arrays += [ConstArray(name="tq_ref", values=ref, ctype="int",
+                                  doc="target QP: box row: its column; general row: its row in tq_As"),
+                       ConstArray(name="tq_sign", values=np.where(tws.kind == 1, tws.box_sign, 1.0),
+                                  doc="target QP: the sign of each box row")]
+        arrays.append(ConstArray(name="tq_norm", values=tws.row_norm, doc="target QP: the norm of each row"))
+        rwork, iwork = solver_work_sizes(k, nu)
         fields += [real_field("tq_real_work", rwork, "the target QP solver's work arrays (src/mpcgen_qp.h)"),
-                   real_field("tq_x0", nu, "the target QP's unconstrained minimiser", "NU"),
-                   real_field("tq_x", nu, "the target QP's solution", "NU")]
+                   real_field("tq_x0", k, "the target QP's unconstrained minimiser", "NU" if tg.box else None),
+                   real_field("tq_x", k, "the target QP's solution", "NU" if tg.box else None)]
         ints += [int_field("tq_int_work", "the target QP solver's active set and state", iwork),
                  int_field("tq_status", "MPCGEN_QP_* status of the last target QP (-1: the closed form held)")]
-        settings.update(target_qp=True, tq_n=nu, tq_max_iter=tws.max_iter_default)
+        settings.update(target_qp=True, tq_n=k, tq_max_iter=tws.max_iter_default, tq_box=tg.box,
+                        tq_general=bool(not tg.box and general), tq_zero_rows=int(np.sum(tws.kind == 2)))
     ints.append(int_field("target_clipped", "1 if the last target came from the target QP (input bounds)"))
     sizes = (SizeMacro(name="ND", value=nd, doc=f"disturbance states ({dm.kind} disturbance model)", json="nd"),
              SizeMacro(name="NXA", value=nxa, doc="augmented states of the Kalman filter: NX + ND", json="nxa"))
