@@ -77,6 +77,23 @@ def _warn(message):
         click.echo(f"mpcgen: warning: {message}", err=True)
 
 
+def _strict_option(fn):
+    return click.option("--strict", is_flag=True,
+                        help="Refuse an unstable nominal closed loop (exit code 2) instead of warning.")(fn)
+
+
+def _check_stability(problem_path, controller, strict):
+    """Warn, or with --strict refuse, when the controller's nominal closed loop is unstable."""
+    from .control.base import instability
+
+    message = instability(controller)
+    if message is None:
+        return
+    if strict:
+        raise MpcgenError(f"{problem_path}: {message} (--strict)")
+    _warn(f"{problem_path}: {message}")
+
+
 def _quiet():
     """No progress display: --quiet, or stderr is not a terminal (a log file, a pipe, a test)."""
     ctx = click.get_current_context(silent=True)
@@ -205,12 +222,18 @@ def _print_gains(g):
 
 @cli.command()
 @click.argument("problem_path", metavar="PROBLEM.toml")
+@_strict_option
 @json_option("Print one JSON object.")
-def gains(problem_path, as_json):
-    """Design the problem's controller and print its gains and closed-loop poles."""
+def gains(problem_path, strict, as_json):
+    """Design the problem's controller and print its gains and closed-loop poles.
+
+    An unstable nominal closed loop (the controller on its design model) is named in one warning
+    line on stderr, or refused with --strict.
+    """
     from .app.problem import build, load_problem
 
     built = build(load_problem(problem_path))
+    _check_stability(problem_path, built.controller, strict)
     g = _gains_dict(built)
     if as_json:
         echo_json(g, indent=2)
@@ -424,13 +447,15 @@ def _simulate_text(built, res, rm):
               help="Write a PNG of the run: every output and input, with its bounds.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
               help="Write the trajectories as CSV (headers with units).")
+@_strict_option
 @json_option("Print t, y, u, r, x, units, events and the metrics of every output and input as JSON.")
-def simulate(problem_path, steps, plot_path, csv_path, as_json):
+def simulate(problem_path, steps, plot_path, csv_path, strict, as_json):
     """Run the problem's closed-loop scenario and print the metrics of every output and input.
 
     Results are absolute values on the linear and the nonlinear plant alike (the problem file's
     bounds, set points and disturbances are deviations from the operating point); the step metrics
-    of an output are computed on the segment from its set-point change to the next event.
+    of an output are computed on the segment from its set-point change to the next event.  An
+    unstable nominal closed loop is named in one warning line on stderr (refused with --strict).
     """
     import numpy as np
     from .output import atomic_write_text
@@ -438,6 +463,7 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
     from .app.scenario import AGGREGATES, problem_bounds, run_metrics, run_problem
 
     built = build(load_problem(problem_path))
+    _check_stability(problem_path, built.controller, strict)
     res = run_problem(built, steps)
     bounds = problem_bounds(built.problem, res)
     rm = run_metrics(res, bounds)
@@ -479,11 +505,17 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
 @click.option("--precision", type=click.Choice(PRECISIONS), default="double", show_default=True)
 @click.option("--prefix", default=None, help="C symbol prefix (default: the problem's name).")
 @click.option("--target", type=click.Choice(TARGETS), default="host", show_default=True)
-def generate(problem_path, out, precision, prefix, target):
-    """Generate standalone C99 for the problem's controller."""
+@_strict_option
+def generate(problem_path, out, precision, prefix, target, strict):
+    """Generate standalone C99 for the problem's controller.
+
+    An unstable nominal closed loop is named in one warning line on stderr; with --strict it is
+    refused before anything is written.
+    """
     from .codegen import generate_problem
 
-    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target)
+    folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target,
+                              on_built=lambda built: _check_stability(problem_path, built.controller, strict))
     from .folders import controller_metadata
 
     for w in controller_metadata(folder)[1].get("warnings", []):

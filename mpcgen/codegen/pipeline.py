@@ -202,11 +202,13 @@ def _problem_record(problem):
     return record
 
 
-def generate_problem(problem_path, out=None, precision="double", prefix=None, target="host"):
+def generate_problem(problem_path, out=None, precision="double", prefix=None, target="host", *, on_built=None):
     """Generate the C controller of a problem file (:func:`generate` on its built controller).
 
     ``out`` defaults to ``generated/NAME`` in the current folder; the problem
-    and model files are recorded and hashed in ``NAME.json``.
+    and model files are recorded and hashed in ``NAME.json``.  ``on_built``, if
+    given, is called with the :class:`~mpcgen.app.problem.BuiltProblem` before
+    anything is written (the CLI checks the nominal loop's stability there).
     """
     from ..app.problem import build, load_problem
 
@@ -218,6 +220,8 @@ def generate_problem(problem_path, out=None, precision="double", prefix=None, ta
     if prefix is not None:
         check_prefix(prefix)
     built = build(problem)
+    if on_built is not None:
+        on_built(built)
     model_text = Path(str(built.model.source).split(":")[0]).read_text() if built.model.source else ""
     cert, samples = None, 0
     if problem.certify is not None:

@@ -54,7 +54,7 @@ import numpy as np
 from ..choices import DEFAULT_QP_BACKEND
 from ..errors import CodegenError, DimensionError
 
-__all__ = ["Controller", "QPControllerMixin", "complex_list", "c_status", "FLOAT_LIMIT"]
+__all__ = ["Controller", "QPControllerMixin", "complex_list", "c_status", "instability", "FLOAT_LIMIT"]
 
 #: The largest finite float (a float build's range): the :attr:`Controller.numeric_limit` of a float reference.
 FLOAT_LIMIT = float(np.finfo(np.float32).max)
@@ -75,6 +75,33 @@ def c_status(controller):
 def complex_list(values):
     """Complex numbers as ``[[re, im], ...]`` (for :meth:`Controller.gains`)."""
     return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(values)]
+
+
+def instability(controller, tol=1e-9):
+    """The largest pole of a controller's nominal closed loop when that loop is unstable.
+
+    Parameters
+    ----------
+    controller : Controller
+    tol : float, optional
+        A pole is unstable when its modulus exceeds ``1 + tol``.
+
+    Returns
+    -------
+    str or None
+        One line naming the largest pole and its modulus, or None when the nominal loop is stable
+        (or the controller does not describe it, :meth:`Controller.nominal_poles`).
+    """
+    poles = controller.nominal_poles()
+    if poles is None or not np.size(poles):
+        return None
+    poles = np.atleast_1d(poles)
+    p = poles[int(np.argmax(np.abs(poles)))]
+    if not abs(p) > 1.0 + tol:
+        return None
+    text = f"{p.real:.6g}" if abs(p.imag) <= 1e-12 * max(1.0, abs(p)) else f"{p.real:.6g}{p.imag:+.6g}j"
+    return (f"the nominal closed loop (the controller on its design model) is unstable: its largest pole {text} "
+            f"has modulus {abs(p):.6g}")
 
 
 class Controller:
@@ -222,6 +249,27 @@ class Controller:
     # ---------------------------------------------------------------- describing
     def closed_loop_matrix(self):
         """The state matrix of the closed loop on the design model, for a state-feedback law; None otherwise."""
+        return None
+
+    def nominal_poles(self):
+        """The poles of the nominal closed loop: this controller on its own design model, no bound active.
+
+        The eigenvalues of :meth:`closed_loop_matrix` for a state-feedback law, else the closed-loop
+        poles :meth:`gains` reports (``poles``: the optimal GPC's Π = A - B F, Clarke's closed-loop
+        denominator, A - B K of a static law; ``poles_unconstrained``: the MPC's LQR loop).
+
+        Returns
+        -------
+        ndarray of complex or None
+            None when the controller does not describe its loop (the strongly stable and self-tuning GPC).
+        """
+        A = self.closed_loop_matrix()
+        if A is not None:
+            return np.linalg.eigvals(A)
+        g = self.gains()
+        for key in ("poles", "poles_unconstrained"):
+            if key in g:
+                return np.array([complex(re, im) for re, im in g[key]])
         return None
 
     def feedback_controller(self):
