@@ -118,3 +118,38 @@ def test_shipped_studies_load():
     for p in (ROOT / "problems" / "studies").glob("*.toml"):
         study, *_ = load_study(p)
         assert expand_runs(study)
+
+
+FAILING = f"""
+name = "fails"
+description = "a hard output band the tank cannot hold from its start"
+base = "{ROOT / 'problems' / 'tank_ogpc_constrained.toml'}"
+steps = 150
+
+[sweep]
+mode = "list"
+fields = {{ "constraints" = [{{ u_min = -0.5, u_max = 0.8, y_min = 0.2, y_max = 0.3, softening = "hard" }},
+                             {{ u_min = -0.5, u_max = 0.8 }}] }}
+
+[report]
+metrics = ["iae"]
+"""
+
+
+def test_qp_failures_are_counted_in_runs_csv_and_reported(tmp_path):
+    """A run whose QPs are infeasible says so: per run in runs.csv (qp_failures, the statuses), per setting in
+    report.md; a study without failures has no such section and zeros in the column."""
+    study, runs = run_study(write(tmp_path, FAILING), workers=1)
+    out = write_study_outputs(study, runs, tmp_path / "out")
+    rows = list(csv.DictReader((out / "runs.csv").read_text().splitlines()))
+    failures = [int(r["qp_failures"]) for r in rows]
+    assert failures[0] > 0 and failures[1] == 0
+    assert rows[0]["qp_failure_statuses"] == f"infeasible {failures[0]}" and rows[1]["qp_failure_statuses"] == ""
+    report = (out / "report.md").read_text()
+    assert "## QP failures" in report
+    assert f"`{rows[0]['setting']}`: {failures[0]} of 150 samples over 1 run(s) (infeasible: {failures[0]})" in report
+    assert f"`{rows[1]['setting']}`:" not in report.split("## QP failures")[1].split("##")[0]
+    ok_study, ok_runs = run_study(write(tmp_path, SMALL.replace("seeds = 2", "seeds = 1"), "ok.toml"), workers=1)
+    ok = write_study_outputs(ok_study, ok_runs, tmp_path / "ok")
+    assert {r["qp_failures"] for r in csv.DictReader((ok / "runs.csv").read_text().splitlines())} == {"0"}
+    assert "## QP failures" not in (ok / "report.md").read_text()

@@ -211,6 +211,7 @@ def _csv(study, runs):
     in_keys = list(r0["inputs"][unames[0]])
     head += [f"{k}_{n}" + _unit(cu["outputs"][n].get(k, "%")) for n in ynames for k in out_keys]
     head += [f"{k}_{n}" + _unit(cu["inputs"][n].get(k, "")) for n in unames for k in in_keys]
+    head += ["qp_failures", "qp_failure_statuses"]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(head)
@@ -221,8 +222,32 @@ def _csv(study, runs):
         row += [_num(r["metrics"][m]) for m in metric_names]
         row += [_num(r["outputs"][n].get(k)) for n in ynames for k in out_keys]
         row += [_num(r["inputs"][n].get(k)) for n in unames for k in in_keys]
+        row += [int(r.get("qp_failures", 0)),
+                "; ".join(f"{st} {c}" for st, c in (r.get("qp_failure_statuses") or {}).items())]
         w.writerow(row)
     return buf.getvalue()
+
+
+def _qp_failure_lines(settings):
+    """The report's account of the QPs that were not solved: per setting, the samples and their statuses."""
+    bad = {s: d for s, d in settings.items() if any(r.get("qp_failures", 0) for r in d["runs"])}
+    if not bad:
+        return []
+    lines = ["## QP failures", "",
+             "The controller's QP was not solved at some samples (the controller applied its fallback input "
+             "there; the per-run counts are the `qp_failures` column of runs.csv):", ""]
+    for s, d in bad.items():
+        runs = d["runs"]
+        total = sum(int(r.get("qp_failures", 0)) for r in runs)
+        steps = sum(int(r.get("steps", 0)) for r in runs)
+        statuses = {}
+        for r in runs:
+            for st, c in (r.get("qp_failure_statuses") or {}).items():
+                statuses[st] = statuses.get(st, 0) + c
+        of = f" of {steps} samples" if steps else " samples"
+        lines.append(f"- `{s}`: {total}{of} over {len(runs)} run(s)"
+                     + (f" ({', '.join(f'{st}: {c}' for st, c in statuses.items())})" if statuses else ""))
+    return lines + [""]
 
 
 def _settings(study, runs):
@@ -418,6 +443,7 @@ def _write_into(study, runs, out):
         lines += ["Here (first setting): " + "; ".join(
             (f"{n}: " if mimo else "") + f"from the {seg['cause']} at {seg['t_start']:g} {tu} to {until(seg)}"
             for n, seg in segs) + ".", ""]
+    lines += _qp_failure_lines(settings)
     lines += ["## Which setting won", ""]
     for m in metrics:
         w = _winner({s: d["mean"][m] for s, d in settings.items()}, m)

@@ -51,10 +51,19 @@ def run_one(base_data, base_path, overrides, seed, steps=None, where="study"):
            "units": {"y": list(res.units["y"]), "u": list(res.units["u"])}, "time_unit": res.time_unit,
            "op": {"y": np.asarray(res.op["y"]).tolist(), "u": np.asarray(res.op["u"]).tolist()},
            "bounds": bounds, "metric_units": rm["units"], "channel_units": rm["per_channel_units"],
-           "qp_failures": len(res.qp_failures), "w": res.w.T.tolist(), "w_names": list(res.names.get("w", []))}
+           "qp_failures": len(res.qp_failures), "qp_failure_statuses": _status_counts(res.qp_failures),
+           "steps": len(res.t), "w": res.w.T.tolist(), "w_names": list(res.names.get("w", []))}
     if recorder is not None:
         out["estimates"] = recorder.estimates
     return out
+
+
+def _status_counts(failures):
+    """How many samples ended with each status of an unsolved QP, ``{status: count}`` in order of first appearance."""
+    counts = {}
+    for f in failures:
+        counts[f["status"]] = counts.get(f["status"], 0) + 1
+    return counts
 
 
 def _run_tuple(args):
