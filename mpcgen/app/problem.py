@@ -614,10 +614,9 @@ def _stc(c, ctx):
 def _lqr(c, ctx):
     from ..control.static import lqr
 
-    ctrl = lqr(ctx.sysd, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
+    # no continuous_model: the discrete LQR gain K does not close a loop with the continuous A, B
+    return lqr(ctx.sysd, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
                None if c.Qy is None else np.asarray(c.Qy, dtype=float))
-    ctrl.continuous_model = ctx.linear if ctx.linear is not None and ctx.linear.continuous else None
-    return ctrl
 
 
 def _mpc(c, ctx):

@@ -167,7 +167,13 @@ class OptimalGPC(Controller):
         self.lam = W
         Wbar = np.kron(np.eye(L), W)
         D = self.G1.T @ self.G1 + Wbar                             # eq (16)
-        if np.min(np.linalg.eigvalsh(0.5 * (D + D.T))) <= 1e-14 * max(1.0, np.abs(D).max()):
+        ev = np.linalg.eigvalsh(0.5 * (D + D.T))
+        if np.min(ev) <= 1e-14 * max(1.0, np.abs(D).max()):
+            if np.min(np.linalg.eigvalsh(np.atleast_2d(W))) > 0:    # lambda > 0: rounding, not a singular weight
+                cond = np.max(ev) / np.min(ev) if np.min(ev) > 0 else np.inf
+                raise LTIError(f"G1'G1 + lambda I is ill-conditioned for lambda = {lam!r} and N = {self.N}: "
+                               f"condition number {cond:.3g} (its smallest eigenvalue is lost in the rounding of "
+                               "the largest); use a larger lambda or a shorter horizon N")
             raise LTIError(f"G1'G1 + lambda I is singular for lambda = {lam!r}: use lambda > 0")
         self.D = D
         Dinv = np.linalg.inv(D)

@@ -32,7 +32,9 @@ class StaticFeedback(Controller):
     ----------
     continuous_model : ContinuousLTI or None
         The model before discretisation, when there was one: :meth:`gains` then
-        also gives the continuous closed-loop poles (Hasegawa et al. 2004 designs in continuous time).
+        also gives the continuous closed-loop poles (Hasegawa et al. 2004 designs in continuous time).  Set
+        only for a law whose gains are continuous-time (PD); a discrete design (the LQR of :func:`lqr`)
+        leaves it None, since its K does not close a loop with the continuous A and B.
     """
 
     continuous_model = None
