@@ -137,7 +137,7 @@ def _parse_params(items):
 @click.option("--method", type=click.Choice(DISCRETIZATION_METHODS), default="zoh", show_default=True,
               help="Discretisation method.")
 @click.option("--prewarp", type=float, default=None, metavar="RAD_S", help="Prewarp frequency (method prewarp).")
-@click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
+@click.option("--symbolic", is_flag=True, help="Also print the simplified symbolic Jacobians (before the numeric matrices).")
 @click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
 @json_option("Print one JSON object.")
 def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbolic, latex, as_json):
@@ -177,10 +177,10 @@ def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbo
     click.echo(f"model {model.name} ({model.time}) from {model_path}")
     click.echo("operating point:")
     click.echo(op.describe())
-    if sym is not None:
+    if sym is not None:           # the symbolic Jacobians, then the numeric matrices below them
         click.echo("")
         click.echo(sym.latex() if latex else sym.text())
-        return
+        click.echo("")
     header = f"linearisation ({kind}"
     if Ts is not None:
         header += f", Ts = {Ts:g} s, {method}"

@@ -47,6 +47,19 @@ def test_linearize_symbolic_at_paper_point():
     assert "4*F0*units/(Z0*m)" in r.stdout
 
 
+@pytest.mark.parametrize("model,extra", [("models/maglev.py", ["--at", "I_z=I0"]), ("models/two_tank.py", []),
+                                         ("models/first_order.py", [])])
+@pytest.mark.parametrize("latex", [False, True])
+def test_linearize_symbolic_adds_to_the_numeric_matrices(model, extra, latex):
+    """--symbolic prints the symbolic Jacobians and, after them, the same numeric matrices as without it."""
+    plain = run("linearize", model, *extra)
+    r = run("linearize", model, *extra, "--symbolic", *(["--latex"] if latex else []))
+    assert r.returncode == 0 and plain.returncode == 0, r.stderr
+    numeric = plain.stdout[plain.stdout.index("linearisation ("):]
+    assert r.stdout.endswith(numeric) and "A =" in numeric
+    assert r.stdout.index("ymbolic" if not latex else "\\") < r.stdout.index("linearisation (")
+
+
 def test_param_override():
     r = run("linearize", "models/maglev.py", "--param", "coils=1", "--at", "I_z=I0", "--json")
     out = json.loads(r.stdout)
