@@ -77,6 +77,23 @@ def _warn(message):
         click.echo(f"mpcgen: warning: {message}", err=True)
 
 
+def _strict_option(fn):
+    return click.option("--strict", is_flag=True,
+                        help="Refuse an unstable nominal closed loop (exit code 2) instead of warning.")(fn)
+
+
+def _check_stability(problem_path, controller, strict):
+    """Warn, or with --strict refuse, when the controller's nominal closed loop is unstable."""
+    from .control.base import instability
+
+    message = instability(controller)
+    if message is None:
+        return
+    if strict:
+        raise MpcgenError(f"{problem_path}: {message} (--strict)")
+    _warn(f"{problem_path}: {message}")
+
+
 def _quiet():
     """No progress display: --quiet, or stderr is not a terminal (a log file, a pipe, a test)."""
     ctx = click.get_current_context(silent=True)
@@ -160,7 +177,7 @@ def _parse_params(items):
               show_default=True, help="Discretisation method (python-control's bilinear = tustin, backward_diff = "
                                       "backward and forward_diff = euler are accepted).")
 @click.option("--prewarp", type=float, default=None, metavar="RAD_S", help="Prewarp frequency (method prewarp).")
-@click.option("--symbolic", is_flag=True, help="Print the simplified symbolic Jacobians.")
+@click.option("--symbolic", is_flag=True, help="Also print the simplified symbolic Jacobians (before the numeric matrices).")
 @click.option("--latex", is_flag=True, help="With --symbolic: print LaTeX instead of text.")
 @json_option("Print one JSON object.")
 def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbolic, latex, as_json):
@@ -200,10 +217,10 @@ def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbo
     click.echo(f"model {model.name} ({model.time}) from {model_path}")
     click.echo("operating point:")
     click.echo(op.describe())
-    if sym is not None:
+    if sym is not None:           # the symbolic Jacobians, then the numeric matrices below them
         click.echo("")
         click.echo(sym.latex() if latex else sym.text())
-        return
+        click.echo("")
     header = f"linearisation ({kind}"
     if Ts is not None:
         header += f", Ts = {Ts:g} s, {sys_.method}"
@@ -245,12 +262,18 @@ def _print_gains(g):
 
 @cli.command()
 @click.argument("problem_path", metavar="PROBLEM.toml")
+@_strict_option
 @json_option("Print one JSON object.")
-def gains(problem_path, as_json):
-    """Design the problem's controller and print its gains and closed-loop poles."""
+def gains(problem_path, strict, as_json):
+    """Design the problem's controller and print its gains and closed-loop poles.
+
+    An unstable nominal closed loop (the controller on its design model) is named in one warning
+    line on stderr, or refused with --strict.
+    """
     from .app.problem import build, load_problem
 
     built = build(load_problem(problem_path))
+    _check_stability(problem_path, built.controller, strict)
     g = _gains_dict(built)
     if as_json:
         echo_json(g, indent=2)
@@ -492,13 +515,15 @@ def _simulate_text(built, res, rm):
                    "name's suffix says (.png, .svg or .pdf).")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
               help="Write the trajectories as CSV (headers with units).")
+@_strict_option
 @json_option("Print t, y, u, r, x, units, events and the metrics of every output and input as JSON.")
-def simulate(problem_path, steps, plot_path, csv_path, as_json):
+def simulate(problem_path, steps, plot_path, csv_path, strict, as_json):
     """Run the problem's closed-loop scenario and print the metrics of every output and input.
 
     Results are absolute values on the linear and the nonlinear plant alike (the problem file's
     bounds, set points and disturbances are deviations from the operating point); the step metrics
-    of an output are computed on the segment from its set-point change to the next event.
+    of an output are computed on the segment from its set-point change to the next event.  An
+    unstable nominal closed loop is named in one warning line on stderr (refused with --strict).
     """
     import numpy as np
     from .output import atomic_write_text
@@ -510,6 +535,7 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
 
         figure_format(plot_path, "--plot")
     built = build(load_problem(problem_path))
+    _check_stability(problem_path, built.controller, strict)
     res = run_problem(built, steps)
     bounds = problem_bounds(built.problem, res)
     rm = run_metrics(res, bounds)
@@ -551,12 +577,18 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
 @click.option("--precision", type=click.Choice(PRECISIONS), default="double", show_default=True)
 @click.option("--prefix", default=None, help="C symbol prefix (default: the problem's name).")
 @click.option("--target", type=click.Choice(TARGETS), default="host", show_default=True)
-def generate(problem_path, out, precision, prefix, target):
-    """Generate standalone C99 for the problem's controller."""
+@_strict_option
+def generate(problem_path, out, precision, prefix, target, strict):
+    """Generate standalone C99 for the problem's controller.
+
+    An unstable nominal closed loop is named in one warning line on stderr; with --strict it is
+    refused before anything is written.
+    """
     from .codegen import generate_problem
 
     folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target,
-                              record_out=True)
+                              record_out=True,
+                              on_built=lambda built: _check_stability(problem_path, built.controller, strict))
     from .folders import controller_metadata
 
     for w in controller_metadata(folder)[1].get("warnings", []):
@@ -710,6 +742,7 @@ def verify(folder, problem_path, samples, seed, as_json):
     from pathlib import Path
 
     from .app.problem import build, load_problem
+    from .codegen.pipeline import find_problem_file
     from .compiled import CController
     from .reference import compare, fault_paths
 
@@ -722,14 +755,10 @@ def verify(folder, problem_path, samples, seed, as_json):
         if not recorded:
             raise MpcgenError(f"{folder}: made from a controller in Python (no problem file recorded); verify it "
                               "with mpcgen.reference.compare(CController(folder), controller), or pass --problem")
-        # recorded relative to the repository (problems/NAME.toml) or as a bare name: look from here,
-        # and from the folder's parents (generated/NAME sits two levels below the repository)
-        places = [Path.cwd(), folder.resolve().parent, folder.resolve().parent.parent]
-        found = [p / recorded for p in places if (p / recorded).is_file()]
-        if not found:
+        problem_path = find_problem_file(folder, meta)
+        if problem_path is None:
             raise MpcgenError(f"{meta_path}: problem_file {recorded!r} is found neither here nor beside the folder; "
                               "pass --problem PROBLEM.toml")
-        problem_path = found[0]
     c = CController(folder)
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
