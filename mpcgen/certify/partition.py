@@ -172,8 +172,24 @@ class Partition:
         return sum(lf.status == status for lf in self.leaves)
 
     def locate(self, s, tol=1e-9):
-        """The leaves containing scaled parameter ``s``."""
-        return [lf for lf in self.leaves if lf.contains(s, tol)]
+        """The leaves containing scaled parameter ``s`` (every leaf's rows tested in one product)."""
+        if not self.leaves:
+            return []
+        G, g, owner = self._stacked()
+        bad = np.bincount(owner[G @ np.asarray(s, dtype=float) > g + tol], minlength=len(self.leaves))
+        return [self.leaves[i] for i in np.flatnonzero(bad == 0)]
+
+    def _stacked(self):
+        """All leaves' rows stacked (rebuilt when the list of leaves changed)."""
+        key = (len(self.leaves), id(self.leaves[-1]))
+        cached = self.__dict__.get("_rows")
+        if cached is None or cached[0] != key:
+            G = np.vstack([lf.G for lf in self.leaves])
+            g = np.concatenate([lf.g for lf in self.leaves])
+            owner = np.repeat(np.arange(len(self.leaves)), [len(lf.g) for lf in self.leaves])
+            cached = (key, G, g, owner)
+            self.__dict__["_rows"] = cached
+        return cached[1:]
 
 
 class Region:
