@@ -3,12 +3,19 @@ private name imported across modules, and no ``isinstance`` over controller type
 problem-file factory."""
 
 import ast
+import functools
 
 from conftest import ROOT
 
 PKG = ROOT / "mpcgen"
 CONTROLLER_CLASSES = {"OptimalGPC", "ConstrainedOGPC", "SaturatedOGPC", "ClarkeGPC", "ConstrainedClarkeGPC",
                       "StronglyStableGPC", "SelfTuningGPC", "MPC", "StaticFeedback"}
+
+
+@functools.lru_cache(maxsize=None)
+def _tree(path):
+    """The parsed source of a module (parsed once for all the rules)."""
+    return ast.parse(path.read_text())
 
 
 def _modules():
@@ -25,7 +32,7 @@ def _imports(mods):
     """module -> {(imported module, name or None)}, module level and inside functions."""
     out = {}
     for m, p in mods.items():
-        tree = ast.parse(p.read_text())
+        tree = _tree(p)
         base = m.split(".") if p.name == "__init__.py" else m.split(".")[:-1]
         found = set()
         for node in ast.walk(tree):
@@ -85,7 +92,7 @@ def test_no_isinstance_over_controller_types_outside_the_factory():
         rel = p.relative_to(PKG).as_posix()
         if rel.startswith("control/"):
             continue          # a controller may check what it is given
-        for node in ast.walk(ast.parse(p.read_text())):
+        for node in ast.walk(_tree(p)):
             if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance":
                 names = {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)} | \
                         {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}

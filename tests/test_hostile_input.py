@@ -367,7 +367,7 @@ def test_verify_finds_a_problem_outside_the_repository(tmp_path, folder):
     elsewhere.mkdir()
     res = cli("verify", out, "--samples", "5", cwd=elsewhere)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.splitlines()[0].endswith(": ok")
+    assert res.stdout.splitlines()[-1].endswith(": ok")
     moved = tmp_path / "moved"
     shutil.move(tmp_path / "a", moved / "a")
     shutil.move(tmp_path / "b", moved / "b")
