@@ -10,6 +10,7 @@ import pytest
 
 from shipped import shipped_folder
 from conftest import ROOT, require_tool
+from cbuild import build_program
 from mpcgen.folders import controller_metadata
 from textcompare import generated_file_differences
 from mpcgen.compiled import STRICT_FLAGS, CController, build_library
@@ -393,9 +394,7 @@ def test_fuzz_under_asan_ubsan(generated, name, tmp_path):
     src.write_text(FUZZ.replace("PFX_", prefix.upper() + "_").replace("pfx", prefix))
     exe = tmp_path / "fuzz"
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
-    cmd = ["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I", str(folder / "src"),
-           str(src), *sorted(str(p) for p in (folder / "src").glob("*.c")), "-o", str(exe), "-lm"]
-    subprocess.run(cmd, check=True)
+    build_program(folder, [src], exe, ["-Wall", "-Wextra", *san])
     res = subprocess.run([str(exe)], capture_output=True, text=True)
     assert res.returncode == 0 and res.stderr == ""
     assert int(res.stdout) > 10_000          # the bad inputs were rejected with the error status

@@ -18,6 +18,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import ROOT, require_tool
+from cbuild import build_program
 
 from mpcgen.app.problem import build, load_problem
 from mpcgen.codegen import generate
@@ -174,11 +175,8 @@ def test_closed_loop_under_asan_ubsan(folders, key, tmp_path):
 
     _, folder = folders[key, "hot", "double"]
     prefix = next(folder.glob("bx_*.json")).stem
-    srcs = sorted(str(p) for p in (folder / "src").glob("*.c"))
-    inc = ["-I", str(folder / "include"), "-I", str(folder / "src")]
     demo = tmp_path / "demo"
-    subprocess.run(["cc", *STRICT_FLAGS, *SANITIZE, *inc, str(folder / "example" / "main.c"), *srcs, "-o", str(demo),
-                    "-lm"], check=True)
+    build_program(folder, [folder / "example" / "main.c"], demo, [*STRICT_FLAGS, *SANITIZE])
     res = subprocess.run([str(demo)], capture_output=True, text=True, timeout=600)
     assert "runtime error" not in res.stderr and "Sanitizer" not in res.stderr, res.stderr
     # the offset-free demo drives the hard output bound infeasible at k = 21 and stops there, as the dual
@@ -189,8 +187,7 @@ def test_closed_loop_under_asan_ubsan(folders, key, tmp_path):
     fuzz.write_text(FUZZ.replace("SET_U", f"{prefix}_set_u_bounds").replace("PFX_", prefix.upper() + "_")
                     .replace("pfx", prefix))
     exe = tmp_path / "fuzz"
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", *SANITIZE, *inc, str(fuzz), *srcs, "-o", str(exe), "-lm"],
-                   check=True)
+    build_program(folder, [fuzz], exe, ["-Wall", "-Wextra", *SANITIZE])
     res = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import MODELS, require_tool
+from cbuild import build_program
 import mpcgen
 from mpcgen.app.sim import LinearPlant, NonlinearPlant, simulate
 from mpcgen.compiled import CController, build_library
@@ -344,9 +345,7 @@ def test_fuzz_with_the_observer_under_asan_ubsan(gen, name, tmp_path):
     src.write_text(FUZZ.replace("PFX_", name.upper() + "_").replace("pfx", name))
     exe = tmp_path / "fuzz"
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I",
-                    str(folder / "src"), str(src), *sorted(str(p) for p in (folder / "src").glob("*.c")),
-                    "-o", str(exe), "-lm"], check=True)
+    build_program(folder, [src], exe, ["-Wall", "-Wextra", *san])
     res = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
     counts = [int(v) for v in res.stdout.split()]

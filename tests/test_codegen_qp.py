@@ -13,6 +13,7 @@ import pytest
 
 from shipped import shipped_folder
 from conftest import ROOT, require_tool
+from cbuild import build_program
 from mpcgen.folders import controller_metadata
 from mpcgen.reference import tolerance
 from mpcgen.compiled import STRICT_FLAGS, CController, build_library
@@ -352,9 +353,7 @@ def test_fuzz_with_setters_under_asan_ubsan(folders, name, tmp_path):
                    .replace("pfx", prefix))
     exe = tmp_path / "fuzz"
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
-    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", *san, "-I", str(folder / "include"), "-I",
-                    str(folder / "src"), str(src), *sorted(str(p) for p in (folder / "src").glob("*.c")),
-                    "-o", str(exe), "-lm"], check=True)
+    build_program(folder, [src], exe, ["-Wall", "-Wextra", *san])
     res = subprocess.run([str(exe)], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and res.stderr == "", res.stdout + res.stderr
     counts = [int(v) for v in res.stdout.split()]
