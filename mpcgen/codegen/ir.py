@@ -234,11 +234,6 @@ class SparseRows:
         """Number of nonzeros."""
         return int(self.ptr[-1]) if self.ptr.size else 0
 
-    def same_as(self, other):
-        """Whether both hold the same matrix."""
-        return (np.array_equal(self.ptr, other.ptr) and np.array_equal(self.col, other.col)
-                and np.array_equal(self.val, other.val))
-
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class QPData:

@@ -174,13 +174,6 @@ _FNV_OFFSET = 0xcbf29ce484222325
 _FNV_PRIME = 0x100000001b3
 
 
-def _pidx(i, j):
-    """Index of entry ``(i, j)`` of a packed lower triangle (either order of ``i, j``)."""
-    if i < j:
-        i, j = j, i
-    return i * (i + 1) // 2 + j
-
-
 def _count(ws, mac=0, div=0, sqrt=0, cmp=0, mov=0):
     """Add to the operation counters (Python only; the C has none).
 
@@ -658,15 +651,6 @@ def _rf_remove(ws, k):
     ws.u[q - 1] = 0.0
     ws.q = q - 1
     _count(ws, mov=5 * (q - k))
-
-
-def _ff_clear(ws):
-    """Empty FREE factor."""
-    for a in range(ws.nf):
-        ws.cpos[ws.fcol[a]] = -1
-    _count(ws, mov=ws.nf)
-    ws.nf = 0
-    ws.ftype = F_FREE
 
 
 def _ff_append(ws, c):
