@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .parameters import affine_qp, parameter_box
-from .partition import CertifyError, certify_dual
+from .partition import CertifyError, CertifyOverflowError, certify_dual
 from .partition_box import certify_box
 
 __all__ = ["Certificate", "certify_controller", "check_samples", "measure_wcet", "resolve_ranges",
@@ -184,21 +184,36 @@ def certify_controller(ctrl, ranges, *, max_regions=100000, time_limit=None, pro
     if qp is None:
         raise CertifyError(f"{where}: the controller solves no QP")
     box = parameter_box(qp.layout, resolve_ranges(ranges, qp.layout, where), where)
-    aqp = affine_qp(qp, box)
     method = "box" if getattr(ctrl, "qp_method", "dual") == "box" and qp.nc else "dual"
-    if method == "box":
-        bws = BoxQPWorkspace(qp.H, qp.Ac)          # the settings of the generated C (mpcgen.codegen.qp_data)
-        max_iter = bws.max_iter_default
-        try:
-            part = certify_box(aqp, bws, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
-                               progress=progress)
-        except CertifyError as exc:
-            raise CertifyError(f"{where}: the bound-row method (solver.method = \"box\"): {exc}") from None
-    else:
-        max_iter = QPWorkspace(qp.H, qp.Ac).max_iter_default
-        part = certify_dual(aqp, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
-                            progress=progress)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):    # an overflow here is refused below, in one line
+            aqp = affine_qp(qp, box)
+        if method == "box":
+            bws = BoxQPWorkspace(qp.H, qp.Ac)          # the settings of the generated C (mpcgen.codegen.qp_data)
+            max_iter = bws.max_iter_default
+            try:
+                part = certify_box(aqp, bws, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
+                                   progress=progress)
+            except CertifyOverflowError:
+                raise
+            except CertifyError as exc:
+                raise CertifyError(f"{where}: the bound-row method (solver.method = \"box\"): {exc}") from None
+        else:
+            max_iter = QPWorkspace(qp.H, qp.Ac).max_iter_default
+            part = certify_dual(aqp, max_iter=max_iter, max_regions=max_regions, time_limit=time_limit,
+                                progress=progress)
+    except CertifyOverflowError as exc:
+        raise CertifyOverflowError(f"{where}: the box is too wide to certify ({_widest(box)}): {exc}; narrow "
+                                   f"the box") from None
     return Certificate(box, part, max_iter, qp.nz, qp_method=method)
+
+
+def _widest(box):
+    """The box's widest range, as ``name = [low, high]``."""
+    if not box.names:
+        return "no range"
+    k = int(np.argmax(np.abs(box.half) + np.abs(box.centre)))
+    return f"its widest range {box.names[k]} = [{box.low[k]:g}, {box.high[k]:g}]"
 
 
 class _Points:

@@ -58,8 +58,8 @@ import numpy as np
 from ..errors import MpcgenError
 from ..qp.solver import DEFAULT_DEP_TOL, RATIO_TOL
 
-__all__ = ["AffineQP", "Leaf", "Partition", "certify_dual", "CertifyError", "EMPTY_RADIUS", "DualExecution",
-           "Region"]
+__all__ = ["AffineQP", "Leaf", "Partition", "certify_dual", "CertifyError", "CertifyOverflowError", "EMPTY_RADIUS",
+           "DualExecution", "Region", "check_finite"]
 
 #: Radius (in the box scaled to [-1, 1]^d) of the largest inscribed ball below which a region is empty.
 EMPTY_RADIUS = 1e-7
@@ -69,6 +69,45 @@ _ZERO = 1e-12        # an affine function whose coefficients are all below this 
 
 class CertifyError(MpcgenError, ValueError):
     """A certification that cannot be done as asked (sizes, limits, an unsupported QP)."""
+
+
+class CertifyOverflowError(CertifyError):
+    """The certification's arithmetic left the floating-point range (a box too wide to bound).
+
+    A norm, a cut or a region's data that is not finite would make every decision look constant
+    and the bound meaningless, so the certification refuses instead;
+    :func:`mpcgen.certify.certificate.certify_controller` names the box's widest range.
+    """
+
+
+#: The largest magnitude of the affine data (and of the quantities derived from it) that is certified: its
+#: squares, summed over a row, stay within the double range (1.8e308) with room for the products of the
+#: execution.  Scaling the data down would change the solver's absolute tolerances, so it is not exact.
+MAX_MAGNITUDE = 1e150
+
+
+def check_finite(what, *arrays):
+    """Raise :class:`CertifyOverflowError` unless every entry of ``arrays`` is finite and within
+    :data:`MAX_MAGNITUDE`.
+
+    Parameters
+    ----------
+    what : str
+        The quantity, for the message (``"a cut"``, ``"the iterate x(s)"``, ...).
+    *arrays : array_like
+        The values to check.
+
+    Raises
+    ------
+    CertifyOverflowError
+        An entry is infinite, NaN or beyond :data:`MAX_MAGNITUDE`.
+    """
+    for arr in arrays:
+        a = np.asarray(arr, dtype=float)
+        if a.size and not (np.all(np.isfinite(a)) and float(np.max(np.abs(a))) <= MAX_MAGNITUDE):
+            worst = a[~np.isfinite(a)] if not np.all(np.isfinite(a)) else a.flat[int(np.argmax(np.abs(a)))]
+            raise CertifyOverflowError(f"{what} is {np.ravel(worst)[0]:g}, beyond the {MAX_MAGNITUDE:g} the "
+                                       f"certification's arithmetic holds")
 
 
 @dataclass
@@ -246,6 +285,11 @@ class DualExecution:
         self.time_limit = time_limit
         self.progress = progress
         H = np.asarray(qp.H, dtype=float)
+        check_finite("an entry of the QP's cost f(s)", qp.f)
+        for side in (qp.lo, qp.hi):
+            fin = np.isfinite(side[:, -1])
+            check_finite("an entry of the QP's bounds", side[fin])
+            check_finite("an entry of the QP's bounds", side[~fin, :-1])
         self.Lc = np.linalg.cholesky(H)
         self.Hi = np.linalg.inv(H)
         A = np.asarray(qp.A, dtype=float)
@@ -259,6 +303,7 @@ class DualExecution:
         self.has_hi = np.isfinite(qp.hi[:, -1])
         self.equal = self.has_lo & self.has_hi & np.all(np.abs(self.lo - self.hi) <= 0, axis=1)
         self.Lt = np.linalg.solve(self.Lc, self.As.T)          # L^-1 As^T: column i is L^-1 As_i
+        check_finite("an entry of the scaled rows", self.lo, self.hi, self.Lt)
         self.dep_ratio = DEFAULT_DEP_TOL * DEFAULT_DEP_TOL
         self.q_max = qp.n
         self.lps = 0
@@ -274,12 +319,14 @@ class DualExecution:
         d = self.d
         self.lps += 1
         nrm = np.linalg.norm(G, axis=1)
+        check_finite("a region's half-space", G, g, nrm)
         c = np.zeros(d + 1)
         c[-1] = -1.0
         ok, x, _ = self.lp.solve(c, np.hstack([G, nrm[:, None]]), g, np.full(d + 1, -np.inf),
                                  np.append(np.full(d, np.inf), 1.0))
         if not ok:
             return -np.inf, None
+        check_finite("a region's inscribed ball", x)
         return float(x[-1]), x[:d]
 
     @staticmethod
@@ -289,7 +336,9 @@ class DualExecution:
         constant: the solver's strict decisions (a violation ``> 0``, a partial step only when
         ``t1 < t2``) do not hold where their affine function is identically zero."""
         w, c = a[:-1], a[-1]
+        check_finite("a cut of the parameter box", a)
         nw = float(np.linalg.norm(w))
+        check_finite("the norm of a cut of the parameter box", nw)   # else every decision would look constant
         scale = max(1.0, abs(c), nw)
         if nw <= _ZERO * scale:
             ok = c < -_ZERO * scale if strict else c <= _ZERO * scale
@@ -356,6 +405,7 @@ class DualExecution:
         d2 = nt - Q @ d1
         r = np.linalg.solve(R, d1)
         z = np.linalg.solve(self.Lc.T, d2)
+        check_finite("a direction of the solver", z, r)
         return z, r, float(d2 @ d2), float(nt @ nt)
 
     def _bound(self, i, sigma):
@@ -398,7 +448,13 @@ class DualExecution:
                 raise CertifyError(f"not finished within certify.time_limit = {self.time_limit:g} s "
                                    f"({len(out.leaves)} leaves, {len(stack)} open regions)")
             R = stack.pop()
-            self.advance(R, stack, out)
+            check_finite("the iterate x(s)", R.X)
+            check_finite("a multiplier u(s)", R.U)
+            with np.errstate(over="raise", invalid="raise"):
+                try:
+                    self.advance(R, stack, out)
+                except FloatingPointError as exc:
+                    raise CertifyOverflowError(f"the certification's arithmetic overflows ({exc})") from None
             if self.progress is not None:
                 self.progress(len(out.leaves), len(stack))
         out.lps = self.lps
@@ -418,6 +474,7 @@ class DualExecution:
         for i, sigma in sides:
             v = self._violation(R.X, i, sigma)
             w = float(np.linalg.norm(v[:-1]))
+            check_finite("the norm of a row's violation", v, w)
             if self._box_max(v, R.bbox) <= EMPTY_RADIUS * w:
                 continue
             scale = max(1.0, abs(v[-1]))
