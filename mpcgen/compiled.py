@@ -21,7 +21,7 @@ import numpy as np
 from .errors import MpcgenError, BuildError
 from .folders import controller_metadata
 
-__all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController"]
+__all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController", "header_description", "checked_metadata"]
 
 STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
 
@@ -48,10 +48,7 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
         The shared library.
     """
     folder = Path(folder)
-    try:
-        meta = controller_metadata(folder)[1]
-    except MpcgenError as exc:
-        raise BuildError(str(exc)) from None
+    meta = checked_metadata(folder)
     prefix = meta["prefix"]
     if shutil.which(cc) is None:
         raise BuildError(f"C compiler {cc!r} not found")
@@ -66,6 +63,119 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
     return lib
 
 
+#: The sizes of ``NAME.json`` that :class:`CController` uses, each the header's macro ``NAME_<KEY.upper()>``.
+_SIZE_KEYS = ("nx", "nu", "ny", "N", "nr", "nmeas", "nz", "np", "nc", "ntheta", "nd", "nxa")
+
+
+def header_description(folder, prefix):
+    """What the generated header says about the C: its dimension macros, precision and measurement.
+
+    The header ``include/NAME.h`` and ``include/NAME_config.h`` are what the library is compiled
+    from, so their values are the C's, whatever ``NAME.json`` says.
+
+    Parameters
+    ----------
+    folder : str or Path
+        A generated folder.
+    prefix : str
+        Its prefix.
+
+    Returns
+    -------
+    dict
+        ``sizes`` (JSON key to value, for the macros the header defines), ``precision``
+        (``"double"`` or ``"float"``) and ``measures`` (``"state"``, ``"output"`` or ``None``).
+
+    Raises
+    ------
+    BuildError
+        A header is missing or does not define the precision, in one line naming the file.
+    """
+    import re
+
+    folder = Path(folder)
+    header = folder / "include" / f"{prefix}.h"
+    config = folder / "include" / f"{prefix}_config.h"
+    texts = {}
+    for path in (header, config):
+        try:
+            texts[path] = path.read_text(encoding="utf-8", errors="replace")
+        except OSError as exc:
+            raise BuildError(f"{folder}: cannot read {path.relative_to(folder)} ({exc.strerror or exc}); regenerate "
+                             "the folder with mpcgen generate") from None
+    up = re.escape(prefix.upper())
+    sizes = {}
+    for key in _SIZE_KEYS:
+        m = re.search(rf"^\s*#\s*define\s+{up}_{key.upper()}\s+\(?\s*(\d+)\s*\)?\s*(?:/\*.*)?$", texts[header],
+                      re.MULTILINE)
+        if m:
+            sizes[key] = int(m.group(1))
+    m = re.search(rf"^\s*typedef\s+(double|float)\s+{re.escape(prefix)}_real\s*;", texts[config], re.MULTILINE)
+    if not m:
+        raise BuildError(f"{config}: defines no {prefix}_real as double or float; regenerate the folder with "
+                         "mpcgen generate")
+    measures = None
+    for what in ("STATE", "OUTPUT"):
+        if re.search(rf"^\s*#\s*define\s+{up}_MEASURES_{what}\s+1\b", texts[header], re.MULTILINE):
+            measures = what.lower()
+    return {"sizes": sizes, "precision": m.group(1), "measures": measures}
+
+
+def checked_metadata(folder):
+    """``NAME.json`` of a generated folder, checked against the C it describes.
+
+    The sizes, the precision and the measurement that :class:`CController` uses to size the
+    buffers it passes to the C are compared with the generated header's
+    (:func:`header_description`): a ``NAME.json`` that disagrees would make the C read or write
+    beyond those buffers, or compare nothing.
+
+    Parameters
+    ----------
+    folder : str or Path
+
+    Returns
+    -------
+    dict
+        The metadata.
+
+    Raises
+    ------
+    BuildError
+        A disagreement, in one line naming the folder, the field, the JSON's value and the C's.
+    """
+    folder = Path(folder)
+    try:
+        path, meta = controller_metadata(folder)
+    except MpcgenError as exc:
+        raise BuildError(str(exc)) from None
+    prefix = meta["prefix"]
+    c = header_description(folder, prefix)
+    where = f"{folder}: {path.name}"
+    header = f"include/{prefix}.h"
+
+    def differ(field, js, cv, source):
+        return BuildError(f"{where}: {field} = {js!r} but the C has {cv!r} ({source}); the JSON does not describe "
+                          f"this C: regenerate the folder with mpcgen generate")
+
+    if meta.get("precision") != c["precision"]:
+        raise differ("precision", meta.get("precision"), c["precision"], f"include/{prefix}_config.h")
+    sizes = meta.get("sizes")
+    if not isinstance(sizes, dict):
+        raise BuildError(f"{where}: sizes: expected a table of sizes, got {sizes!r}; regenerate the folder with "
+                         "mpcgen generate")
+    for key in _SIZE_KEYS:
+        js, cv = sizes.get(key), c["sizes"].get(key)
+        if js is None and cv is None:
+            continue
+        if type(js) is not int or js != cv:
+            raise differ(f"sizes.{key}", js, cv, f"{header}: {prefix.upper()}_{key.upper()}" if cv is not None else
+                         f"{header} defines no {prefix.upper()}_{key.upper()}")
+    if c["measures"] is not None and meta.get("measures") != c["measures"]:
+        raise differ("measures", meta.get("measures"), c["measures"], f"{header}: {prefix.upper()}_MEASURES_"
+                     f"{c['measures'].upper()}")
+    return meta
+
+
 class CController:
     """A compiled controller loaded with ctypes, with the Python controller's ``step``.
 
@@ -75,6 +185,12 @@ class CController:
         The generated folder.
     lib : str or Path, optional
         A library built from it (built on the fly when omitted).
+
+    Raises
+    ------
+    BuildError
+        ``NAME.json`` disagrees with the generated header (:func:`checked_metadata`), or the
+        library lacks a function.
     """
 
     def _symbol(self, name):
@@ -88,7 +204,7 @@ class CController:
     def __init__(self, folder, lib=None):
         folder = Path(folder)
         self.folder = folder
-        meta = controller_metadata(folder)[1]
+        meta = checked_metadata(folder)           # sizes and precision as the C has them, or a one-line error
         self.meta = meta
         self.prefix = p = meta["prefix"]
         self.precision = meta["precision"]

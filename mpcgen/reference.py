@@ -135,6 +135,15 @@ class Comparison:
         return dict(self.__dict__)
 
 
+def _cond_H(controller, c_controller):
+    """cond(H) of the controller's QP, from the Python controller (``NAME.json`` only says what it was)."""
+    qp = getattr(controller, "qp", None)
+    H = getattr(qp, "H", None)
+    if H is not None:
+        return float(np.linalg.cond(np.asarray(H, dtype=float)))
+    return (c_controller.meta.get("qp") or {}).get("cond_H") if c_controller.nz is not None else None
+
+
 def _prepared_reference(controller, precision):
     from .control.base import FLOAT_LIMIT
 
@@ -170,7 +179,7 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
     kind = c_controller.meta.get("controller")
     precision = c_controller.precision
     if tol is None:
-        tol = tolerance((c_controller.meta.get("qp") or {}).get("cond_H"), precision)
+        tol = tolerance(_cond_H(controller, c_controller), precision)
     sysd = sysd if sysd is not None else controller.sys
     closed = closed_loop_inputs(kind, precision)
     plants = [np.zeros(sysd.nx), np.zeros(sysd.nx)] if closed else None
@@ -320,7 +329,7 @@ def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
     c = CController(folder)
     precision = c.precision
     if tol is None:
-        tol = tolerance((c.meta.get("qp") or {}).get("cond_H"), precision)
+        tol = tolerance(_cond_H(controller, c), precision)
     rng = np.random.default_rng(seed)
     n, nr = c.nmeas, c.nr
     out = []

@@ -71,3 +71,53 @@ def test_generate_refuses_a_box_it_cannot_bound(tmp_path):
     line = one_line_error(cli("generate", path, "-o", tmp_path / "out"))
     assert "certify: the box is too wide to certify" in line
     assert not (tmp_path / "out").exists()
+
+
+# -------------------------------------------------------------------- 2. verify takes the C's sizes, not the JSON's
+
+def _tampered(tmp_path, name, edit):
+    import json
+    import shutil
+
+    folder = tmp_path / name
+    shutil.copytree(ROOT / "generated" / name, folder)
+    path = folder / f"{name}.json"
+    meta = json.loads(path.read_text())
+    edit(meta)
+    path.write_text(json.dumps(meta))
+    return folder
+
+
+@pytest.mark.parametrize("name,field,value,expected", [
+    ("tank_ogpc", "nu", 0, "sizes.nu = 0 but the C has 1 (include/tank_ogpc.h: TANK_OGPC_NU)"),
+    ("tank_ogpc", "nr", 1, "sizes.nr = 1 but the C has 31 (include/tank_ogpc.h: TANK_OGPC_NR)"),
+    ("tank_ogpc", "nmeas", 40, "sizes.nmeas = 40 but the C has 1"),
+    ("tank_ogpc", "precision", "float", "precision = 'float' but the C has 'double' (include/tank_ogpc_config.h)"),
+    ("tank_ogpc_constrained", "nz", 3, "sizes.nz = 3 but the C has 30"),
+    ("tank_ogpc_constrained", "np", None, "sizes.np = None but the C has 33"),
+    ("tank_ogpc", "nz", 30, "sizes.nz = 30 but the C has None (include/tank_ogpc.h defines no TANK_OGPC_NZ)"),
+])
+def test_verify_takes_the_sizes_from_the_c_not_the_json(tmp_path, name, field, value, expected):
+    def edit(meta):
+        target = meta if field == "precision" else meta["sizes"]
+        if value is None:
+            del target[field]
+        else:
+            target[field] = value
+
+    folder = _tampered(tmp_path, name, edit)
+    line = one_line_error(cli("verify", folder, "--samples", "5", "--problem", ROOT / "problems" / f"{name}.toml"))
+    assert f"{folder}: {name}.json: {expected}" in line, line
+
+
+def test_a_cond_h_edited_in_the_json_does_not_loosen_verify(tmp_path):
+    from mpcgen.compiled import CController
+    from mpcgen.reference import compare, tolerance
+
+    def edit(meta):
+        meta["qp"]["cond_H"] = 1e30
+
+    folder = _tampered(tmp_path, "tank_ogpc_constrained", edit)
+    built = build(load_problem(ROOT / "problems" / "tank_ogpc_constrained.toml"))
+    res = compare(CController(folder), built.controller, samples=3)
+    assert res.tolerance == tolerance(float(np.linalg.cond(built.controller.qp.H)), "double") < 1e-6
