@@ -482,7 +482,10 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
 def generate(problem_path, out, precision, prefix, target):
     """Generate standalone C99 for the problem's controller."""
     from .codegen import generate_problem
+    from .codegen.emit import check_prefix
 
+    if prefix is not None:
+        check_prefix(prefix, "--prefix")         # the rule of mpcgen.names, named as the option that carries it
     folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target)
     from .folders import controller_metadata
 
@@ -539,8 +542,10 @@ def check(path, as_json):
 
         from .qp.backends import backend_available
 
-        problem = load_problem(path)
+        from .app.problem import generated_name
 
+        problem = load_problem(path)
+        generated_name(problem)                  # the name and C prefix generate would use, by the same rule
         ppath = problem.path
         built = build(problem, ppath)
         if problem.simulation is not None:   # the scenario's names, as simulate would check them

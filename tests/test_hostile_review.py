@@ -121,3 +121,66 @@ def test_a_cond_h_edited_in_the_json_does_not_loosen_verify(tmp_path):
     built = build(load_problem(ROOT / "problems" / "tank_ogpc_constrained.toml"))
     res = compare(CController(folder), built.controller, samples=3)
     assert res.tolerance == tolerance(float(np.linalg.cond(built.controller.qp.H)), "double") < 1e-6
+
+
+# -------------------------------------------------------------------- 3. one name rule for check and generate
+
+TANK_QP = (ROOT / "problems" / "tank_ogpc_constrained.toml").read_text().replace("../models", str(MODELS))
+
+
+def named_problem(tmp_path, name, file="p.toml"):
+    text = TANK_QP.replace('name = "tank_ogpc_constrained"', f'name = "{name}"' if name else "")
+    path = tmp_path / file
+    path.write_text(text)
+    return path
+
+
+def test_the_solver_files_carry_the_reserved_prefix():
+    from mpcgen.names import RESERVED_PREFIX, prefix_problem
+
+    fixed = sorted(p.name for p in (ROOT / "mpcgen" / "codegen" / "c").iterdir())
+    assert fixed and all(f.startswith(RESERVED_PREFIX + "_") for f in fixed), fixed
+    for stem in {f.rsplit(".", 1)[0] for f in fixed} | {"mpcgen", "mpcgen_qp_config"}:
+        assert prefix_problem(stem).startswith("is reserved"), stem
+    assert prefix_problem("mpcgenx") is None and prefix_problem("my_mpcgen_qp") is None
+
+
+@pytest.mark.parametrize("prefix,fragment", [
+    ("mpcgen_qp", "--prefix 'mpcgen_qp' is reserved"),
+    ("mpcgen_box", "--prefix 'mpcgen_box' is reserved"),
+    ("mpcgen", "--prefix 'mpcgen' is reserved"),
+    ("Tank", "--prefix 'Tank' is not valid"),
+])
+def test_a_reserved_or_invalid_prefix_is_one_line_naming_the_option(tmp_path, prefix, fragment):
+    path = named_problem(tmp_path, "tank")
+    line = one_line_error(cli("generate", path, "--prefix", prefix, "-o", tmp_path / "out"))
+    assert f"mpcgen: error: {fragment}" in line, line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("name,fragment", [
+    ("mpcgen_qp", "name: 'mpcgen_qp' is also the C prefix 'mpcgen_qp', which is reserved"),
+    ("MPCGEN_box", "name: 'MPCGEN_box' is also the C prefix 'mpcgen_box', which is reserved"),
+    ("Int", "name: 'Int' is also the C prefix 'int', which is a C or Python keyword"),
+    ("a" * 40, "which is not valid: 40 characters, more than the 31 of a C prefix"),
+])
+def test_check_and_generate_apply_one_name_rule(tmp_path, name, fragment):
+    path = named_problem(tmp_path, name)
+    for args in (("check", path), ("generate", path, "-o", tmp_path / "out")):
+        line = one_line_error(cli(*args))
+        assert f"{path}: name: " in line and fragment in line, line
+        assert "rename the problem or generate with --prefix" in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_name_the_rule_refuses_generates_with_a_prefix(tmp_path):
+    path = named_problem(tmp_path, "mpcgen_qp")
+    res = cli("generate", path, "--prefix", "tankqp", "-o", tmp_path / "out")
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "out" / "src" / "tankqp.c").is_file() and (tmp_path / "out" / "src" / "mpcgen_qp.c").is_file()
+
+
+def test_a_file_name_that_is_not_a_name_is_named_as_the_name(tmp_path):
+    path = named_problem(tmp_path, None, file="my-tank.toml")
+    line = one_line_error(cli("generate", path, "--prefix", "okp", "-o", tmp_path / "out"))
+    assert f"{path}: name (not given: the file name 'my-tank'): 'my-tank' is not a name" in line, line

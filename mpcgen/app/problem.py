@@ -51,7 +51,7 @@ from ..normalize import as_channels
 from .limits import SizeLimits, check_size
 from .toml_schema import Name, StrictModel, Text, read_toml_file
 
-__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec"]
+__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec", "generated_name"]
 
 
 _Strict = StrictModel
@@ -521,6 +521,51 @@ class BuiltProblem:
     def name(self):
         """The problem's name (the file stem unless given)."""
         return self.problem.name or self.path.stem
+
+
+def generated_name(problem, prefix=None, prefix_field="prefix"):
+    """The name and C prefix of a problem's generated controller, by the one rule of :mod:`mpcgen.names`.
+
+    ``mpcgen check`` and ``mpcgen generate`` both call it, so a problem that checks generates.
+
+    Parameters
+    ----------
+    problem : Problem
+        A loaded problem (its name, or its file's stem when it gives none).
+    prefix : str, optional
+        The prefix asked for; the name in lowercase by default.
+    prefix_field : str, optional
+        What carries ``prefix``, for the message (``--prefix`` on the command line).
+
+    Returns
+    -------
+    name, prefix : str
+
+    Raises
+    ------
+    ProblemError
+        The name is not a name, or the prefix (given, or the name's) breaks the rule; the message
+        names the field that carries it.
+    """
+    from ..names import NAME_RE, prefix_problem
+
+    path = problem.path
+    where = f"{path}: " if path is not None else ""
+    name = problem.name or (path.stem if path is not None else "controller")
+    field = "name" if problem.name else f"name (not given: the file name {name!r})"
+    if not NAME_RE.match(name):
+        raise ProblemError(f"{where}{field}: {name!r} is not a name: expected letters, digits and underscores "
+                           "starting with a letter; give name = \"...\"")
+    if prefix is not None:
+        reason = prefix_problem(prefix)
+        if reason is not None:
+            raise ProblemError(f"{prefix_field} {prefix!r} {reason}")
+        return name, prefix
+    reason = prefix_problem(name.lower())
+    if reason is not None:
+        raise ProblemError(f"{where}{field}: {name!r} is also the C prefix {name.lower()!r}, which {reason}; "
+                           f"rename the problem or generate with --prefix")
+    return name, name.lower()
 
 
 def _model_path(problem, path):

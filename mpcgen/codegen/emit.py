@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import keyword
 from pathlib import Path
 
 import jinja2
@@ -20,7 +19,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import CodegenError
-from ..names import C_KEYWORDS
+from ..names import prefix_problem
 from .ir import SizeMacro, workspace_bytes
 from .qp_data import (
     BOX_ARRAYS,
@@ -40,15 +39,28 @@ __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "writ
 _TEMPLATES = Path(__file__).parent / "templates"
 
 
-def check_prefix(prefix):
-    """A prefix must be a lowercase C identifier that is not a keyword."""
-    import re
+def check_prefix(prefix, what="prefix"):
+    """Check a C prefix by the one rule of :func:`mpcgen.names.prefix_problem`.
 
-    if not isinstance(prefix, str) or not re.match(r"^[a-z][a-z0-9_]{0,30}$", prefix):
-        raise CodegenError(f"prefix {prefix!r} is not valid: expected lowercase letters, digits and underscores, "
-                           "starting with a letter, at most 31 characters")
-    if prefix in C_KEYWORDS or keyword.iskeyword(prefix):
-        raise CodegenError(f"prefix {prefix!r} is a C or Python keyword")
+    Parameters
+    ----------
+    prefix : str
+    what : str, optional
+        The field that carries it, for the message (``--prefix``, ``FILE: name``).
+
+    Returns
+    -------
+    str
+        The prefix.
+
+    Raises
+    ------
+    CodegenError
+        ``WHAT 'prefix' is ...`` in one line.
+    """
+    problem = prefix_problem(prefix)
+    if problem is not None:
+        raise CodegenError(f"{what} {prefix!r} {problem}")
     return prefix
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import __version__
 from ..choices import PRECISIONS, TARGETS
-from ..errors import CodegenError
+from ..errors import CodegenError, ProblemError
 from ..names import check_identifier
 from .emit import check_prefix, inputs_hash, render, write_folder
 from .measure import host_stack_report
@@ -77,7 +77,7 @@ def generate(controller, out=None, precision="double", prefix=None, target="host
     if target not in TARGETS:
         raise CodegenError(f"target {target!r} is unknown; expected {' or '.join(repr(t) for t in TARGETS)}")
     name = check_identifier(name or "controller", "controller")
-    prefix = check_prefix(prefix or name.lower())
+    prefix = check_prefix(prefix) if prefix is not None else check_prefix(name.lower(), f"the prefix of the name {name!r}")
     ir = controller.to_ir()
     out = Path("generated") / name if out is None else Path(out)
     options = "" if precision == "double" else " --precision float"
@@ -133,15 +133,17 @@ def generate_problem(problem_path, out=None, precision="double", prefix=None, ta
     ``out`` defaults to ``generated/NAME`` in the current folder; the problem
     and model files are recorded and hashed in ``NAME.json``.
     """
-    from ..app.problem import build, load_problem
+    from ..app.problem import build, generated_name, load_problem
 
     if precision not in PRECISIONS:
         raise CodegenError(f"precision must be 'double' or 'float', got {precision!r}")
     if target not in TARGETS:
         raise CodegenError(f"target {target!r} is unknown; expected {' or '.join(repr(t) for t in TARGETS)}")
     problem = load_problem(problem_path)
-    if prefix is not None:
-        check_prefix(prefix)
+    try:
+        name, prefix = generated_name(problem, prefix)       # the rule mpcgen check applies too
+    except ProblemError as exc:
+        raise CodegenError(str(exc)) from None
     built = build(problem)
     model_text = Path(str(built.model.source).split(":")[0]).read_text() if built.model.source else ""
     cert, samples = None, 0
@@ -156,8 +158,8 @@ def generate_problem(problem_path, out=None, precision="double", prefix=None, ta
         except CertifyError as exc:
             raise CodegenError(str(exc)) from None
         samples = c.samples
-    return generate(built.controller, out=out, precision=precision, prefix=prefix or built.name, target=target,
-                    name=built.name, description=problem.description, problem=problem,
+    return generate(built.controller, out=out, precision=precision, prefix=prefix, target=target,
+                    name=name, description=problem.description, problem=problem,
                     source_texts=(problem.path.read_text(), model_text), certificate=cert, certify_samples=samples)
 
 
