@@ -184,3 +184,83 @@ def test_a_file_name_that_is_not_a_name_is_named_as_the_name(tmp_path):
     path = named_problem(tmp_path, None, file="my-tank.toml")
     line = one_line_error(cli("generate", path, "--prefix", "okp", "-o", tmp_path / "out"))
     assert f"{path}: name (not given: the file name 'my-tank'): 'my-tank' is not a name" in line, line
+
+
+# -------------------------------------------------------------------- 4. studies: labels and the number of runs
+
+TANK_PROBLEM = ROOT / "problems" / "tank_ogpc.toml"
+
+
+def study_file(tmp_path, sweep, extra="", base=TANK_PROBLEM):
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "s"\nbase = "{base}"\n{extra}\n[sweep]\n{sweep}\n')
+    return path
+
+
+@pytest.mark.parametrize("sweep,fragment", [
+    ('fields = {"controller.lam" = [0.1, 1.0]}\nlabels = {"controller.lam" = ["a", "a"]}',
+     "sweep: settings 1 and 2 have the same label 'a' (their runs would be merged and averaged as seeds)"),
+    ('fields = {"controller.lam" = [0.1, 0.1]}',
+     "sweep: settings 1 and 2 have the same label 'lam=0.1'"),
+    ('mode = "list"\nfields = {"controller.lam" = [0.1, 1.0], "controller.xi" = [0.5, 0.5]}\n'
+     'labels = {"controller.lam" = ["x", "x"], "controller.xi" = ["y", "y"]}',
+     "sweep: settings 1 and 2 have the same label 'x | y'"),
+])
+def test_duplicate_settings_are_refused(tmp_path, sweep, fragment):
+    path = study_file(tmp_path, sweep)
+    for args in (("check", path), ("study", path, "--out", tmp_path / "out")):
+        line = one_line_error(cli(*args))
+        assert f"{path}: {fragment}" in line, line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("label,fragment", [
+    ("=HYPERLINK(1)", "starts with '=', which a spreadsheet reads as a formula"),
+    ("+1", "starts with '+'"), ("-1", "starts with '-'"), ("@SUM(1)", "character 1 is '@'"),
+    ("a | b", "character 3 is '|'"), ("a\\nb", "character 2 is '\\n'"), ("`code`", "character 1 is '`'"),
+    ("<b>x</b>", "character 1 is '<'"), (" a", "starts or ends with a space"), ("x" * 101, "longer than 100"),
+])
+def test_a_label_is_safe_text(tmp_path, label, fragment):
+    path = study_file(tmp_path, f'fields = {{"controller.lam" = [0.1, 1.0]}}\n'
+                                f'labels = {{"controller.lam" = ["{label}", "ok"]}}')
+    line = one_line_error(cli("check", path))
+    assert f"{path}: sweep.labels.controller.lam[0]: " in line and fragment in line, line
+
+
+def test_a_generated_label_is_checked_too(tmp_path):
+    path = study_file(tmp_path, 'fields = {"description" = ["ok", "a | b"]}')
+    line = one_line_error(cli("check", path))
+    assert "sweep.fields.description[1] (its label): 'description=a | b': character 15 is '|'" in line, line
+
+
+@pytest.mark.parametrize("sweep,extra,fragment", [
+    ("fields = {" + ", ".join(f'"controller.lam" = [{", ".join(["0.1"] * 2)}]'.replace("lam", k)
+                              for k in ("lam", "xi", "N")) + "}", "[monte_carlo]\nseeds = 1e9\n",
+     "sweep: 8,000,000,000 runs (2 x 2 x 2 settings x 1,000,000,000 seeds) is beyond the limit of 10,000 runs"),
+    ("fields = {" + ", ".join(f'"simulation.steps" = [{", ".join(str(i + 1) for i in range(1000))}]'.replace(
+        "steps", k) for k in ("steps", "seed", "noise_std")) + "}", "",
+     "sweep: 1,000,000,000 runs (1000 x 1000 x 1000 settings x 1 seeds) is beyond the limit of 10,000 runs"),
+], ids=["seeds", "grid"])
+def test_a_study_beyond_the_run_limit_is_refused_before_listing(tmp_path, sweep, extra, fragment):
+    path = study_file(tmp_path, sweep, extra)
+    line = one_line_error(cli("check", path))
+    assert f"{path}: {fragment}; sweep fewer values or seeds, or raise [limits] runs in the base problem" in line, line
+
+
+def test_the_run_limit_is_the_base_problems(tmp_path):
+    from mpcgen.app.study import expand_runs, load_study
+
+    base = tmp_path / "base.toml"
+    base.write_text(TANK_PROBLEM.read_text().replace("../models", str(MODELS)) + "\n[limits]\nruns = 3\n")
+    path = study_file(tmp_path, 'fields = {"controller.lam" = [0.1, 1.0]}', "[monte_carlo]\nseeds = 2\n", base)
+    with pytest.raises(MpcgenError, match=r"4 runs \(2 settings x 2 seeds\) is beyond the limit of 3 runs"):
+        load_study(path)
+    base.write_text(base.read_text().replace("runs = 3", "runs = 4"))
+    assert len(expand_runs(load_study(path)[0])) == 4
+
+
+def test_the_shipped_studies_have_safe_distinct_labels():
+    from mpcgen.app.study import load_study
+
+    for path in sorted((ROOT / "problems" / "studies").glob("*.toml")):
+        load_study(path)

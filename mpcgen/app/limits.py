@@ -36,13 +36,17 @@ class SizeLimits:
     memory_mb : float
         The most memory the design's dense matrices may take, in MB.
     steps : int
-        The longest simulation, in samples.
+        The longest simulation, in samples (``simulate --steps`` included).
+    runs : int
+        The most runs of a study on this problem (its settings times its seeds), counted before
+        any is listed.
     """
 
     horizon: int = 1000
     variables: int = 1000
     memory_mb: float = 1024.0
     steps: int = 1_000_000
+    runs: int = 10_000
 
 
 @dataclass(frozen=True)

@@ -315,6 +315,7 @@ class LimitsSection(_Strict):
     variables: Annotated[int, Field(ge=1)] = SizeLimits.variables
     memory_mb: PositiveFinite = SizeLimits.memory_mb
     steps: Annotated[int, Field(ge=1)] = SizeLimits.steps
+    runs: Annotated[int, Field(ge=1)] = SizeLimits.runs
 
 
 class SignalSpec(_Strict):

@@ -22,7 +22,7 @@ from pydantic_core import PydanticCustomError
 from ..errors import ModelError
 from ..names import MAX_NAME, check_identifier, text_problem
 
-__all__ = ["StrictModel", "Name", "Text", "format_validation_error", "read_toml_file"]
+__all__ = ["StrictModel", "Name", "Text", "format_validation_error", "read_toml_file", "read_toml_data"]
 
 
 def _name(value):
@@ -171,6 +171,41 @@ def format_validation_error(path, err, data, root, tagged=None):
     return f"{path}: {key}: {msg}"
 
 
+def read_toml_data(path, error_cls, what):
+    """Read a TOML file into a dict, with one-line errors naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+    error_cls : type
+        The exception to raise (:class:`~mpcgen.errors.ProblemError`, :class:`~mpcgen.errors.StudyError`).
+    what : str
+        What the file is (``problem``, ``study``), for the message.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    error_cls
+        Missing file, not UTF-8, invalid TOML, or nested too deeply to be read (a RecursionError).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise error_cls(f"{path}: {what} file not found")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error_cls(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})"
+                        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error_cls(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise error_cls(f"{path}: nested too deeply to be read (tables or arrays inside one another beyond "
+                        f"Python's recursion limit); a {what} file needs a few levels") from None
+
+
 def read_toml_file(path, schema, error_cls, what, tagged=None):
     """Read a TOML file and validate it against a pydantic schema.
 
@@ -182,21 +217,15 @@ def read_toml_file(path, schema, error_cls, what, tagged=None):
     Raises
     ------
     error_cls
-        Missing file, invalid TOML, or the first schema violation (unknown keys
-        first, with a "did you mean"), naming the file and the key path.
+        Missing file, invalid TOML, nesting too deep to read, or the first schema violation (unknown
+        keys first, with a "did you mean"), naming the file and the key path.
     """
     path = Path(path)
-    if not path.is_file():
-        raise error_cls(f"{path}: {what} file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise error_cls(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})"
-                        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise error_cls(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml_data(path, error_cls, what)
     try:
         return schema.model_validate(data), data
+    except RecursionError:
+        raise error_cls(f"{path}: nested too deeply to be validated; a {what} file needs a few levels") from None
     except ValidationError as exc:
         errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
         more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""

@@ -10,16 +10,54 @@ from __future__ import annotations
 
 import copy
 import itertools
-import tomllib
 from pathlib import Path
 from typing import Any, Dict, List, Literal, Optional
 
 from pydantic import Field, PrivateAttr, ValidationError, field_validator
 
 from ...errors import StudyError
-from ..toml_schema import Name, StrictModel, Text, format_validation_error, read_toml_file
+from ..toml_schema import Name, StrictModel, Text, format_validation_error, read_toml_data, read_toml_file
 
-__all__ = ["StudyFile", "EXTRA_FIGURES", "load_study", "expand_runs", "setting_names", "run_problem_of"]
+__all__ = ["StudyFile", "EXTRA_FIGURES", "load_study", "expand_runs", "setting_names", "run_problem_of",
+           "label_problem", "MAX_LABEL"]
+
+#: The longest label of a swept value (a table cell, a legend entry, a CSV field).
+MAX_LABEL = 100
+#: What a label may hold besides letters and digits: it reaches Markdown tables, CSV files and plot legends, so
+#: no '|', backquote, '<', '>', '\\', '&', '*', '$' and no control characters.
+_LABEL_PUNCTUATION = set(" _.,:;=+-/()[]{}%^'\"#~?!")
+#: A label may not start with these: a spreadsheet reads a CSV cell starting so as a formula.
+_FORMULA_START = ("=", "+", "-", "@")
+
+
+def label_problem(label):
+    """What is wrong with a setting's label, or ``None``.
+
+    A label is at most :data:`MAX_LABEL` characters of letters, digits, spaces and
+    ``_.,:;=+-/()[]{}%^'"#~?!``, not starting with ``=``, ``+``, ``-`` or ``@`` (a CSV formula)
+    nor with a space.
+
+    Parameters
+    ----------
+    label : str
+
+    Returns
+    -------
+    str or None
+    """
+    if not isinstance(label, str) or not label:
+        return "expected a non-empty text"
+    if len(label) > MAX_LABEL:
+        return f"longer than {MAX_LABEL} characters ({len(label)})"
+    for i, ch in enumerate(label):
+        if not (ch.isalnum() or ch in _LABEL_PUNCTUATION):
+            return (f"character {i + 1} is {ch!r}; a label holds letters, digits, spaces and "
+                    f"{''.join(sorted(_LABEL_PUNCTUATION - {' '}))}")
+    if label.startswith(_FORMULA_START):
+        return f"starts with {label[0]!r}, which a spreadsheet reads as a formula"
+    if label != label.strip():
+        return "starts or ends with a space"
+    return None
 
 #: The analysis figures a study may ask for in ``[report] extra`` (:mod:`mpcgen.app.study.figures` draws them).
 EXTRA_FIGURES = {
@@ -122,12 +160,60 @@ def load_study(path):
         if len(labels) != len(study.sweep.fields[key]):
             raise StudyError(f"{path}: sweep.labels.{key}: {len(labels)} labels for "
                              f"{len(study.sweep.fields[key])} values")
+    base_data = read_toml_data(base, StudyError, "problem")
+    _check_runs(study, path, base_data)
     from ..scenario import METRIC_NAMES
 
     for m in study.report.metrics:
         if m not in METRIC_NAMES:
             raise StudyError(f"{path}: report.metrics: unknown metric {m!r}; expected one of {', '.join(METRIC_NAMES)}")
-    return study, path.resolve(), tomllib.loads(base.read_text()), base
+    return study, path.resolve(), base_data, base
+
+
+def _run_limit(base_data):
+    """``[limits] runs`` of the base problem (the default when it gives none or an invalid one: the problem's
+    own validation reports that)."""
+    from ..limits import SizeLimits
+
+    limits = base_data.get("limits") if isinstance(base_data, dict) else None
+    value = limits.get("runs") if isinstance(limits, dict) else None
+    return value if type(value) is int and value >= 1 else SizeLimits.runs
+
+
+def _check_runs(study, path, base_data):
+    """Refuse a study beyond ``[limits] runs`` (counted, not listed), labels that are not safe, and two
+    settings with one label (their runs would be merged and averaged as if they were seeds)."""
+    fields = study.sweep.fields
+    sizes = [len(v) for v in fields.values()]
+    settings = 1
+    if study.sweep.mode == "grid":
+        for n in sizes:
+            settings *= n
+    else:
+        settings = sizes[0]
+    seeds = study.monte_carlo.seeds
+    runs = settings * seeds
+    limit = _run_limit(base_data)
+    if runs > limit:
+        shape = " x ".join(str(n) for n in sizes) if study.sweep.mode == "grid" else str(settings)
+        raise StudyError(f"{path}: sweep: {runs:,} runs ({shape} settings x {seeds:,} seeds) is beyond the limit "
+                         f"of {limit:,} runs; sweep fewer values or seeds, or raise [limits] runs in the base "
+                         f"problem {study.base}")
+    for key, values in fields.items():
+        for i, value in enumerate(values):
+            label = _label(study, key, i, value)
+            where = (f"sweep.labels.{key}[{i}]" if key in study.sweep.labels else f"sweep.fields.{key}[{i}] (its "
+                     f"label)")
+            problem = label_problem(label)
+            if problem is not None:
+                raise StudyError(f"{path}: {where}: {label!r}: {problem}")
+    seen = {}
+    for r in expand_runs(study, seeds=1):
+        if r["setting"] in seen:
+            raise StudyError(f"{path}: sweep: settings {seen[r['setting']] + 1} and {r['index'] + 1} have the same "
+                             f"label {r['setting']!r} (their runs would be merged and averaged as seeds); give "
+                             "distinct values or sweep.labels")
+        seen[r["setting"]] = r["index"]
 
 
 def _set(data, dotted, value, where):
@@ -152,8 +238,19 @@ def _label(study, key, i, value):
     return f"{key.split('.')[-1]}={value}"
 
 
-def expand_runs(study):
-    """The runs of a study: a list of dicts with index, overrides, labels and seed."""
+def expand_runs(study, seeds=None):
+    """The runs of a study: a list of dicts with index, overrides, labels and seed.
+
+    Parameters
+    ----------
+    study : StudyFile
+    seeds : int, optional
+        Seeds per setting; ``study.monte_carlo.seeds`` by default.
+
+    Returns
+    -------
+    list of dict
+    """
     keys = list(study.sweep.fields)
     values = [study.sweep.fields[k] for k in keys]
     if study.sweep.mode == "grid":
@@ -162,7 +259,7 @@ def expand_runs(study):
         combos = [tuple((i, v[i]) for v in values) for i in range(len(values[0]))]
     runs = []
     for combo in combos:
-        for seed in range(study.monte_carlo.seeds):
+        for seed in range(study.monte_carlo.seeds if seeds is None else seeds):
             overrides = {k: v for k, (_, v) in zip(keys, combo)}
             labels = {k: _label(study, k, i, v) for k, (i, v) in zip(keys, combo)}
             runs.append({"index": len(runs), "overrides": overrides, "labels": labels, "seed": seed,
