@@ -419,7 +419,8 @@ def _simulate_text(built, res, rm):
 
 @cli.command()
 @click.argument("problem_path", metavar="PROBLEM.toml")
-@click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
+@click.option("--steps", default=None, metavar="N",
+              help="Override the number of samples (at most the problem's [limits] steps).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="Write a PNG of the run: every output and input, with its bounds.")
 @click.option("--csv", "csv_path", type=click.Path(dir_okay=False), default=None,
@@ -437,6 +438,20 @@ def simulate(problem_path, steps, plot_path, csv_path, as_json):
     from .app.problem import build, load_problem
     from .app.scenario import AGGREGATES, problem_bounds, run_metrics, run_problem
 
+    if steps is not None:
+        text = steps
+        try:
+            steps = int(text)
+        except ValueError:
+            try:
+                value = float(text)
+            except ValueError:
+                raise MpcgenError(f"--steps {text!r}: expected a whole number of samples") from None
+            if not (np.isfinite(value) and value == int(value)):
+                raise MpcgenError(f"--steps {text!r}: expected a whole number of samples") from None
+            steps = int(value)
+        if steps < 1:
+            raise MpcgenError(f"--steps {text}: expected at least 1 sample")
     built = build(load_problem(problem_path))
     res = run_problem(built, steps)
     bounds = problem_bounds(built.problem, res)
@@ -501,7 +516,7 @@ def _is_study_file(path):
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return False       # load_problem reports the error with the file's name
     return "base" in data and "sweep" in data
 
@@ -726,7 +741,9 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
 
     With --num and --den: the controllable canonical form (A, B, C, D) of G(s) (eqs 1.20-1.21,
     and eqs 1.31-1.32 when numerator and denominator have the same degree).  With --A, --B and --C
-    (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.
+    (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.  The order is at most
+    MAX_CONVERT_ORDER (100: a denominator of 101 coefficients, or a 100 x 100 A), and a result
+    that overflows (finite input, an infinite or NaN coefficient) is refused.
     """
     import numpy as np
 
@@ -751,7 +768,14 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     if tf_given:
         if num_text is None or den_text is None:
             raise MpcgenError("a transfer function needs both --num and --den")
-        A, B, C, D = controllable_canonical(_floats(num_text, "--num"), _floats(den_text, "--den"))
+        num, den = _floats(num_text, "--num"), _floats(den_text, "--den")
+        for vals, opt in ((den, "--den"), (num, "--num")):
+            if vals.size - 1 > MAX_CONVERT_ORDER:
+                raise MpcgenError(f"{opt}: {vals.size:,} coefficients, order {vals.size - 1:,}, beyond the limit of "
+                                  f"order {MAX_CONVERT_ORDER} of mpcgen convert")
+        with np.errstate(all="ignore"):
+            A, B, C, D = controllable_canonical(num, den)
+        _finite_result({"A": A, "B": B, "C": C, "D": D}, "--num and --den")
         result = {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist()}
         if as_json:
             echo_json(result, indent=1)
@@ -767,12 +791,20 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
         if text is None:
             raise MpcgenError(f"state space -> transfer function needs --A, --B and --C; {opt} is missing")
     A = matrix(A_text, "--A")
+    if max(A.shape) > MAX_CONVERT_ORDER:
+        raise MpcgenError(f"--A: {A.shape[0]} x {A.shape[1]}, beyond the limit of order {MAX_CONVERT_ORDER} of mpcgen "
+                          "convert")
     B = matrix(B_text, "--B")
     C = matrix(C_text, "--C")
     D = None if D_text is None else matrix(D_text, "--D")
     if B.shape[0] != A.shape[0] and B.shape[0] == 1 and B.shape[1] == A.shape[0]:
         B = B.T                                  # a column given on one line
-    num, den = ss_to_tf(A, B, C, D)
+    with np.errstate(all="ignore"):
+        try:
+            num, den = ss_to_tf(A, B, C, D)
+        except np.linalg.LinAlgError:           # an overflow inside the conversion (eigenvalues of inf)
+            num, den = np.array([np.nan]), np.array([np.nan])
+    _finite_result({"num": num, "den": den}, "--A, --B, --C")
     if as_json:
         echo_json({"num": num.tolist(), "den": den.tolist()}, indent=1)
         return
@@ -781,6 +813,21 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     click.echo(f"G(s) = ({poly_text(num)}) / ({poly_text(den)})")
     click.echo(f"num = {num.tolist()}")
     click.echo(f"den = {den.tolist()}")
+
+
+#: The highest order ``mpcgen convert`` takes (its matrices are dense: order 30,000 would take 7 GB).
+MAX_CONVERT_ORDER = 100
+
+
+def _finite_result(arrays, given):
+    """Refuse a conversion whose finite input gave a coefficient that is not finite (an overflow)."""
+    import numpy as np
+
+    for name, arr in arrays.items():
+        arr = np.asarray(arr, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise MpcgenError(f"{given}: the conversion overflows: {name} has a coefficient that is not finite "
+                              f"({arr[~np.isfinite(arr)].ravel()[0]}); scale the coefficients")
 
 
 def _bench_problem_paths(problems):

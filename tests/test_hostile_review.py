@@ -264,3 +264,49 @@ def test_the_shipped_studies_have_safe_distinct_labels():
 
     for path in sorted((ROOT / "problems" / "studies").glob("*.toml")):
         load_study(path)
+
+
+# -------------------------------------------------------------------- 5. simulate --steps, convert, deep TOML
+
+@pytest.mark.parametrize("steps,fragment", [
+    ("1e12", "--steps 1000000000000: beyond the limit of 1,000,000 samples of [limits] steps"),
+    ("2000000", "--steps 2000000: beyond the limit of 1,000,000 samples"),
+    ("1.5", "--steps '1.5': expected a whole number of samples"),
+    ("0", "--steps 0: expected at least 1 sample"),
+])
+def test_simulate_steps_obeys_the_limit(steps, fragment):
+    line = one_line_error(cli("simulate", TANK_PROBLEM, "--steps", steps))
+    assert fragment in line, line
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (("--num", "1", "--den", " ".join(["1"] * 30001)), "--den: 30,001 coefficients, order 30,000, beyond the limit "
+                                                        "of order 100"),
+    (("--num", " ".join(["1"] * 3001), "--den", " ".join(["1"] * 3001)), "order 3,000, beyond the limit"),
+    (("--num", "1e300 1", "--den", "1e-300 1 1"), "--num and --den: the conversion overflows"),
+    (("--A", "1e200 1e200; 1e200 1e200", "--B", "1e200; 1", "--C", "1e200 1"), "--A, --B, --C: the conversion "
+                                                                                "overflows"),
+    (("--A", "; ".join([" ".join(["0"] * 101)] * 101), "--B", "; ".join(["1"] * 101), "--C", " ".join(["1"] * 101)),
+     "--A: 101 x 101, beyond the limit of order 100"),
+])
+def test_convert_has_an_order_limit_and_refuses_overflow(args, fragment):
+    res = cli("convert", *args)
+    line = one_line_error(res)
+    assert fragment in line and not res.stdout, line
+
+
+@pytest.mark.parametrize("kind", ["problem", "study"])
+def test_a_deeply_nested_toml_is_one_line(tmp_path, kind):
+    path = tmp_path / "deep.toml"
+    deep = "x = " + "[" * 5000 + "]" * 5000 + "\n"
+    path.write_text(deep if kind == "problem" else f'name = "s"\nbase = "{TANK_PROBLEM}"\n{deep}\n[sweep]\n'
+                                                   'fields = {"controller.lam" = [0.1]}\n')
+    line = one_line_error(cli("check", path))
+    assert f"{path}: nested too deeply to be read" in line, line
+    if kind == "study":
+        base = tmp_path / "base.toml"
+        base.write_text(deep)
+        study = tmp_path / "s.toml"
+        study.write_text(f'name = "s"\nbase = "{base}"\n[sweep]\nfields = {{"controller.lam" = [0.1]}}\n')
+        line = one_line_error(cli("check", study))
+        assert f"{base}: nested too deeply to be read" in line, line

@@ -98,6 +98,12 @@ def scenario_signals(built, steps=None):
     where = str(built.path)
     if sim is None:
         raise ProblemError(f"{where}: simulation: the problem has no [simulation] section")
+    limit = built.problem.limits.steps
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1 or steps > limit):
+        raise ProblemError(f"{where}: --steps {steps}: beyond the limit of {limit:,} samples of [limits] steps; "
+                           "shorten the run or raise [limits] steps in the problem file" if isinstance(steps, int)
+                           and steps > limit else f"{where}: --steps {steps!r}: expected a whole number of samples "
+                           "of at least 1")
     T = int(steps or sim.steps)
     Ts = built.sysd.Ts
     if sim.plant == "linear":
