@@ -310,3 +310,37 @@ def test_a_deeply_nested_toml_is_one_line(tmp_path, kind):
         study.write_text(f'name = "s"\nbase = "{base}"\n[sweep]\nfields = {{"controller.lam" = [0.1]}}\n')
         line = one_line_error(cli("check", study))
         assert f"{base}: nested too deeply to be read" in line, line
+
+
+# -------------------------------------------------------------------- 6. settings that would be ignored
+
+OFFSET_FREE = (ROOT / "problems" / "maglev_mpc_offset_free.toml").read_text().replace("../models", str(MODELS))
+
+
+@pytest.mark.parametrize("value", ["0", "0.0", "[0.0]"])
+def test_a_zero_disturbance_covariance_is_refused(tmp_path, value):
+    path = tmp_path / "of.toml"
+    path.write_text(OFFSET_FREE.replace("meas_var = 1e-10", f"meas_var = 1e-10\ndisturbance_cov = {value}"))
+    with pytest.raises(ProblemError) as err:
+        load_problem(path)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: controller: disturbance_cov = 0 makes the Kalman gain of the disturbance "
+                          "states zero, so the disturbance is never estimated"), msg
+    assert "\n" not in msg and "type=" not in msg and "pydantic" not in msg
+
+
+def test_solver_on_a_closed_form_law_is_refused(tmp_path):
+    text = (ROOT / "problems" / "maglev_pd_step.toml").read_text().replace("../models", str(MODELS))
+    path = tmp_path / "pd.toml"
+    path.write_text(text + '\n[solver]\nbackend = "mpcgen"\n')
+    line = one_line_error(cli("check", path))
+    assert f"{path}: solver: the 'pd' controller here is a closed-form law that solves no QP and would ignore " \
+           "[solver]" in line, line
+    path.write_text(TANK_QP.replace('limit_handling = "qp"', 'limit_handling = "clip"'))
+    with pytest.raises(ProblemError, match="would ignore \\[solver\\]"):
+        build(load_problem(path))
+
+
+def test_a_study_may_sweep_closed_form_laws_under_its_bases_solver():
+    res = cli("check", ROOT / "problems" / "studies" / "tank_constrained.toml")
+    assert res.returncode == 0, res.stderr

@@ -137,6 +137,10 @@ class MPCController(_Strict):
             raise ValueError("give either Nu (a control horizon) or blocks (move blocking), not both")
         if self.observer == "none" and (self.process_cov is not None or self.disturbance != "input"):
             raise ValueError("disturbance and process_cov need observer = 'kalman'")
+        if self.observer == "kalman" and self.disturbance != "none" and np.any(np.asarray(self.disturbance_cov) == 0):
+            raise ValueError(f"disturbance_cov = 0 makes the Kalman gain of the disturbance states zero, so the "
+                             f"disturbance is never estimated and its offset stays (what disturbance = "
+                             f"{self.disturbance!r} is for); give a positive variance, or disturbance = 'none'")
         return self
 
 
@@ -411,6 +415,9 @@ class Problem(_Strict):
     """A whole problem file (:attr:`path`: the file it was read from, when it was read from one)."""
 
     _path: Optional[Path] = PrivateAttr(default=None)
+    #: A run of a study (:func:`mpcgen.app.study.run_problem_of`): its [solver] is the base problem's, shared by
+    #: the swept controllers, so a closed-form one among them may leave it unused.
+    _study_run: bool = PrivateAttr(default=False)
 
     name: Optional[Name] = None
     description: Text = ""
@@ -782,6 +789,10 @@ def build(problem, path=None):
         raise type(exc)(f"{where}: controller: {exc}") from None
     _set_qp_start(problem, ctrl, where)
     _set_qp_method(problem, ctrl, where)
+    if "solver" in problem.model_fields_set and getattr(ctrl, "qp", None) is None and not problem._study_run:
+        raise ProblemError(f"{where}: solver: the {c.type!r} controller here is a closed-form law that solves no "
+                           "QP and would ignore [solver]; remove [solver] (or add [constraints] to a controller "
+                           f"with a QP form: {', '.join(CONSTRAINED_TYPES)})")
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
 
 

@@ -281,7 +281,9 @@ def run_problem_of(base_data, overrides, seed, where="study"):
         _set(data, k, v, where)
     data.setdefault("simulation", {})["seed"] = seed
     try:
-        return Problem.model_validate(data)
+        problem = Problem.model_validate(data)
+        problem._study_run = True
+        return problem
     except ValidationError as exc:
         raise StudyError(format_validation_error(f"{where} ({', '.join(f'{k}={v}' for k, v in overrides.items())})",
                                        exc.errors()[0], data, Problem, CONTROLLER_SCHEMAS)) from None
