@@ -23,11 +23,17 @@ class _Group(click.Group):
     """A click group that turns mpcgen's own errors into one line and exit code 2."""
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except MpcgenError as exc:
-            click.echo(f"mpcgen: error: {exc}", err=True)
-            ctx.exit(2)
+        import warnings
+
+        with warnings.catch_warnings():
+            # numpy's and SciPy's floating-point RuntimeWarnings (overflow, invalid value) are not messages for
+            # the user: every result they concern is checked and reported by mpcgen itself, in one line
+            warnings.simplefilter("ignore", RuntimeWarning)
+            try:
+                return super().invoke(ctx)
+            except MpcgenError as exc:
+                click.echo(f"mpcgen: error: {exc}", err=True)
+                ctx.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -67,6 +73,7 @@ def _progress(*columns, **kwargs):
     from rich.console import Console
     from rich.progress import Progress
 
+    kwargs.setdefault("disable", _quiet())      # nothing at all on a pipe or with -q: an error stays one line
     return Progress(*columns, console=Console(stderr=True), **kwargs)
 
 

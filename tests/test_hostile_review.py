@@ -344,3 +344,50 @@ def test_solver_on_a_closed_form_law_is_refused(tmp_path):
 def test_a_study_may_sweep_closed_form_laws_under_its_bases_solver():
     res = cli("check", ROOT / "problems" / "studies" / "tank_constrained.toml")
     assert res.returncode == 0, res.stderr
+
+
+# -------------------------------------------------------------------- 7. errors are one line
+
+def test_a_certify_error_is_one_line_without_a_blank_line_before(tmp_path):
+    path = certified_file(tmp_path, "I_z = [-0.2, 0.2]", "I_z = [-1e153, 1e153]")
+    res = cli("certify", path)
+    assert res.returncode == 2 and res.stderr.startswith("mpcgen: error: "), repr(res.stderr)
+    assert res.stderr.count("\n") == 1 and "RuntimeWarning" not in res.stderr
+
+
+@pytest.mark.parametrize("quiet", [(), ("-q",)])
+def test_numpy_warnings_are_not_printed(tmp_path, quiet):
+    text = (ROOT / "problems" / "tank_ogpc.toml").read_text().replace("../models", str(MODELS))
+    path = tmp_path / "huge.toml"
+    path.write_text(text.replace("steps = 300", "steps = 30\nx0 = { x1 = 1e300, x2 = -1e300 }"))
+    res = cli(*quiet, "simulate", path)
+    assert "RuntimeWarning" not in res.stderr and "overflow encountered" not in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("old,new,expected", [
+    ("u_prev = [-8.0, 8.0]", "u_prev = 5", "certify.u_prev: Input should be a valid list; got 5"),
+    ("u_prev = [-8.0, 8.0]", 'u_prev = {a = "b"}', "certify.u_prev: Input should be a valid list"),
+])
+def test_key_paths_carry_no_schema_internals(tmp_path, old, new, expected):
+    path = certified_file(tmp_path, old, new)
+    line = one_line_error(cli("check", path))
+    assert f"{path}: {expected}" in line, line
+    for internal in ("ranges", "list[", "type=", "errors.pydantic.dev", "[type", "instance of", "validation error"):
+        assert internal not in line, line
+
+
+def test_a_signal_of_the_wrong_kind_names_no_schema_class(tmp_path):
+    text = (ROOT / "problems" / "tank_ogpc.toml").read_text().replace("../models", str(MODELS))
+    path = tmp_path / "p.toml"
+    path.write_text(text.replace('setpoint = { type = "step", value = 1.0, at = 5 }', "setpoint = { y = 3 }"))
+    line = one_line_error(cli("check", path))
+    assert line.endswith(f"{path}: simulation.setpoint.y: Input should be a valid dictionary; got 3"), line
+
+
+def test_nested_validation_text_is_flattened():
+    from mpcgen.app.toml_schema import _plain
+
+    nested = ("1 validation error for SignalSpec\nvalue\n  Input should be a valid number [type=float_parsing, "
+              "input_value='x', input_type=str]\n    For further information visit "
+              "https://errors.pydantic.dev/2.5/v/float_parsing")
+    assert _plain(nested) == "value Input should be a valid number"

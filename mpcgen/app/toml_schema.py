@@ -11,6 +11,7 @@ names pydantic inserts into its locations left out.
 from __future__ import annotations
 
 import difflib
+import re
 import tomllib
 from pathlib import Path
 
@@ -110,7 +111,7 @@ def _key_path(loc, data=None, tagged=()):
     out = ""
     node = data
     tracking = data is not None
-    for part in loc:
+    for k, part in enumerate(loc):
         if isinstance(part, int):
             if not tracking or isinstance(node, list):
                 out += f"[{part}]"
@@ -121,10 +122,14 @@ def _key_path(loc, data=None, tagged=()):
         if tracking:
             if isinstance(node, dict) and part in node:
                 node = node[part]
+            elif isinstance(node, dict) and any(isinstance(nxt, str) and nxt in node for nxt in loc[k + 1:k + 2]):
+                continue                                # a table the schema collects keys into (certify.ranges)
             elif isinstance(node, dict) and _is_key_name(part):
                 node, tracking = None, False            # a missing key: nothing below it in the file
             else:
                 continue                                # a union member's name
+        elif not _is_key_name(part):
+            continue                                    # a union member's name below a missing key
         out += ("." if out else "") + str(part)
     return out or "(top level)"
 
@@ -166,9 +171,19 @@ def format_validation_error(path, err, data, root, tagged=None):
         msg = err["msg"]
     else:
         msg = err["msg"].removeprefix("Value error, ")
+        msg = re.sub(r" or instance of \w+", "", msg)       # the schema's class names are not the file's terms
         if "input" in err and not isinstance(err["input"], dict):
             msg += f"; got {err['input']!r}"
-    return f"{path}: {key}: {msg}"
+    return f"{path}: {key}: {_plain(msg)}"
+
+
+def _plain(msg):
+    """A message without pydantic's internals: one line, no ``[type=...]``, no errors.pydantic.dev address, no
+    "N validation error(s) for Model" header (a nested validation's text)."""
+    msg = re.sub(r"\s*For further information visit https?://errors\.pydantic\.dev\S*", "", str(msg))
+    msg = re.sub(r"\s*\[type=[^\]]*\]", "", msg)
+    msg = re.sub(r"\d+ validation errors? for \w+\s*", "", msg)
+    return " ".join(part.strip() for part in msg.splitlines() if part.strip())
 
 
 def read_toml_data(path, error_cls, what):
