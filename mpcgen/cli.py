@@ -574,6 +574,11 @@ def check(path, as_json):
             from .app.scenario import scenario_signals
 
             scenario_signals(built)
+        from .app.problem import solver_ignored
+
+        if solver_ignored(problem, built.controller):
+            _warn(f"{path}: solver: limit_handling = {problem.controller.limit_handling!r} saturates instead of "
+                  "solving a QP, so [solver] is not used")
         if getattr(built.controller, "qp", None) is not None and not backend_available(problem.solver.backend):
             _warn(f"{path}: solver.backend: {problem.solver.backend!r} is not installed here; simulate will fail "
                   "until it is (generate does not need it)")

@@ -336,9 +336,19 @@ def test_solver_on_a_closed_form_law_is_refused(tmp_path):
     line = one_line_error(cli("check", path))
     assert f"{path}: solver: the 'pd' controller here is a closed-form law that solves no QP and would ignore " \
            "[solver]" in line, line
-    path.write_text(TANK_QP.replace('limit_handling = "qp"', 'limit_handling = "clip"'))
-    with pytest.raises(ProblemError, match="would ignore \\[solver\\]"):
+    path.write_text(TANK_QP.replace("[constraints]\n", "[nothing]\n").split("[nothing]")[0] + '[solver]\n'
+                    'backend = "mpcgen"\n')
+    with pytest.raises(ProblemError, match="the 'ogpc' controller here is a closed-form law .* would ignore "
+                                           "\\[solver\\]"):
         build(load_problem(path))
+
+
+def test_a_saturation_mode_keeps_the_solver_of_its_qp_mode_with_a_warning(tmp_path):
+    path = tmp_path / "clip.toml"
+    path.write_text(TANK_QP.replace('limit_handling = "qp"', 'limit_handling = "clip"'))
+    res = cli("check", path)
+    assert res.returncode == 0, res.stderr
+    assert "solver: limit_handling = 'clip' saturates instead of solving a QP, so [solver] is not used" in res.stderr
 
 
 def test_a_study_may_sweep_closed_form_laws_under_its_bases_solver():

@@ -51,7 +51,8 @@ from ..normalize import as_channels
 from .limits import SizeLimits, check_size
 from .toml_schema import Name, StrictModel, Text, read_toml_file
 
-__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec", "generated_name"]
+__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec", "generated_name",
+           "solver_ignored"]
 
 
 _Strict = StrictModel
@@ -789,11 +790,34 @@ def build(problem, path=None):
         raise type(exc)(f"{where}: controller: {exc}") from None
     _set_qp_start(problem, ctrl, where)
     _set_qp_method(problem, ctrl, where)
-    if "solver" in problem.model_fields_set and getattr(ctrl, "qp", None) is None and not problem._study_run:
+    if solver_ignored(problem, ctrl) and not problem._study_run and not _saturating(problem):
         raise ProblemError(f"{where}: solver: the {c.type!r} controller here is a closed-form law that solves no "
                            "QP and would ignore [solver]; remove [solver] (or add [constraints] to a controller "
                            f"with a QP form: {', '.join(CONSTRAINED_TYPES)})")
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
+
+
+def solver_ignored(problem, ctrl):
+    """Whether the problem file gives ``[solver]`` to a controller that solves no QP (which ignores it).
+
+    Parameters
+    ----------
+    problem : Problem
+    ctrl : Controller
+        Its built controller.
+
+    Returns
+    -------
+    bool
+    """
+    return "solver" in problem.model_fields_set and getattr(ctrl, "qp", None) is None
+
+
+def _saturating(problem):
+    """The constrained optimal GPC with ``limit_handling`` a saturation mode: the documented switch of one
+    constrained problem between the QP and saturation (tests, studies) keeps its [solver] for the QP mode."""
+    c = problem.controller
+    return problem.constraints is not None and getattr(c, "limit_handling", "qp") != "qp"
 
 
 def _set_qp_start(problem, ctrl, where):
