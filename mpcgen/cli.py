@@ -23,11 +23,17 @@ class _Group(click.Group):
     """A click group that turns mpcgen's own errors into one line and exit code 2."""
 
     def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except MpcgenError as exc:
-            click.echo(f"mpcgen: error: {exc}", err=True)
-            ctx.exit(2)
+        import warnings
+
+        with warnings.catch_warnings():
+            # numpy's and SciPy's floating-point RuntimeWarnings (overflow, invalid value) are not messages for
+            # the user: every result they concern is checked and reported by mpcgen itself, in one line
+            warnings.simplefilter("ignore", RuntimeWarning)
+            try:
+                return super().invoke(ctx)
+            except MpcgenError as exc:
+                click.echo(f"mpcgen: error: {exc}", err=True)
+                ctx.exit(2)
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
@@ -67,6 +73,7 @@ def _progress(*columns, **kwargs):
     from rich.console import Console
     from rich.progress import Progress
 
+    kwargs.setdefault("disable", _quiet())      # nothing at all on a pipe or with -q: an error stays one line
     return Progress(*columns, console=Console(stderr=True), **kwargs)
 
 
@@ -509,7 +516,8 @@ def _simulate_text(built, res, rm):
 
 @cli.command()
 @click.argument("problem_path", metavar="PROBLEM.toml")
-@click.option("--steps", type=click.IntRange(min=1), default=None, help="Override the number of samples.")
+@click.option("--steps", default=None, metavar="N",
+              help="Override the number of samples (at most the problem's [limits] steps).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="Write a figure of the run, every output and input with its bounds, in the format the "
                    "name's suffix says (.png, .svg or .pdf).")
@@ -534,6 +542,20 @@ def simulate(problem_path, steps, plot_path, csv_path, strict, as_json):
         from .app.plots import figure_format
 
         figure_format(plot_path, "--plot")
+    if steps is not None:
+        text = steps
+        try:
+            steps = int(text)
+        except ValueError:
+            try:
+                value = float(text)
+            except ValueError:
+                raise MpcgenError(f"--steps {text!r}: expected a whole number of samples") from None
+            if not (np.isfinite(value) and value == int(value)):
+                raise MpcgenError(f"--steps {text!r}: expected a whole number of samples") from None
+            steps = int(value)
+        if steps < 1:
+            raise MpcgenError(f"--steps {text}: expected at least 1 sample")
     built = build(load_problem(problem_path))
     _check_stability(problem_path, built.controller, strict)
     res = run_problem(built, steps)
@@ -585,7 +607,10 @@ def generate(problem_path, out, precision, prefix, target, strict):
     refused before anything is written.
     """
     from .codegen import generate_problem
+    from .codegen.emit import check_prefix
 
+    if prefix is not None:
+        check_prefix(prefix, "--prefix")         # the rule of mpcgen.names, named as the option that carries it
     folder = generate_problem(problem_path, out=out, precision=precision, prefix=prefix, target=target,
                               record_out=True,
                               on_built=lambda built: _check_stability(problem_path, built.controller, strict))
@@ -603,7 +628,7 @@ def _is_study_file(path):
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError):
         return False       # load_problem reports the error with the file's name
     return "base" in data and "sweep" in data
 
@@ -641,14 +666,21 @@ def _check_file(path):
 
         from .qp.backends import backend_available
 
-        problem = load_problem(path)
+        from .app.problem import generated_name
 
+        problem = load_problem(path)
+        generated_name(problem)                  # the name and C prefix generate would use, by the same rule
         ppath = problem.path
         built = build(problem, ppath)
         if problem.simulation is not None:   # the scenario's names, as simulate would check them
             from .app.scenario import scenario_signals
 
             scenario_signals(built)
+        from .app.problem import solver_ignored
+
+        if solver_ignored(problem, built.controller):
+            _warn(f"{path}: solver: limit_handling = {problem.controller.limit_handling!r} saturates instead of "
+                  "solving a QP, so [solver] is not used")
         if getattr(built.controller, "qp", None) is not None and not backend_available(problem.solver.backend):
             _warn(f"{path}: solver.backend: {problem.solver.backend!r} is not installed here; simulate will fail "
                   "until it is (generate does not need it)")
@@ -872,7 +904,9 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
 
     With --num and --den: the controllable canonical form (A, B, C, D) of G(s) (eqs 1.20-1.21,
     and eqs 1.31-1.32 when numerator and denominator have the same degree).  With --A, --B and --C
-    (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.
+    (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.  The order is at most
+    MAX_CONVERT_ORDER (100: a denominator of 101 coefficients, or a 100 x 100 A), and a result
+    that overflows (finite input, an infinite or NaN coefficient) is refused.
     """
     import numpy as np
 
@@ -897,7 +931,14 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     if tf_given:
         if num_text is None or den_text is None:
             raise MpcgenError("a transfer function needs both --num and --den")
-        A, B, C, D = controllable_canonical(_floats(num_text, "--num"), _floats(den_text, "--den"))
+        num, den = _floats(num_text, "--num"), _floats(den_text, "--den")
+        for vals, opt in ((den, "--den"), (num, "--num")):
+            if vals.size - 1 > MAX_CONVERT_ORDER:
+                raise MpcgenError(f"{opt}: {vals.size:,} coefficients, order {vals.size - 1:,}, beyond the limit of "
+                                  f"order {MAX_CONVERT_ORDER} of mpcgen convert")
+        with np.errstate(all="ignore"):
+            A, B, C, D = controllable_canonical(num, den)
+        _finite_result({"A": A, "B": B, "C": C, "D": D}, "--num and --den")
         result = {"A": A.tolist(), "B": B.tolist(), "C": C.tolist(), "D": D.tolist()}
         if as_json:
             echo_json(result, indent=1)
@@ -913,12 +954,20 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
         if text is None:
             raise MpcgenError(f"state space -> transfer function needs --A, --B and --C; {opt} is missing")
     A = matrix(A_text, "--A")
+    if max(A.shape) > MAX_CONVERT_ORDER:
+        raise MpcgenError(f"--A: {A.shape[0]} x {A.shape[1]}, beyond the limit of order {MAX_CONVERT_ORDER} of mpcgen "
+                          "convert")
     B = matrix(B_text, "--B")
     C = matrix(C_text, "--C")
     D = None if D_text is None else matrix(D_text, "--D")
     if B.shape[0] != A.shape[0] and B.shape[0] == 1 and B.shape[1] == A.shape[0]:
         B = B.T                                  # a column given on one line
-    num, den = ss_to_tf(A, B, C, D)
+    with np.errstate(all="ignore"):
+        try:
+            num, den = ss_to_tf(A, B, C, D)
+        except np.linalg.LinAlgError:           # an overflow inside the conversion (eigenvalues of inf)
+            num, den = np.array([np.nan]), np.array([np.nan])
+    _finite_result({"num": num, "den": den}, "--A, --B, --C")
     if as_json:
         echo_json({"num": num.tolist(), "den": den.tolist()}, indent=1)
         return
@@ -927,6 +976,21 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     click.echo(f"G(s) = ({poly_text(num)}) / ({poly_text(den)})")
     click.echo(f"num = {num.tolist()}")
     click.echo(f"den = {den.tolist()}")
+
+
+#: The highest order ``mpcgen convert`` takes (its matrices are dense: order 30,000 would take 7 GB).
+MAX_CONVERT_ORDER = 100
+
+
+def _finite_result(arrays, given):
+    """Refuse a conversion whose finite input gave a coefficient that is not finite (an overflow)."""
+    import numpy as np
+
+    for name, arr in arrays.items():
+        arr = np.asarray(arr, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise MpcgenError(f"{given}: the conversion overflows: {name} has a coefficient that is not finite "
+                              f"({arr[~np.isfinite(arr)].ravel()[0]}); scale the coefficients")
 
 
 def _bench_problem_paths(problems):

@@ -51,7 +51,8 @@ from ..normalize import as_channels
 from .limits import SizeLimits, check_size
 from .toml_schema import Name, StrictModel, Text, read_toml_file
 
-__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec"]
+__all__ = ["ProblemError", "Problem", "load_problem", "build", "BuiltProblem", "signal_from_spec", "generated_name",
+           "solver_ignored"]
 
 
 _Strict = StrictModel
@@ -137,6 +138,10 @@ class MPCController(_Strict):
             raise ValueError("give either Nu (a control horizon) or blocks (move blocking), not both")
         if self.observer == "none" and (self.process_cov is not None or self.disturbance != "input"):
             raise ValueError("disturbance and process_cov need observer = 'kalman'")
+        if self.observer == "kalman" and self.disturbance != "none" and np.any(np.asarray(self.disturbance_cov) == 0):
+            raise ValueError(f"disturbance_cov = 0 makes the Kalman gain of the disturbance states zero, so the "
+                             f"disturbance is never estimated and its offset stays (what disturbance = "
+                             f"{self.disturbance!r} is for); give a positive variance, or disturbance = 'none'")
         return self
 
 
@@ -315,6 +320,7 @@ class LimitsSection(_Strict):
     variables: Annotated[int, Field(ge=1)] = SizeLimits.variables
     memory_mb: PositiveFinite = SizeLimits.memory_mb
     steps: Annotated[int, Field(ge=1)] = SizeLimits.steps
+    runs: Annotated[int, Field(ge=1)] = SizeLimits.runs
 
 
 class SignalSpec(_Strict):
@@ -410,6 +416,9 @@ class Problem(_Strict):
     """A whole problem file (:attr:`path`: the file it was read from, when it was read from one)."""
 
     _path: Optional[Path] = PrivateAttr(default=None)
+    #: A run of a study (:func:`mpcgen.app.study.run_problem_of`): its [solver] is the base problem's, shared by
+    #: the swept controllers, so a closed-form one among them may leave it unused.
+    _study_run: bool = PrivateAttr(default=False)
 
     name: Optional[Name] = None
     description: Text = ""
@@ -521,6 +530,51 @@ class BuiltProblem:
     def name(self):
         """The problem's name (the file stem unless given)."""
         return self.problem.name or self.path.stem
+
+
+def generated_name(problem, prefix=None, prefix_field="prefix"):
+    """The name and C prefix of a problem's generated controller, by the one rule of :mod:`mpcgen.names`.
+
+    ``mpcgen check`` and ``mpcgen generate`` both call it, so a problem that checks generates.
+
+    Parameters
+    ----------
+    problem : Problem
+        A loaded problem (its name, or its file's stem when it gives none).
+    prefix : str, optional
+        The prefix asked for; the name in lowercase by default.
+    prefix_field : str, optional
+        What carries ``prefix``, for the message (``--prefix`` on the command line).
+
+    Returns
+    -------
+    name, prefix : str
+
+    Raises
+    ------
+    ProblemError
+        The name is not a name, or the prefix (given, or the name's) breaks the rule; the message
+        names the field that carries it.
+    """
+    from ..names import NAME_RE, prefix_problem
+
+    path = problem.path
+    where = f"{path}: " if path is not None else ""
+    name = problem.name or (path.stem if path is not None else "controller")
+    field = "name" if problem.name else f"name (not given: the file name {name!r})"
+    if not NAME_RE.match(name):
+        raise ProblemError(f"{where}{field}: {name!r} is not a name: expected letters, digits and underscores "
+                           "starting with a letter; give name = \"...\"")
+    if prefix is not None:
+        reason = prefix_problem(prefix)
+        if reason is not None:
+            raise ProblemError(f"{prefix_field} {prefix!r} {reason}")
+        return name, prefix
+    reason = prefix_problem(name.lower())
+    if reason is not None:
+        raise ProblemError(f"{where}{field}: {name!r} is also the C prefix {name.lower()!r}, which {reason}; "
+                           f"rename the problem or generate with --prefix")
+    return name, name.lower()
 
 
 def _model_path(problem, path):
@@ -735,7 +789,34 @@ def build(problem, path=None):
         raise type(exc)(f"{where}: controller: {exc}") from None
     _set_qp_start(problem, ctrl, where)
     _set_qp_method(problem, ctrl, where)
+    if solver_ignored(problem, ctrl) and not problem._study_run and not _saturating(problem):
+        raise ProblemError(f"{where}: solver: the {c.type!r} controller here is a closed-form law that solves no "
+                           "QP and would ignore [solver]; remove [solver] (or add [constraints] to a controller "
+                           f"with a QP form: {', '.join(CONSTRAINED_TYPES)})")
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
+
+
+def solver_ignored(problem, ctrl):
+    """Whether the problem file gives ``[solver]`` to a controller that solves no QP (which ignores it).
+
+    Parameters
+    ----------
+    problem : Problem
+    ctrl : Controller
+        Its built controller.
+
+    Returns
+    -------
+    bool
+    """
+    return "solver" in problem.model_fields_set and getattr(ctrl, "qp", None) is None
+
+
+def _saturating(problem):
+    """The constrained optimal GPC with ``limit_handling`` a saturation mode: the documented switch of one
+    constrained problem between the QP and saturation (tests, studies) keeps its [solver] for the QP mode."""
+    c = problem.controller
+    return problem.constraints is not None and getattr(c, "limit_handling", "qp") != "qp"
 
 
 def _set_qp_start(problem, ctrl, where):

@@ -11,6 +11,7 @@ names pydantic inserts into its locations left out.
 from __future__ import annotations
 
 import difflib
+import re
 import tomllib
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from pydantic_core import PydanticCustomError
 from ..errors import ModelError
 from ..names import MAX_NAME, check_identifier, text_problem
 
-__all__ = ["StrictModel", "Name", "Text", "format_validation_error", "read_toml_file"]
+__all__ = ["StrictModel", "Name", "Text", "format_validation_error", "read_toml_file", "read_toml_data"]
 
 
 def _name(value):
@@ -110,7 +111,7 @@ def _key_path(loc, data=None, tagged=()):
     out = ""
     node = data
     tracking = data is not None
-    for part in loc:
+    for k, part in enumerate(loc):
         if isinstance(part, int):
             if not tracking or isinstance(node, list):
                 out += f"[{part}]"
@@ -121,10 +122,14 @@ def _key_path(loc, data=None, tagged=()):
         if tracking:
             if isinstance(node, dict) and part in node:
                 node = node[part]
+            elif isinstance(node, dict) and any(isinstance(nxt, str) and nxt in node for nxt in loc[k + 1:k + 2]):
+                continue                                # a table the schema collects keys into (certify.ranges)
             elif isinstance(node, dict) and _is_key_name(part):
                 node, tracking = None, False            # a missing key: nothing below it in the file
             else:
                 continue                                # a union member's name
+        elif not _is_key_name(part):
+            continue                                    # a union member's name below a missing key
         out += ("." if out else "") + str(part)
     return out or "(top level)"
 
@@ -166,9 +171,54 @@ def format_validation_error(path, err, data, root, tagged=None):
         msg = err["msg"]
     else:
         msg = err["msg"].removeprefix("Value error, ")
+        msg = re.sub(r" or instance of \w+", "", msg)       # the schema's class names are not the file's terms
         if "input" in err and not isinstance(err["input"], dict):
             msg += f"; got {err['input']!r}"
-    return f"{path}: {key}: {msg}"
+    return f"{path}: {key}: {_plain(msg)}"
+
+
+def _plain(msg):
+    """A message without pydantic's internals: one line, no ``[type=...]``, no errors.pydantic.dev address, no
+    "N validation error(s) for Model" header (a nested validation's text)."""
+    msg = re.sub(r"\s*For further information visit https?://errors\.pydantic\.dev\S*", "", str(msg))
+    msg = re.sub(r"\s*\[type=[^\]]*\]", "", msg)
+    msg = re.sub(r"\d+ validation errors? for \w+\s*", "", msg)
+    return " ".join(part.strip() for part in msg.splitlines() if part.strip())
+
+
+def read_toml_data(path, error_cls, what):
+    """Read a TOML file into a dict, with one-line errors naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+    error_cls : type
+        The exception to raise (:class:`~mpcgen.errors.ProblemError`, :class:`~mpcgen.errors.StudyError`).
+    what : str
+        What the file is (``problem``, ``study``), for the message.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    error_cls
+        Missing file, not UTF-8, invalid TOML, or nested too deeply to be read (a RecursionError).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise error_cls(f"{path}: {what} file not found")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error_cls(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})"
+                        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error_cls(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise error_cls(f"{path}: nested too deeply to be read (tables or arrays inside one another beyond "
+                        f"Python's recursion limit); a {what} file needs a few levels") from None
 
 
 def read_toml_file(path, schema, error_cls, what, tagged=None):
@@ -182,21 +232,15 @@ def read_toml_file(path, schema, error_cls, what, tagged=None):
     Raises
     ------
     error_cls
-        Missing file, invalid TOML, or the first schema violation (unknown keys
-        first, with a "did you mean"), naming the file and the key path.
+        Missing file, invalid TOML, nesting too deep to read, or the first schema violation (unknown
+        keys first, with a "did you mean"), naming the file and the key path.
     """
     path = Path(path)
-    if not path.is_file():
-        raise error_cls(f"{path}: {what} file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise error_cls(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})"
-                        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise error_cls(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml_data(path, error_cls, what)
     try:
         return schema.model_validate(data), data
+    except RecursionError:
+        raise error_cls(f"{path}: nested too deeply to be validated; a {what} file needs a few levels") from None
     except ValidationError as exc:
         errs = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")  # typos first
         more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
