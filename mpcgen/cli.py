@@ -762,6 +762,13 @@ def verify(folder, problem_path, samples, seed, as_json):
     c = CController(folder)
     built = build(load_problem(problem_path))
     res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
+    if res.reason:
+        if as_json:
+            echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [], "verdict": "FAILED",
+                       "failed_checks": ["tolerance"]})
+        else:
+            click.echo(f"verify {folder}: FAILED ({res.reason})")
+        raise SystemExit(1)
     paths = fault_paths(folder, built.controller, seed=seed)
     failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
@@ -772,11 +779,23 @@ def verify(folder, problem_path, samples, seed, as_json):
         where = f"worst at sample {res.worst_sample}, input {res.worst_channel}"
         if res.worst_iterations is not None:
             where += f" (QP iterations C {res.worst_iterations[0]}, Python {res.worst_iterations[1]})"
-        its = f", QP iteration counts differ in {res.iteration_mismatches} samples" if c.nz is not None else ""
-        click.echo(f"random samples: {samples}, max relative error {res.max_rel_error:.3g} "
-                   f"(tolerance {res.tolerance:.3g}), {where}{its}"
-                   + (f", statuses differ in {res.status_mismatches} samples" if res.status_mismatches else "")
-                   + f": {'passed' if res.ok else 'MISMATCH'}")
+
+        def named(count, first):
+            more = ", ..." if count > len(first) else ""
+            return f" (samples {', '.join(map(str, first))}{more})" if first else ""
+
+        its = (f", QP iteration counts differ in {res.iteration_mismatches} samples"
+               f"{named(res.iteration_mismatches, res.iteration_mismatch_samples)}") if c.nz is not None else ""
+        sts = ""
+        if res.status_mismatches:
+            pairs = ", ".join(f"{k}: C {a}, Python {b}" for k, (a, b) in
+                              zip(res.status_mismatch_samples, res.status_mismatch_values))
+            sts = f", statuses differ in {res.status_mismatches} samples ({pairs}" + \
+                  (", ...)" if res.status_mismatches > len(res.status_mismatch_samples) else ")")
+        resets = f", {res.resets} resets of both loops (the plant left the set points' range)" if res.resets else ""
+        click.echo(f"random samples: {samples} in closed loop on the design plant, max relative error "
+                   f"{res.max_rel_error:.3g} (tolerance {res.tolerance:.3g}), {where}{its}{sts}{resets}"
+                   f": {'passed' if res.ok else 'MISMATCH'}")
         for pc in paths:
             click.echo(f"fault path {pc.name}: {pc.samples} samples, {pc.hits} took it ({pc.detail}); max relative "
                        f"error {pc.max_rel_error:.3g} at sample {pc.worst_sample}, statuses differ in "

@@ -67,12 +67,21 @@ Double builds get no such allowance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["reference_controller", "tolerance", "closed_loop_inputs", "compare", "Comparison", "fault_paths",
-           "PathCheck"]
+__all__ = ["reference_controller", "tolerance", "MAX_TOLERANCE", "closed_loop_inputs", "loop_inputs", "LoopInputs",
+           "closed_loop_run", "compare", "Comparison", "fault_paths", "PathCheck"]
+
+#: The largest tolerance a comparison may use: beyond it, float cannot resolve the QP (verify fails).
+MAX_TOLERANCE = 1e-2
+#: Set points reach this fraction of the outputs the input bounds hold at steady state.
+REACH = 0.3
+#: A closed loop whose output leaves LOST times the set points' range is reset (plant, reference and C).
+LOST = 10.0
+#: How many failing samples a comparison names.
+SHOWN = 5
 
 
 def reference_controller(controller):
@@ -95,8 +104,186 @@ def tolerance(cond_H, precision):
 
 
 def closed_loop_inputs(kind, precision):
-    """Whether verification drives each implementation's own copy of the design plant (module docstring)."""
-    return kind == "stc" or (kind == "clarke" and precision == "float")
+    """Whether verification runs in closed loop on the design plant: always (see the module docstring).
+
+    Kept for callers of the earlier rule (a self-tuning controller, and Clarke's GPC in float, only).
+    """
+    return True
+
+
+def _constraints(controller):
+    return getattr(controller, "constraints", None) or getattr(getattr(controller, "qp", None), "constraints", None)
+
+
+def _span(lo, hi, n):
+    """Mid-points and half-widths of bounds (None where a channel has no finite pair)."""
+    lo = np.broadcast_to(np.asarray(lo if lo is not None else -np.inf, dtype=float), (n,))
+    hi = np.broadcast_to(np.asarray(hi if hi is not None else np.inf, dtype=float), (n,))
+    both = np.isfinite(lo) & np.isfinite(hi)
+    with np.errstate(invalid="ignore"):
+        mid, width = np.where(both, 0.5 * (lo + hi), 0.0), np.where(both, 0.5 * (hi - lo), 0.0)
+    half = np.where(both, width, np.where(np.isfinite(lo), np.abs(lo), np.where(np.isfinite(hi),
+                                                                                            np.abs(hi), np.nan)))
+    return mid, half, lo, hi
+
+
+@dataclass
+class LoopInputs:
+    """The random set points and disturbances of a closed-loop verification (:func:`loop_inputs`).
+
+    Attributes
+    ----------
+    r : ndarray, shape (samples, (N + 1) ny)
+        The set-point windows r(t) ... r(t + N): piecewise-constant levels held 10 to 40 samples.
+    w : ndarray, shape (samples, nu)
+        The input disturbance of the design plant: piecewise-constant loads and white noise.
+    y_limit : ndarray, shape (ny,)
+        Outputs beyond it (or non-finite) reset both loops: plant, controller and the C together.
+    measures_state : bool
+        Whether the controller measures the plant's state (else its outputs ``C x``).
+    """
+
+    r: np.ndarray
+    w: np.ndarray
+    y_limit: np.ndarray
+    measures_state: bool
+
+
+def loop_inputs(controller, sysd, samples, N, rng, measures_state=None):
+    """Set points and disturbances scaled to the problem for a closed loop on the design plant.
+
+    The set points lie in the output bounds where both are given, else in the outputs that the input
+    bounds reach at steady state (``|C (I - A)^-1 B|`` times the half-width, 1.2 times as far so that
+    some bounds are active), else within +-1; the input disturbance is a load of up to 10 % of the
+    input range plus 2 % white noise (1 and 0.1 without input bounds).
+
+    Parameters
+    ----------
+    controller : Controller
+    sysd : DiscreteLTI
+        The design plant.
+    samples, N : int
+        The number of samples and the set-point preview (``nr = (N + 1) ny``).
+    rng : numpy.random.Generator
+    measures_state : bool, optional
+        ``controller.measures == "state"`` by default.
+
+    Returns
+    -------
+    LoopInputs
+    """
+    nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
+    cons = _constraints(controller)
+    u_mid, u_half, _, _ = _span(getattr(cons, "u_min", None), getattr(cons, "u_max", None), nu)
+    y_mid, y_half, y_lo, y_hi = _span(getattr(cons, "y_min", None), getattr(cons, "y_max", None), ny)
+    M = np.eye(nx) - np.asarray(sysd.A, dtype=float)
+    G = None
+    if np.linalg.cond(M) < 1e8:
+        G = np.asarray(sysd.C, dtype=float) @ np.linalg.solve(M, np.asarray(sysd.B, dtype=float))
+    r_mid, r_half = np.zeros(ny), np.ones(ny)
+    if G is not None and np.all(np.isfinite(u_half)):
+        r_mid, r_half = G @ u_mid, REACH * np.abs(G) @ u_half
+    both = np.isfinite(y_lo) & np.isfinite(y_hi)
+    r_mid, r_half = np.where(both, y_mid, r_mid), np.where(both, y_half, r_half)
+    one = ~both & np.isfinite(y_half)              # one output bound: no set point beyond it
+    r_half = np.where(one, np.minimum(r_half, np.where(np.isfinite(y_half), y_half, np.inf)), r_half)
+    r_half = np.where(r_half > 0, r_half, 1.0)
+    w_scale = np.where(np.isfinite(u_half), u_half, 10.0)
+    levels = np.empty((samples + N + 1, ny))
+    loads = np.empty((samples, nu))
+    k = 0
+    while k < samples + N + 1:
+        hold = int(rng.integers(10, 41))
+        levels[k:k + hold] = r_mid + r_half * rng.uniform(-1.0, 1.0, ny)
+        loads[k:k + hold] = 0.1 * w_scale * rng.uniform(-1.0, 1.0, nu)
+        k += hold
+    w = loads + 0.02 * w_scale * rng.standard_normal((samples, nu))
+    r = np.array([levels[t:t + N + 1].reshape(-1) for t in range(samples)])
+    if measures_state is None:
+        measures_state = getattr(controller, "measures", "output") == "state"
+    return LoopInputs(r, w, LOST * (np.abs(r_mid) + r_half), bool(measures_state))
+
+
+class _Plant:
+    """One implementation's copy of the design plant (double), measured as its controller expects."""
+
+    def __init__(self, sysd, measures_state):
+        self.sysd, self.state = sysd, measures_state
+        self.x = np.zeros(sysd.nx)
+
+    def measure(self):
+        return self.x.copy() if self.state else np.asarray(self.sysd.C, dtype=float) @ self.x
+
+    def advance(self, u, w):
+        s = self.sysd
+        self.x = s.A @ self.x + s.B @ (np.atleast_1d(np.asarray(u, dtype=float)) + w)
+
+    def lost(self, y_limit):
+        y = np.asarray(self.sysd.C, dtype=float) @ self.x
+        return not (np.all(np.isfinite(self.x)) and np.all(np.abs(y) <= y_limit))
+
+
+def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step=None, reset=None,
+                    shared=False):
+    """The Python reference in closed loop on the design plant (what :func:`compare` runs and the QEMU
+    runner replays); with ``step`` and ``reset``, a second implementation on its own copy of the plant.
+
+    Parameters
+    ----------
+    controller : Controller
+        A reference copy (stepped and reset here).
+    sysd : DiscreteLTI
+    samples, N : int
+    seed : int
+    precision : {"double", "float"}
+        In float the measurements and set points are rounded to float before either sees them.
+    step : callable, optional
+        ``step(meas, r) -> (u, status, iterations)`` of the other implementation.
+    reset : callable, optional
+        Resets the other implementation (with the reference and both plants, when the reference's
+        plant leaves ``LoopInputs.y_limit``).
+
+    Returns
+    -------
+    dict
+        ``inputs`` (LoopInputs), ``meas`` (the reference's measurements), ``u_py``, ``u_other``,
+        ``status_py``, ``status_other``, ``its_py``, ``its_other`` (lists per sample) and ``resets``
+        (the samples after which both loops were reset).
+    """
+    from .control.base import c_status
+
+    rng = np.random.default_rng(seed)
+    inp = loop_inputs(controller, sysd, samples, N, rng)
+    ny = sysd.ny
+    plants = [_Plant(sysd, inp.measures_state), _Plant(sysd, inp.measures_state)]
+    out = {k: [] for k in ("meas", "u_py", "u_other", "status_py", "status_other", "its_py", "its_other")}
+    out["inputs"], out["resets"] = inp, []
+    for k in range(samples):
+        r = inp.r[k]
+        m_py = plants[0].measure()
+        m_o = m_py if shared else plants[1].measure()
+        if precision == "float":
+            m_py, m_o, r = (v.astype(np.float32).astype(float) for v in (m_py, m_o, r))
+        u_py = np.atleast_1d(np.asarray(controller.step(m_py, r.reshape(N + 1, ny)), dtype=float))
+        out["meas"].append(m_py)
+        out["u_py"].append(u_py)
+        out["status_py"].append(c_status(controller))
+        out["its_py"].append((getattr(controller, "last_info", None) or {}).get("iterations"))
+        plants[0].advance(u_py, inp.w[k])
+        if step is not None:
+            u_o, st, it = step(m_o, r)
+            u_o = np.atleast_1d(np.asarray(u_o, dtype=float))
+            out["u_other"].append(u_o)
+            out["status_other"].append(st)
+            out["its_other"].append(it)
+            plants[1].advance(np.where(np.isfinite(u_o), u_o, 0.0), inp.w[k])
+        if plants[0].lost(inp.y_limit) or (step is not None and plants[1].lost(inp.y_limit)):
+            out["resets"].append(k)
+            controller.reset()
+            if reset is not None:
+                reset()
+            plants = [_Plant(sysd, inp.measures_state), _Plant(sysd, inp.measures_state)]
+    return out
 
 
 @dataclass
@@ -118,6 +305,15 @@ class Comparison:
     status_mismatches : int
         Samples whose C status differs from the reference's (:func:`mpcgen.control.base.c_status`).
     ok : bool
+    iteration_mismatch_samples, status_mismatch_samples : list of int
+        The first :data:`SHOWN` of those samples (0-based).
+    status_mismatch_values : list of (int, int)
+        The statuses (C, reference) there.
+    resets : int
+        How often both closed loops were reset (the reference's plant left :data:`LOST` times the set
+        points' range: a loop its bounded inputs cannot hold).
+    reason : str
+        Why the comparison failed without running (empty otherwise).
     """
 
     samples: int
@@ -129,10 +325,15 @@ class Comparison:
     tolerance: float
     ok: bool
     status_mismatches: int = 0
+    iteration_mismatch_samples: list = field(default_factory=list)
+    status_mismatch_samples: list = field(default_factory=list)
+    status_mismatch_values: list = field(default_factory=list)
+    resets: int = 0
+    reason: str = ""
 
     def as_dict(self):
-        """Plain values for JSON."""
-        return dict(self.__dict__)
+        """Plain values for JSON (a non-finite error as None)."""
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in self.__dict__.items()}
 
 
 def _prepared_reference(controller, precision):
@@ -145,7 +346,10 @@ def _prepared_reference(controller, precision):
 
 
 def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None):
-    """Run a compiled controller and its Python reference on the same random inputs.
+    """Run a compiled controller and its Python reference in closed loop on the same random inputs.
+
+    Each implementation drives its own copy of the design plant ``sysd`` with the same set points and
+    disturbances (:func:`loop_inputs`, :func:`closed_loop_run`).
 
     Parameters
     ----------
@@ -155,57 +359,51 @@ def compare(c_controller, controller, samples=1000, seed=0, tol=None, sysd=None)
     samples : int
     seed : int
     tol : float, optional
-        Relative tolerance; :func:`tolerance` of the folder by default.
+        Relative tolerance; :func:`tolerance` of the folder by default.  Above :data:`MAX_TOLERANCE`
+        the comparison fails without running (``reason`` says so).
     sysd : DiscreteLTI, optional
-        The design plant for the closed-loop inputs (``controller.sys`` by default).
+        The design plant of the closed loop (``controller.sys`` by default).
 
     Returns
     -------
     Comparison
     """
-    from .control.base import c_status
-
-    ref = _prepared_reference(controller, c_controller.precision)
-    c_controller.reset()
-    kind = c_controller.meta.get("controller")
     precision = c_controller.precision
     if tol is None:
         tol = tolerance((c_controller.meta.get("qp") or {}).get("cond_H"), precision)
+    if tol > MAX_TOLERANCE:
+        cond = (c_controller.meta.get("qp") or {}).get("cond_H")
+        return Comparison(0, float("nan"), 0, 0, None, 0, float(tol), False, 0,
+                          reason=f"too ill-conditioned for {precision}: cond(H) = {cond:.3g} gives the tolerance "
+                                 f"10 eps cond(H) = {tol:.3g} > {MAX_TOLERANCE:g} (relative), which would pass "
+                                 f"any C; generate with --precision double")
+    ref = _prepared_reference(controller, precision)
+    c_controller.reset()
     sysd = sysd if sysd is not None else controller.sys
-    closed = closed_loop_inputs(kind, precision)
-    plants = [np.zeros(sysd.nx), np.zeros(sysd.nx)] if closed else None
-    rng = np.random.default_rng(seed)
-    n, N, ny = c_controller.nmeas, c_controller.N, c_controller.ny
-    u_py_all, u_c_all, its = [], [], []
-    mismatches = status_mismatches = 0
-    for _ in range(samples):
-        meas = rng.standard_normal(n)
-        r = rng.standard_normal(c_controller.nr)
-        m_py, m_c = (meas, meas) if plants is None else (sysd.C @ plants[0], sysd.C @ plants[1])
-        if precision == "float":
-            m_py, m_c = (m.astype(np.float32).astype(float) for m in (m_py, m_c))
-            r = r.astype(np.float32).astype(float)
-        u_py = np.asarray(ref.step(m_py, r.reshape(N + 1, ny)), dtype=float)
-        u_c = c_controller.step(m_c, r)
-        if plants is not None:
-            e = 0.1 * rng.standard_normal(sysd.nx)
-            plants = [sysd.A @ x + sysd.B @ np.atleast_1d(u) + e for x, u in zip(plants, (u_py, u_c))]
-        u_py_all.append(u_py)
-        u_c_all.append(u_c)
-        it_c = c_controller.qp_iterations if c_controller.nz is not None else None
-        it_py = ref.last_info.get("iterations") if c_controller.nz is not None else None
-        its.append((it_c, it_py))
-        if it_c is not None and precision == "double" and it_c != it_py:
-            mismatches += 1
-        status_mismatches += c_controller.status != c_status(ref)
-    U_py, U_c = np.array(u_py_all), np.array(u_c_all)
-    scale = max(1.0, float(np.max(np.abs(U_py))) if U_py.size else 1.0)
-    rel = np.abs(U_c - U_py) / scale
+    qp = c_controller.nz is not None
+
+    def c_step(meas, r):
+        u = c_controller.step(meas, r)
+        return u, c_controller.status, (c_controller.qp_iterations if qp else None)
+
+    run = closed_loop_run(ref, sysd, samples, c_controller.N, seed, precision, step=c_step, reset=c_controller.reset)
+    U_py, U_c = np.array(run["u_py"]), np.array(run["u_other"])
+    its = list(zip(run["its_other"], run["its_py"])) if qp else [(None, None)] * samples
+    it_bad = [k for k, (a, b) in enumerate(its) if qp and precision == "double" and a != b]
+    st_bad = [k for k, (a, b) in enumerate(zip(run["status_other"], run["status_py"])) if a != b]
+    finite = np.isfinite(U_py)
+    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
+    with np.errstate(invalid="ignore"):
+        rel = np.abs(U_c - U_py) / scale
+    rel = np.where(np.isnan(rel), np.inf, rel)
     k, j = np.unravel_index(int(np.argmax(rel)), rel.shape) if rel.size else (0, 0)
     worst = float(rel[k, j]) if rel.size else 0.0
-    ok = bool(worst <= tol and mismatches == 0 and status_mismatches == 0)
-    return Comparison(samples, worst, int(k), int(j), its[k] if its[k][0] is not None else None, mismatches,
-                      float(tol), ok, status_mismatches)
+    ok = bool(worst <= tol and not it_bad and not st_bad)
+    return Comparison(samples, worst, int(k), int(j), its[k] if its[k][0] is not None else None, len(it_bad),
+                      float(tol), ok, len(st_bad), iteration_mismatch_samples=it_bad[:SHOWN],
+                      status_mismatch_samples=st_bad[:SHOWN],
+                      status_mismatch_values=[(run["status_other"][i], run["status_py"][i]) for i in st_bad[:SHOWN]],
+                      resets=len(run["resets"]))
 
 
 @dataclass
