@@ -36,7 +36,11 @@ def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
     expected = np.array(json.loads((folder / "qemu" / "expected.json").read_text())["u"])
     assert got.shape == expected.shape
     rel = np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected)))
-    assert rel < (1e-4 if precision == "float" else 1e-12)
+    # 1e-12 in double where that is the tolerance; the CSTR's QP (cond(H) 2.7e5, tolerance 6e-10) is held to a
+    # tenth of its own: in closed loop its QPs are solved (5e-12 apart), the old random vectors saturated them
+    tol = float((folder / "qemu" / "vectors.h").read_text().split("#define VEC_TOL ")[1].split()[0])
+    assert rel < (1e-4 if precision == "float" else max(1e-12, tol / 10))
+    assert json.loads((folder / "qemu" / "expected.json").read_text())["status"] == [0] * len(expected)
 
 
 def test_readme_reports_flash_and_ram(tmp_path):

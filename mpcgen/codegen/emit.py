@@ -289,16 +289,21 @@ def _env():
     return env
 
 
-def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False, expected_body="    0.0", tol=1e-12):
+def render_qemu(prefix, real, steps, meas_body, r_body, has_solver=False, expected_body="    0.0", tol=1e-12,
+                plant=None):
     """The files of ``qemu/`` (start-up, linker script, runner, vectors with the expected inputs, Makefile);
     ``has_solver``: whether the folder has a QP solver (True: ``src/mpcgen_qp.c``), or the list of its
-    solver sources (:func:`solver_sources`)."""
+    solver sources (:func:`solver_sources`); ``plant``: the initialiser bodies of the design plant the
+    runner closes its loop on (``nx``, ``A``, ``B``, ``Cm``, ``w``, ``reset``, ``status``)."""
+    if plant is None:
+        plant = {"nx": 1, "A": "    0.0", "B": "    0.0", "Cm": "    0.0", "w": "    0.0", "reset": "    0",
+                 "status": "    0"}
     env = _env()
     solver_srcs = (["src/mpcgen_qp.c"] if has_solver is True else list(has_solver)) if has_solver else []
     sources = [f"src/{prefix}.c", f"src/{prefix}_data.c"] + solver_srcs
     ctx = {"p": prefix, "P": prefix.upper(), "real": real, "steps": steps, "meas": meas_body, "r": r_body,
            "fmt": "%.17g" if real == "double" else "%.9g", "sources": sources, "expected": expected_body,
-           "tol": repr(float(tol))}
+           "tol": repr(float(tol)), "plant": plant}
     return {
         "qemu/startup.c": env.get_template("qemu_startup.c.j2").render(ctx),
         "qemu/link.ld": env.get_template("qemu_link.ld.j2").render(ctx),

@@ -19,53 +19,42 @@ QEMU_STEPS = 200
 
 
 def qemu_files(controller, ir, prefix, precision, files):
-    """The qemu/ folder: runner, start-up, linker script, vectors, expected answers; README section."""
-    from ..reference import closed_loop_inputs, reference_controller, tolerance
+    """The qemu/ folder: runner, start-up, linker script, vectors, expected answers; README section.
+
+    The vectors are a closed loop of the Python reference on the design plant
+    (:func:`mpcgen.reference.closed_loop_run`: set points and input disturbances scaled to the problem);
+    the board runs its own copy of that plant (in double) with the same set points, disturbances and
+    resets, and compares its inputs and statuses with the reference's.
+    """
+    from ..reference import MAX_TOLERANCE, closed_loop_run, reference_controller, tolerance
     from .emit import c_array_body, render_qemu, solver_sources
 
-    rng = np.random.default_rng(0)
     dims = ir.dims
-    meas = rng.standard_normal((QEMU_STEPS, dims.nmeas))
-    r = rng.standard_normal((QEMU_STEPS, dims.nr))
     real = "double" if precision == "double" else "float"
-    if real == "float":  # the Python answers are for the inputs the board actually sees
-        meas = meas.astype(np.float32).astype(float)
-        r = r.astype(np.float32).astype(float)
     ctrl = reference_controller(controller)
-    if closed_loop_inputs(ir.kind, real):
-        meas, expected = _closed_loop_vectors(controller.sys, ctrl, r, rng, real, dims.N)
-    else:
-        expected = [np.asarray(ctrl.step(m, rr.reshape(dims.N + 1, dims.ny)), dtype=float).tolist()
-                    for m, rr in zip(meas, r)]
-    tol = tolerance(ir.qp.cond_H if ir.qp is not None else None, real)
+    if real == "float":
+        from ..control.base import FLOAT_LIMIT
+
+        ctrl.numeric_limit = FLOAT_LIMIT
+    sysd = controller.sys
+    run = closed_loop_run(ctrl, sysd, QEMU_STEPS, dims.N, 0, real)
+    inp = run["inputs"]
+    meas = np.array(run["meas"])
+    r = inp.r.astype(np.float32).astype(float) if real == "float" else inp.r
+    expected = [u.tolist() for u in run["u_py"]]
+    Cm = np.eye(sysd.nx) if inp.measures_state else np.asarray(sysd.C, dtype=float)
+    reset = np.zeros(QEMU_STEPS)
+    reset[run["resets"]] = 1
+    plant = {"nx": sysd.nx, "A": c_array_body(sysd.A, "double"), "B": c_array_body(sysd.B, "double"),
+             "Cm": c_array_body(Cm, "double"), "w": c_array_body(inp.w, "double"),
+             "reset": c_array_body(reset, "unsigned char"), "status": c_array_body(run["status_py"], "int")}
+    tol = min(tolerance(ir.qp.cond_H if ir.qp is not None else None, real), MAX_TOLERANCE)
     out = render_qemu(prefix, real, QEMU_STEPS, c_array_body(meas, real), c_array_body(r, real),
-                      solver_sources(ir) if ir.qp is not None and ir.qp.nc > 0 else [], expected_body=c_array_body(expected, "double"), tol=tol)
-    out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected}, indent=1) + "\n"
+                      solver_sources(ir) if ir.qp is not None and ir.qp.nc > 0 else [],
+                      expected_body=c_array_body(expected, "double"), tol=tol, plant=plant)
+    out["qemu/expected.json"] = json.dumps({"steps": QEMU_STEPS, "u": expected, "status": run["status_py"],
+                                            "resets": run["resets"]}, indent=1) + "\n"
     files_now = dict(files)
     files_now.update(out)
     out["README.md"] = files["README.md"] + m4_report(prefix, files_now, ir, real)
     return out
-
-
-def _closed_loop_vectors(sysd, ctrl, r, rng, real, N, noise_std=0.1):
-    """Measurements of the design plant in closed loop with the Python controller (equation noise), and its inputs.
-
-    A self-tuning controller needs outputs that its inputs drive: fed outputs
-    independent of its inputs, its identifier drives b_0 to 0 and its law
-    K = A(1)/B(1) without bound, and no two implementations of that agree.
-    The board replays these measurements (faithful while the controller itself
-    is stable, as Yanou et al.'s strongly stable law is).
-    """
-    x = np.zeros(sysd.nx)
-    meas, expected = [], []
-    for rr in r:
-        m = sysd.C @ x
-        if real == "float":
-            m = m.astype(np.float32).astype(float)
-        u = np.atleast_1d(np.asarray(ctrl.step(m, rr.reshape(N + 1, sysd.ny)), dtype=float))
-        meas.append(m)
-        expected.append(u.tolist())
-        x = sysd.A @ x + sysd.B @ u + noise_std * rng.standard_normal(sysd.nx)
-    return np.array(meas), expected
-
-
