@@ -71,3 +71,35 @@ def test_the_runner_compares_with_python_and_fails_on_a_mismatch(tmp_path):
     run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode != 0 and "MISMATCH" in run.stdout, run.stdout[-300:]
+
+
+def test_the_runner_fails_on_a_status_mismatch_and_runs_a_closed_loop(tmp_path):
+    """The board closes its loop on the design plant with the reference's set points and disturbances: every
+    QP of the constrained tank is feasible (statuses 0) and some input bounds are active; one expected status
+    edited in vectors.h makes the runner say MISMATCH and exit 1 although its inputs agree."""
+    for tool in ("arm-none-eabi-gcc", "qemu-system-arm", "make"):
+        require_tool(tool)
+    folder = generate(ROOT / "problems" / "tank_ogpc_constrained.toml", out=tmp_path / "t", target="cortex-m4-qemu")
+    expected = json.loads((folder / "qemu" / "expected.json").read_text())
+    assert expected["status"] == [0] * expected["steps"]
+    import mpcgen
+
+    from mpcgen.reference import _constraints
+
+    cons = _constraints(mpcgen.build(mpcgen.load_problem(ROOT / "problems" / "tank_ogpc_constrained.toml")).controller)
+    u = np.array(expected["u"])
+    assert np.sum(np.isclose(u, cons.u_min) | np.isclose(u, cons.u_max)) >= 5       # some bounds are active
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0 and "statuses differ in 0 samples" in run.stdout and ": ok" in run.stdout, \
+        run.stdout[-300:] + run.stderr
+    vectors = folder / "qemu" / "vectors.h"
+    text = vectors.read_text()
+    head, tail = text.split("vec_status[", 1)
+    body, rest = tail.split("= {\n", 1)
+    first, after = rest.split(",", 1)
+    vectors.write_text(head + "vec_status[" + body + "= {\n    3," + after)
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode != 0 and "statuses differ in 1 samples (first at 0): MISMATCH" in run.stdout, \
+        run.stdout[-300:]

@@ -293,6 +293,8 @@ class QPData:
         ``10 (n + m) + 50 + pdas_max``).
     box : mpcgen.qp.box.BoxQPWorkspace or None
         The bound-row method's workspace (its constants are emitted), with ``method = "box"``.
+    soft : bool
+        Whether output or state bounds are softened (slack variables, exact penalty).
     """
 
     n: int
@@ -332,6 +334,7 @@ class QPData:
     layout: tuple
     hot_start: bool = True
     method: str = "dual"
+    soft: bool = False
     box: object = None
 
     @property

@@ -265,14 +265,14 @@ def precision_warnings(ir, precision):
     slacks are scaled so that they do not, see
     :func:`mpcgen.qp.rows.soft_slack_terms`).  Soft output bounds are
     flagged in float anyway: their multipliers are of the order of the soft
-    weight times the slack scale (1e8).
+    weight times the slack scale (1e8); hard output bounds have no slacks and are not.
     """
     if ir.qp is None or precision != "float" or not ir.qp.nc:
         return []
     out = []
     cond = ir.qp.cond_H
     eps = float(np.finfo(np.float32).eps)
-    if ir.qp.has_y:
+    if ir.qp.soft:
         out.append("soft output bounds in float: their exact-penalty multipliers (soft_weight times the slack "
                    "scale, about 1e8) leave float (eps 1.2e-7) no digits for the degenerate rate/amplitude "
                    "ties, and the dual method can cycle to the iteration cap; use --precision double")

@@ -283,7 +283,8 @@ def qp_solver_data(qp, solver_ws, nu, ny, hot_start=True):
         u_min=cons.u_min if cons.u_min is not None else np.full(nu, -np.inf),
         u_max=cons.u_max if cons.u_max is not None else np.full(nu, np.inf),
         has_u=cons.u_min is not None or cons.u_max is not None, has_du=bool(cons.has_rate),
-        has_y=bool(cons.has_output), cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout),
+        has_y=bool(cons.has_output), soft=bool(cons.soft and (cons.has_output or cons.has_state)),
+        cond_H=float(np.linalg.cond(qp.H)), layout=tuple(layout),
         hot_start=bool(hot_start))
 
 
