@@ -729,9 +729,10 @@ def verify(folder, problem_path, samples, seed, as_json):
     the reference, tol = max(1e-12, 10 eps cond(H)) in double and max(1e-4, 10 eps cond(H)) in
     float (cond(H) = 1 for a closed-form law; mpcgen.reference.tolerance), and, in double, every
     QP takes the same number of iterations; the worst sample, its channel and the iterations
-    there are printed.  A self-tuning controller, and a float build of Clarke's GPC, are
-    compared in closed loop on their own copies of the design plant (see mpcgen.reference).
-    The statuses must be equal too.  Then the fault paths random inputs never reach
+    there are printed, and the samples whose iteration counts or statuses differ (the first five).
+    Both run in closed loop, each on its own copy of the design plant, with the same set points and
+    input disturbances scaled to the problem (see mpcgen.reference).  The statuses must be equal too.
+    A tolerance above 1e-2 (a float QP too ill-conditioned for float) fails at once, in one line.  Then the fault paths random inputs never reach
     (mpcgen.reference.fault_paths): an overflowing measurement (ERR_NUMERIC, the reset and the
     operating input, the recovery), the QP's iteration cap (the library rebuilt with
     NAME_QP_MAX_ITER=1: the fallback clamp) and flipped bounds through the setters (refused);

@@ -19,12 +19,17 @@ QP's.
 
 Verification inputs
 -------------------
-Open loop, both get the same random measurements and set points.  A
-self-tuning controller's identifier needs outputs that its inputs drive, and a
-float build of Clarke's GPC integrates each move's rounding with nothing to
-correct it on unrelated outputs (2e-4 after 1,000 samples, bounded in a closed
-loop), so for those each implementation measures its own copy of the design
-plant, driven by its input and the same random equation noise (std 0.1).
+Closed loop, for every controller: each implementation measures its own copy of the
+design plant (the state, or ``C x``), driven by its own input and the same input
+disturbance, with the same set points (:func:`loop_inputs`: piecewise-constant levels
+inside the output bounds, or within :data:`REACH` of what the input bounds hold at
+steady state, else +-1; loads of up to 10 % of the input range plus 2 % white noise).
+Fed random measurements open loop, a controller whose own dynamics are unstable or
+integrating (an offset-free MPC on an unstable or non-minimum-phase plant, Clarke's
+GPC in float) diverges in both implementations and no two agree, while in closed loop
+the same C equals Python to rounding.  Where the reference's plant leaves :data:`LOST`
+times the set points' range (a loop its bounded inputs cannot hold), both loops are
+reset (plants, reference and C) and counted in ``resets``.
 
 Tolerance
 ---------
@@ -38,7 +43,8 @@ about ``eps cond(H)`` relative: for the shipped tank and maglev QPs
 (cond(H) <= 30) the rule is 1e-12; for the CSTR problem (cond(H) = 2.7e5) it
 is 6e-10, where the C and the reference differ by 3e-11.  In double the QP
 iteration counts must also be equal.  (A float build whose ``eps cond(H)``
-exceeds 1e-3 is flagged by the generator: float cannot resolve that QP.)
+exceeds 1e-3 is flagged by the generator: float cannot resolve that QP; a tolerance above
+:data:`MAX_TOLERANCE`, 1e-2, would pass any C, and :func:`compare` fails without running.)
 The statuses must be equal too (the C's status and
 :func:`mpcgen.control.base.c_status` of the reference).
 
