@@ -115,7 +115,7 @@ def test_clarke_hot_double_differs_only_where_the_loop_state_differs_in_its_last
     ctrl = _controller(path)
     res = compare(CController(folder), ctrl, samples=1000)
     assert res.max_rel_error <= 1e-12 and res.status_mismatches == 0
-    assert res.iteration_mismatches <= 30, res      # 14 of 1000 here
+    assert res.iteration_mismatches <= 30, res      # 0 of 1000 in closed loop, 14 of 1000 open loop (below)
     c = CController(folder)
     ref = _prepared_reference(ctrl, "double")
     ir = ctrl.to_ir()
@@ -141,7 +141,9 @@ def test_clarke_hot_double_differs_only_where_the_loop_state_differs_in_its_last
         it = solve_box(shadow, grab("lo"), grab("hi"), x0=grab("qp_x0"), keep=True).iterations
         assert it == c.qp_iterations
         checked += c.qp_iterations != ref.last_info["iterations"]
-    assert checked == res.iteration_mismatches
+    # compare now runs a closed loop (no iteration count differs there); this replay is the open-loop drive
+    # it used to run, where 14 of 1000 differ, each explained above by the C's own working set
+    assert checked <= 30 and checked > 0, checked
 
 
 @pytest.mark.parametrize("key, start", [(k, s) for k in BASES for s in STARTS])
