@@ -36,7 +36,11 @@ def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
     expected = np.array(json.loads((folder / "qemu" / "expected.json").read_text())["u"])
     assert got.shape == expected.shape
     rel = np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected)))
-    assert rel < (1e-4 if precision == "float" else 1e-12)
+    # 1e-12 in double where that is the tolerance; the CSTR's QP (cond(H) 2.7e5, tolerance 6e-10) is held to a
+    # tenth of its own: in closed loop its QPs are solved (5e-12 apart), the old random vectors saturated them
+    tol = float((folder / "qemu" / "vectors.h").read_text().split("#define VEC_TOL ")[1].split()[0])
+    assert rel < (1e-4 if precision == "float" else max(1e-12, tol / 10))
+    assert json.loads((folder / "qemu" / "expected.json").read_text())["status"] == [0] * len(expected)
 
 
 def test_readme_reports_flash_and_ram(tmp_path):
@@ -67,3 +71,35 @@ def test_the_runner_compares_with_python_and_fails_on_a_mismatch(tmp_path):
     run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode != 0 and "MISMATCH" in run.stdout, run.stdout[-300:]
+
+
+def test_the_runner_fails_on_a_status_mismatch_and_runs_a_closed_loop(tmp_path):
+    """The board closes its loop on the design plant with the reference's set points and disturbances: every
+    QP of the constrained tank is feasible (statuses 0) and some input bounds are active; one expected status
+    edited in vectors.h makes the runner say MISMATCH and exit 1 although its inputs agree."""
+    for tool in ("arm-none-eabi-gcc", "qemu-system-arm", "make"):
+        require_tool(tool)
+    folder = generate(ROOT / "problems" / "tank_ogpc_constrained.toml", out=tmp_path / "t", target="cortex-m4-qemu")
+    expected = json.loads((folder / "qemu" / "expected.json").read_text())
+    assert expected["status"] == [0] * expected["steps"]
+    import mpcgen
+
+    from mpcgen.reference import controller_constraints
+
+    cons = controller_constraints(mpcgen.build(mpcgen.load_problem(ROOT / "problems" / "tank_ogpc_constrained.toml")).controller)
+    u = np.array(expected["u"])
+    assert np.sum(np.isclose(u, cons.u_min) | np.isclose(u, cons.u_max)) >= 5       # some bounds are active
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0 and "statuses differ in 0 samples" in run.stdout and ": ok" in run.stdout, \
+        run.stdout[-300:] + run.stderr
+    vectors = folder / "qemu" / "vectors.h"
+    text = vectors.read_text()
+    head, tail = text.split("vec_status[", 1)
+    body, rest = tail.split("= {\n", 1)
+    first, after = rest.split(",", 1)
+    vectors.write_text(head + "vec_status[" + body + "= {\n    3," + after)
+    run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode != 0 and "statuses differ in 1 samples (first at 0): MISMATCH" in run.stdout, \
+        run.stdout[-300:]
