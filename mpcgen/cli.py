@@ -730,10 +730,10 @@ def verify(folder, problem_path, samples, seed, as_json):
             raise MpcgenError(f"{meta_path}: problem_file {recorded!r} is found neither here nor beside the folder; "
                               "pass --problem PROBLEM.toml")
         problem_path = found[0]
-    c = CController(folder)
     built = build(load_problem(problem_path))
-    res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
-    paths = fault_paths(folder, built.controller, seed=seed)
+    with CController(folder) as c:          # its build folder is removed at the end of the block
+        res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
+        paths = fault_paths(folder, built.controller, seed=seed)
     failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
         echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths],
@@ -812,8 +812,10 @@ def reproduce(out, as_json):
     """
     from dataclasses import asdict
 
-    from .app.reproduce import markdown_table, run_checks, summary, write_report
+    from .app.reproduce import check_out, markdown_table, run_checks, summary, write_report
 
+    if out:
+        check_out(out)              # a file of the user's is refused before the long run
     checks = run_checks()
     if out:
         write_report(checks, out)
@@ -956,6 +958,10 @@ def bench(problems, against, repeat, steps, footprint, scaling, instances, out, 
             raise MpcgenError(f"--against {name!r}: unknown solver; expected some of {', '.join(ALL_AGAINST)}")
     paths = _bench_problem_paths(problems)
     from .app.problem import load_problem
+    from .bench.report import check_out
+
+    if out:
+        check_out(out)              # a bench.md of the user's is refused before anything is timed
 
     for p in paths:
         load_problem(p)      # a missing or malformed file fails here, before anything is timed

@@ -34,7 +34,8 @@ def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):
     folder : str or Path
         A folder written by :func:`mpcgen.codegen.generate`.
     out_dir : str or Path, optional
-        Where the library goes (a new temporary folder by default).
+        Where the library goes (by default a new temporary folder, which the caller then owns and
+        removes; :class:`CController` builds into a folder of its own and removes it).
     cc : str
         The compiler.
     opt : str
@@ -76,7 +77,9 @@ class CController:
     folder : str or Path
         The generated folder.
     lib : str or Path, optional
-        A library built from it (built on the fly when omitted).
+        A library built from it (built on the fly when omitted, into a temporary folder the
+        controller owns: it is removed by :meth:`close`, at the end of a ``with`` block, when the
+        controller is garbage collected, or at exit).
     """
 
     def _symbol(self, name):
@@ -96,7 +99,11 @@ class CController:
         self.precision = meta["precision"]
         self._ct = ctypes.c_double if self.precision == "double" else ctypes.c_float
         self._np = np.float64 if self.precision == "double" else np.float32
-        self.lib_path = Path(lib) if lib is not None else build_library(folder)
+        self._build_dir = None
+        if lib is None:
+            self._build_dir = tempfile.TemporaryDirectory(prefix="mpcgen_build_")   # removed when collected
+            lib = build_library(folder, out_dir=self._build_dir.name)
+        self.lib_path = Path(lib)
         self._lib = ctypes.CDLL(str(self.lib_path))
         sizes = meta["sizes"]
         self.nx, self.nu, self.ny, self.N = sizes["nx"], sizes["nu"], sizes["ny"], sizes["N"]
@@ -141,6 +148,19 @@ class CController:
                 fn.argtypes = [ctypes.c_void_p, ptr, ptr]
                 fn.restype = ctypes.c_int
                 self._setters[what] = fn
+
+    def close(self):
+        """Remove the temporary folder of the library built on the fly (the loaded library stays usable)."""
+        if self._build_dir is not None:
+            self._build_dir.cleanup()
+            self._build_dir = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
 
     def solve_qp(self, p):
         """The QP alone at parameter p: ``(z, status, iterations)`` (hot-started like ``step``)."""

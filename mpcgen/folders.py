@@ -200,6 +200,38 @@ def _locked(folder):
         os.close(fd)
 
 
+def _output_path(out):
+    """The folder to write for ``out``: a symbolic link's target; refused when it holds the current folder."""
+    given = Path(out)
+    out = Path(os.path.normpath(given))         # "g/." is "g"; ".." and "." are checked below
+    if out.is_symlink():
+        target = Path(os.path.realpath(out))
+        if target.exists() and not target.is_dir():
+            raise FolderError(f"{given}: is a symbolic link to {target}, which is not a folder")
+        out = target                            # write into the link's target, the link stays
+    try:
+        here = Path.cwd().resolve()
+    except OSError:                             # the current folder was removed: nothing to protect
+        here = None
+    if here is not None and (out.resolve() == here or out.resolve() in here.parents):
+        raise FolderError(f"{given}: is the current folder or one of its parents; mpcgen replaces its output "
+                          "folder as a whole, so it writes a folder of its own: give a new or generated "
+                          "folder (e.g. -o generated/NAME)")
+    return out
+
+
+def _refuse_clashes(out, users, written):
+    """Refuse when a file the user put into ``out`` is where the new generation writes (one line naming it)."""
+    written = set(written)
+    above = {str(p) for w in written for p in Path(w).parents if str(p) != "."}
+    for rel in sorted(users):
+        parents = {str(p) for p in Path(rel).parents if str(p) != "."}
+        if rel in written or rel in above or parents & written:
+            raise FolderError(f"{out / rel}: a file mpcgen did not write, where the new generation writes "
+                              f"{'one' if rel in written else 'a folder' if rel in above else 'a file'}; "
+                              "refusing to overwrite it; move it away or choose another output folder")
+
+
 def install_folder(out, write, kind, legacy=None):
     """Write a folder atomically: ``write(tmp)`` fills a temporary folder that then replaces ``out``.
 
@@ -224,7 +256,7 @@ def install_folder(out, write, kind, legacy=None):
     FolderError
         ``out`` is a file, or a non-empty folder mpcgen did not write, or cannot be written.
     """
-    out = Path(out)
+    out = _output_path(out)
     if out.exists() and not out.is_dir():
         raise FolderError(f"{out}: exists and is not a folder")
     parent = out.parent if str(out.parent) else Path(".")
@@ -249,6 +281,7 @@ def install_folder(out, write, kind, legacy=None):
             with _locked(parent):                   # one writer swaps at a time
                 previous = _previous_files(out, legacy)
                 if previous is not None:            # carry the user's own files over
+                    _refuse_clashes(out, set(_all_files(out)) - set(previous), written)
                     ours = set(previous) | set(written)
                     for rel in _all_files(out):
                         if rel not in ours:

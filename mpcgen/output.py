@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .errors import MpcgenError
 
-__all__ = ["atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "refuse_foreign_files"]
 
 
 def atomic_write_bytes(path, data):
@@ -35,3 +35,39 @@ def atomic_write_bytes(path, data):
 def atomic_write_text(path, text):
     """:func:`atomic_write_bytes` for text (UTF-8)."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def refuse_foreign_files(folder, recognisers, command):
+    """Refuse an output folder holding a file at a name ``command`` writes that ``command`` did not write.
+
+    Parameters
+    ----------
+    folder : path
+        The ``--out`` folder (it need not exist yet).
+    recognisers : dict
+        ``{file name: is_ours(text) -> bool}``: whether a file's text is one ``command`` wrote.
+    command : str
+        Named in the error, e.g. ``"mpcgen bench"``.
+
+    Raises
+    ------
+    MpcgenError
+        ``folder`` is a file, or one of the files exists and is a folder, is not UTF-8 text, or is not
+        recognised: one line naming it.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise MpcgenError(f"{folder}: exists and is not a folder")
+    for name, is_ours in recognisers.items():
+        path = folder / name
+        if not (path.exists() or path.is_symlink()):
+            continue
+        if path.is_dir():
+            raise MpcgenError(f"{path}: is a folder, where {command} writes a file; choose another output folder")
+        try:
+            ours = bool(is_ours(path.read_text(encoding="utf-8")))
+        except (OSError, UnicodeDecodeError, ValueError):
+            ours = False
+        if not ours:
+            raise MpcgenError(f"{path}: exists and was not written by {command}; refusing to overwrite it; "
+                              "choose another output folder")

@@ -311,13 +311,20 @@ def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
     -------
     list of PathCheck
     """
-    import tempfile
     from pathlib import Path
+
+    from .compiled import CController
+
+    folder = Path(folder)
+    with CController(folder) as c:          # its build folder is removed at the end
+        return _fault_paths(folder, c, controller, samples, seed, tol, cc)
+
+
+def _fault_paths(folder, c, controller, samples, seed, tol, cc):
+    import tempfile
 
     from .compiled import CController, build_library
 
-    folder = Path(folder)
-    c = CController(folder)
     precision = c.precision
     if tol is None:
         tol = tolerance((c.meta.get("qp") or {}).get("cond_H"), precision)

@@ -13,7 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 __all__ = ["host_table", "worst_table", "opcount_table", "m4_table", "scaling_table", "targets_table", "machine_line", "markdown",
-           "print_report", "write_report", "summary_lines"]
+           "print_report", "REPORT_FILES", "check_out", "write_report", "summary_lines"]
 
 _DASH = "—"
 
@@ -394,11 +394,39 @@ def print_report(result, console=None):
             console.print(s, highlight=False, markup=False)
 
 
+def _is_bench_json(text):
+    import json
+
+    data = json.loads(text)
+    return isinstance(data, dict) and {"machine", "command", "problems"} <= set(data)
+
+
+#: The files ``mpcgen bench --out`` writes and how a file it wrote is recognised.
+REPORT_FILES = {"bench.json": _is_bench_json, "bench.md": lambda text: text.startswith("# mpcgen bench\n")}
+
+
+def check_out(out):
+    """Refuse ``out`` when it holds a ``bench.json`` or ``bench.md`` that ``mpcgen bench`` did not write.
+
+    Raises
+    ------
+    MpcgenError
+        One line naming the file (:func:`mpcgen.output.refuse_foreign_files`).
+    """
+    from ..output import refuse_foreign_files
+
+    refuse_foreign_files(out, REPORT_FILES, "mpcgen bench")
+
+
 def write_report(result, out):
-    """Write ``bench.json`` and ``bench.md`` into the folder ``out``; returns their paths."""
+    """Write ``bench.json`` and ``bench.md`` into the folder ``out``; returns their paths.
+
+    Files of those names that ``mpcgen bench`` did not write are refused (:func:`check_out`).
+    """
     from ..jsonout import dumps
     from ..output import atomic_write_text
 
+    check_out(out)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "bench.json", dumps(result.as_dict(), indent=1) + "\n")

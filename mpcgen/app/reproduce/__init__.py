@@ -26,7 +26,7 @@ from .kobayashi import tank_step_metrics
 from .table import VERDICTS, Check
 from .yanou import StrongStabilityRun, square_wave, strong_stability_experiment
 
-__all__ = ["Check", "VERDICTS", "run_checks", "markdown_table", "summary", "write_report", "tank_step_metrics",
+__all__ = ["Check", "VERDICTS", "run_checks", "markdown_table", "summary", "check_out", "write_report", "tank_step_metrics",
            "strong_stability_experiment", "StrongStabilityRun", "square_wave"]
 
 
@@ -70,13 +70,39 @@ def summary(checks):
             f"is asserted, {n['not reproduced']} are not reproduced (mpcgen's value asserted), {n['FAILS']} fail.")
 
 
+_TITLE = "# The source documents' numbers, recomputed by mpcgen\n"
+
+
+def _is_reproduce_json(text):
+    data = json.loads(text)
+    return isinstance(data, list) and all(isinstance(d, dict) and {"source", "quantity"} <= set(d) for d in data)
+
+
+def check_out(out):
+    """Refuse ``out`` when it holds a ``reproduce.md`` or ``reproduce.json`` that ``mpcgen reproduce`` did not write.
+
+    Raises
+    ------
+    MpcgenError
+        One line naming the file (:func:`mpcgen.output.refuse_foreign_files`).
+    """
+    from ...output import refuse_foreign_files
+
+    refuse_foreign_files(out, {"reproduce.md": lambda text: text.startswith(_TITLE),
+                               "reproduce.json": _is_reproduce_json}, "mpcgen reproduce")
+
+
 def write_report(checks, out):
-    """Write ``reproduce.md`` and ``reproduce.json`` into the folder ``out``."""
+    """Write ``reproduce.md`` and ``reproduce.json`` into the folder ``out``.
+
+    Files of those names that ``mpcgen reproduce`` did not write are refused (:func:`check_out`).
+    """
     from ...output import atomic_write_text
 
+    check_out(out)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    text = ("# The source documents' numbers, recomputed by mpcgen\n\n"
+    text = (_TITLE + "\n"
             "Produced by `mpcgen reproduce --out generated/reproduce`.  *paper* is only what the document prints; "
             "*derived* are values that follow from the print but are not printed in it; *mpcgen* is computed from "
             "the shipped models, controllers and problem files.  A row *agrees* within its tolerance (whose "
