@@ -200,7 +200,7 @@ def test_nonlinear_maglev_from_the_gap_alone_c_equals_python(tmp_path):
     steps = 1200
     w = np.zeros((steps, 2))
     w[200:, 0] = -1e-3
-    kw = dict(r=op.y + 2e-4, w=w, input_disturbance=lambda k: np.array([0.3]) * (k >= 400))
+    kw = dict(r=2e-4, w=w, input_disturbance=lambda k: np.array([0.3]) * (k >= 400))
     c = CController(generate(ctrl, out=tmp_path / "nl", name="nl"))
     rec = _Recorder(ctrl.reference_copy())
     a = simulate(NonlinearPlant(model, Ts=1e-3, op=op), rec, steps, **kw)

@@ -54,7 +54,7 @@ def test_amplifier_limit_on_nonlinear_maglev(maglev):
     model, op, sysd = maglev
     m = MPC(sysd, 20, np.diag([1e6, 1.0, 1.0]), 1e-2, constraints=Constraints(u_min=-8.0, u_max=8.0))
     plant = NonlinearPlant(model, Ts=1e-3, op=op)
-    res = simulate(plant, m, 600, x0=op.x + np.array([1e-3, 0, 0]))
+    res = simulate(plant, m, 600, x0=np.array([1e-3, 0, 0]))
     du = res.u[:, 0] - op.u[0]
     assert du.min() >= -8.0 - 1e-9 and du.max() <= 8.0 + 1e-9
     assert np.isclose(du.min(), -8.0)                                 # the limit is active

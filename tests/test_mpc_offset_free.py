@@ -78,7 +78,7 @@ def test_nonlinear_maglev_reaches_its_set_point_from_the_gap_alone():
                constraints=Constraints(u_min=-8.0, u_max=8.0))
     w = np.zeros((1500, 2))
     w[200:, 0] = -1e-3
-    res = simulate(NonlinearPlant(model, Ts=1e-3, op=op), ctrl, 1500, r=op.y + 2e-4, w=w,
+    res = simulate(NonlinearPlant(model, Ts=1e-3, op=op), ctrl, 1500, r=2e-4, w=w,
                    input_disturbance=lambda k: np.array([0.3]) * (k >= 400))
     assert abs(res.y[-1, 0] - (op.y[0] + 2e-4)) < 1e-9
 

@@ -77,3 +77,75 @@ def test_bad_arguments(tank, kwargs, fragment):
     with pytest.raises(mpcgen.MpcgenError) as info:
         simulate(LinearPlant(tank), StaticFeedback([[1.0, 0.5]]), **kwargs)
     assert fragment in str(info.value)
+
+
+# ---- one frame for every argument (issue 23 item 2): r and x0 are deviations, as in problem files
+
+@pytest.fixture(scope="module")
+def torricelli():
+    model = mpcgen.load_model(f"{MODELS / 'two_tank.py'}:make_torricelli_model")
+    return model, model.linearize().discretize(2.0)
+
+
+def test_a_unit_set_point_is_a_step_up_on_every_plant(torricelli):
+    """r = 1 raises the level by 1 V on the plant in deviations, on the linear plant at its operating
+    point and on the nonlinear tank alike (it was a step down to 1 V from y_op = 5 V on the last two)."""
+    model, sysd = torricelli
+    y_op = float(sysd.op.y[0])
+    assert y_op == pytest.approx(5.0)
+    g = OptimalGPC(sysd, 30, 0.1, xi=0.5)
+    r = np.ones((200 + g.horizon + 1, 1))
+    dev = simulate(LinearPlant(sysd), g, 200, r=r)
+    lin = simulate(LinearPlant(sysd, op=sysd.op), g, 200, r=r)
+    nl = simulate(NonlinearPlant(model, Ts=2.0), g, 200, r=r)
+    assert dev.y[-1, 0] == pytest.approx(1.0, abs=1e-3)
+    np.testing.assert_allclose(lin.y - y_op, dev.y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lin.u - lin.op["u"], dev.u, rtol=0, atol=1e-12)
+    assert nl.y[-1, 0] == pytest.approx(y_op + 1.0, abs=1e-2)
+    assert np.all(lin.r == y_op + 1.0) and np.all(nl.r == y_op + 1.0) and np.all(dev.r == 1.0)
+    assert [e["kind"] for e in nl.events] == ["setpoint"] and nl.events[0]["k"] == 0
+
+
+def test_x0_is_a_deviation_on_every_plant(torricelli):
+    model, sysd = torricelli
+    g = OptimalGPC(sysd, 30, 0.1)
+    for plant in (LinearPlant(sysd, op=sysd.op), NonlinearPlant(model, Ts=2.0)):
+        res = simulate(plant, g, 20, x0=[0.5, -0.25])
+        np.testing.assert_allclose(res.x[0], plant.x_op + [0.5, -0.25], rtol=0, atol=0)
+        assert res.events[0]["kind"] == "initial_state"
+    with pytest.raises(mpcgen.MpcgenError, match="x0 must be 2 finite deviations"):
+        simulate(LinearPlant(sysd), g, 5, x0=[1.0])
+
+
+@pytest.mark.parametrize("plant", ["linear", "nonlinear"])
+def test_python_arguments_mean_what_the_problem_file_means(tmp_path, torricelli, plant):
+    """The Torricelli tank (y_op = 5 V): a problem file's set point and x0, passed to simulate as written,
+    give the file's run sample for sample, on its linear plant at the operating point and on the model."""
+    from mpcgen.app.problem import build, load_problem
+    from mpcgen.app.scenario import run_problem
+
+    path = tmp_path / "tank.toml"
+    path.write_text(f"""name = "torricelli"
+[model]
+path = "{(MODELS / 'two_tank.py').as_posix()}:make_torricelli_model"
+[discretization]
+Ts = 2.0
+[controller]
+type = "ogpc"
+N = 30
+lam = 0.1
+xi = 0.5
+[simulation]
+steps = 120
+plant = "{plant}"
+setpoint = {{ type = "step", value = 1.0, at = 0 }}
+x0 = {{ x1 = 0.3 }}
+""")
+    built = build(load_problem(path))
+    file_run = run_problem(built)
+    model, sysd = torricelli
+    py_plant = LinearPlant(sysd, op=sysd.op) if plant == "linear" else NonlinearPlant(model, Ts=2.0)
+    py = simulate(py_plant, built.controller, 120, r=1.0, x0=[0.3, 0.0])
+    for key in ("y", "u", "x", "r"):
+        np.testing.assert_array_equal(getattr(py, key), getattr(file_run, key))
+    assert file_run.y[-1, 0] == pytest.approx(sysd.op.y[0] + 1.0, abs=1e-2)

@@ -92,7 +92,8 @@ def scenario_signals(built, steps=None):
     -------
     dict
         ``plant``, ``T`` and the keyword arguments of :func:`mpcgen.sim.simulate`
-        (``r``, ``x0``, ``w``, ``input_disturbance``, ``output_disturbance``, ...).
+        (``r``, ``x0``, ``w``, ``input_disturbance``, ``output_disturbance``, ...), deviations from
+        the operating point as in the file.
     """
     sim = built.problem.simulation
     where = str(built.path)
@@ -109,8 +110,6 @@ def scenario_signals(built, steps=None):
     nw = plant.nw
     outputs, inputs = list(plant.output_names), list(plant.input_names)
     r = _channel_signal(sim.setpoint, T + H + 1, Ts, outputs, f"{where}: simulation.setpoint", "an output")
-    if r is not None:
-        r = r + plant.y_op
     du = _channel_signal(sim.input_disturbance, T, Ts, inputs, f"{where}: simulation.input_disturbance", "an input")
     dy = _channel_signal(sim.output_disturbance, T, Ts, outputs, f"{where}: simulation.output_disturbance",
                          "an output")
@@ -134,7 +133,7 @@ def scenario_signals(built, steps=None):
             w[:, names.index(name)] = rates[spec.of]
     x0 = None
     if sim.x0:
-        x0 = plant.x_op.copy()
+        x0 = np.zeros(plant.nx)
         for k, v in sim.x0.items():
             if k not in plant.state_names:
                 raise ProblemError(f"{where}: simulation.x0.{k}: not a state; expected one of "

@@ -12,6 +12,13 @@ as problem files do) works in the same absolute variables as the nonlinear
 plant, x = x_op + (deviation); without one its operating point is zero and its
 variables are the deviations themselves.
 
+Every argument of :func:`simulate` is a deviation from the plant's operating
+point, as in problem files (set points ``r``, the initial state ``x0``, the
+exogenous inputs ``w`` and the disturbances); every result is in the plant's
+own variables.  ``r = 1`` is a unit step up on every plant, whether it works in
+deviations or in absolute units: a Torricelli tank at y_op = 5 V is then driven
+to 6 V.
+
 A :class:`SimResult` holds absolute values in the frame of its plant, the
 units of every channel and of time, the operating point, and the events of
 the scenario (set-point changes, disturbance onsets, the feedback cut) that
@@ -247,11 +254,13 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
     steps : int
         Number of samples.
     r : scalar, array_like or callable, optional
-        Set point r(k) in absolute output units (the plant's operating output
-        when omitted); sequences are extended with their last value so the
-        controller can look ``horizon`` samples ahead.
+        Set point r(k), a deviation from the operating output (as in problem
+        files; 0, the operating output, when omitted); sequences are extended
+        with their last value so the controller can look ``horizon`` samples
+        ahead.  ``SimResult.r`` holds it in the plant's variables.
     x0 : array_like, optional
-        Initial state, in the plant's variables (the operating point when omitted).
+        Initial state, a deviation from the operating point's state (as a
+        problem file's ``x0``; the operating point when omitted).
     w : array_like or callable, optional
         Exogenous plant inputs w(k) (e.g. the maglev frame motion), deviations
         from the operating point's w.
@@ -284,7 +293,7 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
     ny, nu, nx, nw = plant.ny, plant.nu, plant.nx, plant.nw
     if r is None:
         rr = np.tile(plant.y_op, (T + H + 1, 1))
-    else:
+    else:                                                           # r is a deviation: rr the absolute set point
         if callable(r):
             r = [r(k) for k in range(T + H + 1)]
         arr = np.asarray(r, dtype=float)
@@ -297,12 +306,16 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
         if not np.all(np.isfinite(arr)):
             raise DimensionError("r contains NaN or Inf")
         pad = max(0, T + H + 1 - arr.shape[0])
-        rr = np.vstack([arr, np.tile(arr[-1:], (pad, 1))])          # hold the last set point
+        rr = np.vstack([arr, np.tile(arr[-1:], (pad, 1))]) + plant.y_op     # hold the last set point
     W = as_rows(w, T, nw, "w")
     Du = as_rows(input_disturbance, T, nu, "input_disturbance")
     Dy = as_rows(output_disturbance, T, ny, "output_disturbance")
     rng = np.random.default_rng(seed)
-    x = plant.x_op.copy() if x0 is None else np.asarray(x0, dtype=float).reshape(nx).copy()
+    if x0 is not None:
+        x0 = np.asarray(x0, dtype=float)
+        if x0.size != nx or not np.all(np.isfinite(x0)):
+            raise DimensionError(f"x0 must be {nx} finite deviations from the operating state, got {x0.tolist()}")
+    x = plant.x_op.copy() if x0 is None else plant.x_op + x0.reshape(nx)
     controller.reset()
     X, Y, U, Wl = np.zeros((T, nx)), np.zeros((T, ny)), np.zeros((T, nu)), np.zeros((T, nw))
     failures = []
