@@ -902,15 +902,36 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     click.echo(f"den = {den.tolist()}")
 
 
+@cli.command()
+@click.argument("dest", metavar="DIR")
+def examples(dest):
+    """Copy the shipped models and problem files (with the studies) into DIR.
+
+    Writes DIR/models/*.py and DIR/problems/*.toml, DIR/problems/studies/*.toml and
+    DIR/problems/README.md, the problem files' relative paths intact, so that, for example,
+    `mpcgen generate DIR/problems/tank_ogpc.toml` runs from anywhere.  DIR is created when
+    missing; a file that exists is never overwritten (one line naming it, exit code 2, nothing
+    written).
+    """
+    from pathlib import Path
+
+    from .shipped import copy_examples
+
+    written = copy_examples(dest)
+    click.echo(f"wrote {len(written)} files into {dest}: models/ and problems/ "
+               f"(try: mpcgen generate {Path(dest) / 'problems' / 'tank_ogpc.toml'})")
+
+
 def _bench_problem_paths(problems):
-    """The problem files of ``mpcgen bench``: as given, or the defaults (found from the repository too)."""
+    """The problem files of ``mpcgen bench``: as given, or the defaults (here, else the shipped examples)."""
     from pathlib import Path
 
     from .bench import DEFAULT_PROBLEMS
+    from .shipped import examples_root
 
     if problems:
         return list(problems)
-    root = Path(__file__).resolve().parent.parent
+    root = examples_root()
     return [p if Path(p).is_file() or not (root / p).is_file() else str(root / p) for p in DEFAULT_PROBLEMS]
 
 

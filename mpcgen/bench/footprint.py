@@ -21,8 +21,10 @@ __all__ = ["shipped_problems", "footprints"]
 
 
 def shipped_problems(root=None):
-    """The problem files under ``problems/`` (next to the package's repository, or ``root``)."""
-    root = Path(root) if root is not None else Path(__file__).resolve().parents[2]
+    """The problem files under ``problems/`` of the shipped examples (:func:`mpcgen.shipped.examples_root`), or of ``root``."""
+    from ..shipped import examples_root
+
+    root = Path(root) if root is not None else examples_root()
     return sorted((root / "problems").glob("*.toml"))
 
 

@@ -30,17 +30,19 @@ from pathlib import Path
 
 import numpy as np
 
+from ..shipped import examples_root
+
 __all__ = ["SHIPPED", "HARD", "HARD_DIR", "sequences", "hard_sequence", "shipped_sequence", "SequenceCosts", "measure",
            "markdown", "main"]
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = examples_root()                  # the repository, or mpcgen/examples/ of an installed wheel
 
 #: The shipped problems with a QP.
 SHIPPED = ("tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc", "quadruple_tank_ogpc", "cstr_ogpc")
 #: The hard sequences of issue 13 (bench problems in :data:`HARD_DIR`).
 HARD = ("tank_square", "maglev_6v5", "random_m2_n100_tight")
 #: Where the hard bench problems are.
-HARD_DIR = Path(__file__).resolve().parent / "problems"
+HARD_DIR = ROOT / "mpcgen" / "bench" / "problems"
 
 
 def shipped_sequence(name):

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 from functools import lru_cache
-from pathlib import Path
+
+from ...shipped import examples_root
 
 __all__ = ["ROOT", "problem", "built", "run", "model"]
 
-#: The repository (models/ and problems/ live here).
-ROOT = Path(__file__).resolve().parent.parent.parent.parent
+#: The shipped examples' folder: models/ and problems/ live here (the repository, or ``mpcgen/examples/`` of
+#: an installed wheel; :func:`mpcgen.shipped.examples_root`).
+ROOT = examples_root()
 
 
 def problem(name, controller=None, simulation=None, params=None):
