@@ -211,8 +211,7 @@ def test_generated_readme_names_the_options_it_was_made_with(tmp_path):
     line = _regenerate_line(out)
     assert line == (f"Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml -o '{out.as_posix()}' "
                     "--precision float --target cortex-m4-qemu`."), line
-    r = subprocess.run([sys.executable, "-m", "mpcgen", "generate", str(ROOT / "problems" / "tank_ogpc.toml"),
-                        "-o", "generated/tank_ogpc"], capture_output=True, text=True, cwd=tmp_path)
+    r = run_mpcgen("generate", ROOT / "problems" / "tank_ogpc.toml", "-o", "generated/tank_ogpc", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert _regenerate_line(tmp_path / "generated" / "tank_ogpc") == \
         "Do not edit: regenerate with `mpcgen generate problems/tank_ogpc.toml`."
