@@ -792,17 +792,17 @@ def verify(folder, problem_path, samples, seed, as_json):
         if problem_path is None:
             raise MpcgenError(f"{meta_path}: problem_file {recorded!r} is found neither here nor beside the folder; "
                               "pass --problem PROBLEM.toml")
-    c = CController(folder)
     built = build(load_problem(problem_path))
-    res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
-    if res.reason:
-        if as_json:
-            echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [], "verdict": "FAILED",
-                       "failed_checks": ["tolerance"]})
-        else:
-            click.echo(f"verify {folder}: FAILED ({res.reason})")
-        raise SystemExit(1)
-    paths = fault_paths(folder, built.controller, seed=seed)
+    with CController(folder) as c:          # its build folder is removed at the end of the block
+        res = compare(c, built.controller, samples=samples, seed=seed, sysd=built.sysd)
+        if res.reason:
+            if as_json:
+                echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [], "verdict": "FAILED",
+                           "failed_checks": ["tolerance"]})
+            else:
+                click.echo(f"verify {folder}: FAILED ({res.reason})")
+            raise SystemExit(1)
+        paths = fault_paths(folder, built.controller, seed=seed)
     failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
         echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths],
@@ -893,8 +893,10 @@ def reproduce(out, as_json):
     """
     from dataclasses import asdict
 
-    from .app.reproduce import markdown_table, run_checks, summary, write_report
+    from .app.reproduce import check_out, markdown_table, run_checks, summary, write_report
 
+    if out:
+        check_out(out)              # a file of the user's is refused before the long run
     checks = run_checks()
     if out:
         write_report(checks, out)
@@ -1013,15 +1015,36 @@ def _finite_result(arrays, given):
                               f"({arr[~np.isfinite(arr)].ravel()[0]}); scale the coefficients")
 
 
+@cli.command()
+@click.argument("dest", metavar="DIR")
+def examples(dest):
+    """Copy the shipped models and problem files (with the studies) into DIR.
+
+    Writes DIR/models/*.py and DIR/problems/*.toml, DIR/problems/studies/*.toml and
+    DIR/problems/README.md, the problem files' relative paths intact, so that, for example,
+    `mpcgen generate DIR/problems/tank_ogpc.toml` runs from anywhere.  DIR is created when
+    missing; a file that exists is never overwritten (one line naming it, exit code 2, nothing
+    written).
+    """
+    from pathlib import Path
+
+    from .shipped import copy_examples
+
+    written = copy_examples(dest)
+    click.echo(f"wrote {len(written)} files into {dest}: models/ and problems/ "
+               f"(try: mpcgen generate {Path(dest) / 'problems' / 'tank_ogpc.toml'})")
+
+
 def _bench_problem_paths(problems):
-    """The problem files of ``mpcgen bench``: as given, or the defaults (found from the repository too)."""
+    """The problem files of ``mpcgen bench``: as given, or the defaults (here, else the shipped examples)."""
     from pathlib import Path
 
     from .bench import DEFAULT_PROBLEMS
+    from .shipped import examples_root
 
     if problems:
         return list(problems)
-    root = Path(__file__).resolve().parent.parent
+    root = examples_root()
     return [p if Path(p).is_file() or not (root / p).is_file() else str(root / p) for p in DEFAULT_PROBLEMS]
 
 
@@ -1069,6 +1092,10 @@ def bench(problems, against, repeat, steps, footprint, scaling, instances, out, 
             raise MpcgenError(f"--against {name!r}: unknown solver; expected some of {', '.join(ALL_AGAINST)}")
     paths = _bench_problem_paths(problems)
     from .app.problem import load_problem
+    from .bench.report import check_out
+
+    if out:
+        check_out(out)              # a bench.md of the user's is refused before anything is timed
 
     for p in paths:
         load_problem(p)      # a missing or malformed file fails here, before anything is timed
