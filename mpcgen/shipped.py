@@ -1,16 +1,16 @@
 """The shipped examples: the models, problem files and studies, found from a wheel as from the repository.
 
 The repository's ``models/``, ``problems/`` (with ``problems/README.md`` and ``problems/studies/``) and
-the bench's own problems (``mpcgen/bench/problems/``) are the one copy in git; building a wheel copies
-them into the package as ``mpcgen/examples/``, laid out as in the repository (``setup.py``'s build
-hook reads :data:`EXAMPLE_PATTERNS` from this file), so that every relative path between them (a
-problem's ``path = "../models/two_tank.py"``, a study's ``base``) holds in both places.
+the bench's own problems (``mpcgen/bench/problems/``) are the one copy in git; ``mpcgen/examples/``
+holds symbolic links to them, laid out as in the repository, and the package data of
+``pyproject.toml`` puts the files behind the links into a wheel, so that every relative path between
+them (a problem's ``path = "../models/two_tank.py"``, a study's ``base``) holds in both places.
 :func:`examples_root` is that folder: ``mpcgen/examples/`` in an installed wheel, the repository in a
 source checkout or an editable install.  ``mpcgen reproduce``, a bare ``mpcgen bench`` and the bench's
 footprint table read the shipped files from there; ``mpcgen examples DIR`` (:func:`copy_examples`)
 copies the models and problems out for the user to run and edit.
 
-This module imports nothing of mpcgen at import time: ``setup.py`` loads it on its own.
+This module imports nothing of mpcgen at import time.
 """
 
 from __future__ import annotations
@@ -41,9 +41,9 @@ def examples_root():
     """
     package = Path(__file__).resolve().parent
     packaged = package / "examples"
-    if (packaged / "problems").is_dir():
-        return packaged
-    return package.parent
+    if (packaged / "problems").is_dir() and not (packaged / "problems").is_symlink():
+        return packaged                      # a wheel: the files themselves
+    return package.parent                    # a checkout: the links' targets, the repository
 
 
 def example_files(patterns=USER_PATTERNS, root=None):

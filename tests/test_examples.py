@@ -78,11 +78,11 @@ def test_an_installed_wheel_carries_the_examples_and_runs_them(tmp_path):
     require_tool("cc")
     src = tmp_path / "src"
     src.mkdir()
-    for name in ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE"):
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy2(ROOT / name, src / name)
-    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info", "examples")
-    for name in ("mpcgen", "models", "problems"):
-        shutil.copytree(ROOT / name, src / name, ignore=ignore)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
+    for name in ("mpcgen", "models", "problems"):       # mpcgen/examples/: links into models/ and problems/
+        shutil.copytree(ROOT / name, src / name, ignore=ignore, symlinks=True)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PIP_", "PYTHON"))}
     env.update(PYTHONPATH="", PIP_NO_INDEX="1", PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1")
 
