@@ -13,14 +13,7 @@ from clirun import run_mpcgen
 from conftest import ROOT
 from mpcgen.errors import FolderError
 from mpcgen.folders import install_folder, manifest_files
-
-
-def writer(files):
-    def write(tmp):
-        for rel, text in files.items():
-            (tmp / rel).parent.mkdir(parents=True, exist_ok=True)
-            (tmp / rel).write_text(text)
-    return write
+from test_folders import writer
 
 
 def one_line(r):

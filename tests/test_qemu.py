@@ -21,6 +21,15 @@ def _tools():
         require_tool(tool)
 
 
+def _edit_first_vector(folder, array, value):
+    """Replace the first entry of the array ``array`` of the folder's ``qemu/vectors.h`` by ``value``."""
+    vectors = folder / "qemu" / "vectors.h"
+    head, tail = vectors.read_text().split(f"{array}[", 1)
+    body, rest = tail.split("= {\n", 1)
+    _, after = rest.split(",", 1)
+    vectors.write_text(head + f"{array}[" + body + f"= {{\n    {value}," + after)
+
+
 @pytest.mark.parametrize("name, precision", CASES)
 def test_runs_on_cortex_m4_and_matches_python(name, precision, tmp_path):
     folder = generate(ROOT / "problems" / f"{name}.toml", out=tmp_path / name, precision=precision,
@@ -62,12 +71,7 @@ def test_the_runner_compares_with_python_and_fails_on_a_mismatch(tmp_path):
     run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0 and ": ok" in run.stdout, run.stdout[-300:] + run.stderr
-    vectors = folder / "qemu" / "vectors.h"
-    text = vectors.read_text()
-    head, tail = text.split("vec_expected[", 1)
-    body, rest = tail.split("= {\n", 1)
-    first, after = rest.split(",", 1)
-    vectors.write_text(head + "vec_expected[" + body + "= {\n    1e3," + after)
+    _edit_first_vector(folder, "vec_expected", "1e3")
     run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode != 0 and "MISMATCH" in run.stdout, run.stdout[-300:]
@@ -93,12 +97,7 @@ def test_the_runner_fails_on_a_status_mismatch_and_runs_a_closed_loop(tmp_path):
                          timeout=300)
     assert run.returncode == 0 and "statuses differ in 0 samples" in run.stdout and ": ok" in run.stdout, \
         run.stdout[-300:] + run.stderr
-    vectors = folder / "qemu" / "vectors.h"
-    text = vectors.read_text()
-    head, tail = text.split("vec_status[", 1)
-    body, rest = tail.split("= {\n", 1)
-    first, after = rest.split(",", 1)
-    vectors.write_text(head + "vec_status[" + body + "= {\n    3," + after)
+    _edit_first_vector(folder, "vec_status", "3")
     run = subprocess.run(["make", "-s", "-C", str(folder / "qemu"), "run"], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode != 0 and "statuses differ in 1 samples (first at 0): MISMATCH" in run.stdout, \
