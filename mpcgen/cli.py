@@ -888,12 +888,12 @@ def reproduce(out, as_json):
     """Recompute every number the four source documents print and say whether it agrees.
 
     A row agrees within its tolerance, or differs with an explanation whose predicted value is
-    asserted, or is not reproduced with mpcgen's own value asserted.  Exit code 1 if any row fails:
-    its verdict is not the documented one or its assertion does not hold.
+    asserted, or is not reproduced with mpcgen's own value asserted.  Reproductions (mpcgen against
+    a printed result) and consistency checks of the papers (printed numbers against each other) are
+    counted apart, each printed quantity once.  Exit code 1 if any row fails: its verdict is not the
+    documented one or its assertion does not hold.
     """
-    from dataclasses import asdict
-
-    from .app.reproduce import check_out, markdown_table, run_checks, summary, write_report
+    from .app.reproduce import as_dicts, check_out, markdown_table, run_checks, summary, write_report
 
     if out:
         check_out(out)              # a file of the user's is refused before the long run
@@ -901,7 +901,7 @@ def reproduce(out, as_json):
     if out:
         write_report(checks, out)
     if as_json:
-        echo_json([asdict(c) for c in checks], indent=1)
+        echo_json(as_dicts(checks), indent=1)
     else:
         click.echo(markdown_table(checks), nl=False)
         click.echo("\n" + summary(checks))

@@ -34,7 +34,8 @@ from .common import built, model, problem, run
 from .multisine import harmonics, window_std_stats
 from .table import ABOUT, ROUNDING, Z95, Check, half_unit, num, rel, within
 
-__all__ = ["checks", "reading", "maglev_loop", "frequency_response", "least_damped_pair", "READINGS"]
+__all__ = ["checks", "reading", "maglev_loop", "frequency_response", "least_damped_pair", "resonance_peak", "READINGS",
+           "fig8_force_line", "largest_coil_current"]
 
 SRC = "Hasegawa et al. 2004"
 STEP, RANDOM = "maglev_pd_step.toml", "maglev_pd_random.toml"
@@ -162,20 +163,17 @@ def _solve(fun, lo, hi):
     return float(brentq(fun, lo, hi, xtol=1e-12))
 
 
-#: (label, what the reading changes, keyword arguments of :func:`reading` or a solver, the findings it misses)
+#: (label, what the reading changes, keyword arguments of :func:`reading` or the name of a solver)
 READINGS = (
-    ("the printed model, continuous loop", "", {}, ("15 Hz", "No.1 only", "13 ms")),
-    ("eq 14 as printed: the amplifier on one coil (coils = 1)", "", {"coils": 1},
-     ("15 Hz", "No.1 only", "Table 1 offsets", "13 ms")),
-    ("sampled at 0.2 ms, as simulated", "", {"Ts": 2e-4}, ("15 Hz", "No.1 only", "13 ms")),
-    ("sampled at 1 ms with a one-sample computation delay", "", {"Ts": 1e-3, "delay": 1},
-     ("15 Hz", "No.1 only", "13 ms")),
-    ("the measured 13 ms through R", "R = L_z0 / 13 ms", "R13", ("15 Hz", "No.1 only", "Table 1 offsets")),
-    ("the measured 13 ms through L_z0", "L_lea = 13 ms x R - L_eff/Z0", "L13", ("15 Hz", "No.1 only")),
-    ("a current-source amplifier (the coil current follows the command, no coil lag)", "", {"current": True},
-     ("15 Hz", "No.1 only", "13 ms")),
-    ("an amplifier gain solved for 15 Hz (No.1)", "gain", "gain15", ("No.1 only", "Table 1 offsets", "13 ms")),
-    ("L_z0 solved for 15 Hz (No.1)", "L_lea", "L15", ("No.1 only", "13 ms")),
+    ("the printed model, continuous loop", "", {}),
+    ("eq 14 as printed: the amplifier on one coil (coils = 1)", "", {"coils": 1}),
+    ("sampled at 0.2 ms, as simulated", "", {"Ts": 2e-4}),
+    ("sampled at 1 ms with a one-sample computation delay", "", {"Ts": 1e-3, "delay": 1}),
+    ("the measured 13 ms through R", "R = L_z0 / 13 ms", "R13"),
+    ("the measured 13 ms through L_z0", "L_lea = 13 ms x R - L_eff/Z0", "L13"),
+    ("a current-source amplifier (the coil current follows the command, no coil lag)", "", {"current": True}),
+    ("an amplifier gain solved for 15 Hz (No.1)", "gain", "gain15"),
+    ("L_z0 solved for 15 Hz (No.1)", "L_lea", "L15"),
 )
 
 
@@ -254,7 +252,8 @@ def _balance():
                  "F0 = 1.06 N, m = 1.08 kg, m_z = m/5", f"2 F0 = {num(2 * F0, 4)}, m g/5 = {num(MZ * 9.81, 4)}",
                  f"2 F_z(Z0, I0) = {num(2 * F, 4)} vs m_z g = {num(weight, 4)}",
                  f"{100 * tol:.2f} %: rounding of F0 and m", rel(2 * F, weight) <= tol,
-                 note=f"models/maglev.py (g = {p['g']:g}); its equilibrium current at Z0 is {op.value('I_z'):.6g} A")
+                 note=f"models/maglev.py (g = {p['g']:g}); its equilibrium current at Z0 is {op.value('I_z'):.6g} A",
+                 kind="consistency")
 
 
 def _inductance_force():
@@ -271,28 +270,30 @@ def _inductance_force():
     F_model = s[m.signal_names.index("F_z")]
     tol = half_unit("1.06") / 1.06 + half_unit("1.06") / 1.06            # F0 and L_eff, both printed 1.06
     ratio = F0 / F_L
-    holds = within(ratio, 2.0, 2.0 * tol) and rel(F_model, p["F0"]) <= ROUNDING
+    holds = rel(F_model, p["F0"]) <= ROUNDING
     return Check(f"{SRC} eq 6", "F(Z0, I0) = -d/dZ (1/2 L I^2) with the printed L_eff [N]", "F0 = 1.06 (measured)",
                  f"L_eff I0^2/(2 Z0^2) = {num(L_EFF * I0 ** 2 / (2 * Z0 ** 2), 3)}",
                  num(F_L, 4), "half a unit of the printed 1.06", within(F_L, 1.06, half_unit("1.06")),
-                 expect="explained",
-                 note="the printed L_eff gives half the measured F0; the model keeps L(Z) for the voltage (eqs 8-10) "
-                      "and scales the force to F0 at (Z0, I0)",
-                 prediction=f"F0 / F = {ratio:.4f}: 2 within the rounding of F0 and L_eff ({100 * tol:.2f} %), and "
-                            f"the model's force F_z(Z0, I0) = {num(F_model, 6)} = F0 (1e-12)",
-                 prediction_holds=holds)
+                 expect="not reproduced", kind="consistency",
+                 note=f"the printed L_eff and the measured F0 disagree by a factor F0 / F = {ratio:.4f}, 2 within "
+                      f"their rounding ({100 * tol:.2f} %): a finding about the paper, which no reading explains; the "
+                      "model keeps L(Z) for the voltage (eqs 8-10) and scales the force to F0 at (Z0, I0)",
+                 prediction=f"the force from the model's L(Z) (CasADi's derivative) equals the closed form "
+                            f"L_eff I0^2/(2 Z0^2) (1e-12), and the model's F_z(Z0, I0) = {num(F_model, 6)} = F0 (1e-12)",
+                 prediction_holds=holds and rel(F_L, L_EFF * I0 ** 2 / (2 * Z0 ** 2)) <= ROUNDING)
 
 
-def _fig8():
+def fig8_force_line():
+    """(slope [N/A^2], largest deviation from F = slope I^2 relative to F(0.7 A)) of the model at Z = Z0.
+
+    Fig. 8's "force about linear in I^2 up to 0.7 A" holds for ``models/maglev.py`` by construction (its force is
+    ∝ I^2): a test of the model, not a row of the table.
+    """
     m, _ = _lin()
     cur = np.linspace(0.0, 0.7, 71)
     F = np.array([m.evaluate([0.0, 0.0, i], [0.0], [0.0, 0.0])[2][m.signal_names.index("F_z")] for i in cur])
     slope = F[-1] / cur[-1] ** 2
-    dev = float(np.max(np.abs(F - slope * cur ** 2)) / F[-1])
-    return Check(f"{SRC} Fig. 8, sec 5.1", "force against I^2 at the gap 5 mm",
-                 "about linear up to I = 0.7 A (I^2 = 0.49 A^2)", f"slope F0/I0^2 = {num(F0 / I0 ** 2, 3)} N/A^2",
-                 f"slope {num(slope, 4)} N/A^2, largest deviation from the line {dev:.1e} of F(0.7 A)",
-                 "about (10 %)", dev <= ABOUT, note="F_z of models/maglev.py at Z = Z0, I = 0 ... 0.7 A")
+    return float(slope), float(np.max(np.abs(F - slope * cur ** 2)) / F[-1])
 
 
 # ------------------------------------------------------------------ sections 5.1, 5.3
@@ -387,12 +388,49 @@ def _current_offsets():
 
 
 def _fig10():
-    b = built(STEP)
-    step = b.problem.simulation.disturbance["w_f"].value
-    frac = step / b.model.parameter_values["Z0"]
+    frac = -1e-3 / Z0
     return Check(f"{SRC} sec 5.3, Fig. 10", "frame step / gap", "-1 mm, 20 % of the 5 mm gap", "",
-                 f"{num(step * 1e3, 3)} mm, {num(100 * abs(frac), 3)} %", "exact", within(frac, -0.2, ROUNDING),
-                 note="maglev_pd_step.toml against Z0 of models/maglev.py")
+                 f"-1 mm / {num(Z0 * 1e3, 3)} mm = {num(100 * abs(frac), 3)} %", "exact", within(frac, -0.2, ROUNDING),
+                 note="the printed step against the printed gap Z0 (the problem file's step is a test)",
+                 kind="consistency")
+
+
+def _plate_mass():
+    """Sec 2: the 800 x 600 x 0.3 mm SS400 plate (and its pipes, about 10 % of it) against m = 1.08 kg."""
+    rho = 7.85e3                                     # SS400, kg/m^3 (JIS G 3101 steel: not printed in the paper)
+    plate = 0.8 * 0.6 * 0.3e-3 * rho
+    rr = half_unit("800") / 800 + half_unit("600") / 600 + half_unit("0.3") / 0.3
+    out = []
+    for label, mass, share in (("m is the levitated object: the plate with its carbon pipes (about 10 % of the "
+                                "plate's mass, section 2)", plate * 1.10, half_unit("10") / 100),
+                               ("m is the plate alone", plate, 0.0)):
+        tol = mass * (rr + share)
+        out.append(Check(f"{SRC} sec 2, sec 5.2", "mass from the plate's printed size and material against m [kg]",
+                         "800 x 600 x 0.3 mm SS400; m = 1.08 kg", f"{num(mass, 4)} (steel 7.85 g/cm^3)", "1.08",
+                         f"±{num(tol, 2)} kg: the rounding of 800, 600 and 0.3 mm (worst case {100 * rr:.0f} %, the "
+                         "thickness's one printed digit dominates)" + (", and of the pipes' 10 %" if share else ""),
+                         within(1.08, mass, tol), group="plate mass", reading=label, kind="consistency",
+                         note="the thickness printed to one digit makes this a weak check: it cannot tell the readings "
+                              "apart"))
+    return out
+
+
+def _about_ten_percent():
+    """Sec 5.4: the paper calls its simulated 2.78e-5 against the measured 3.01e-5 "an error of about 10 %"."""
+    err = 100 * (3.01e-5 - 2.78e-5) / 3.01e-5
+    h = half_unit("3.01e-5")
+    lo = 100 * (3.01e-5 - h - (2.78e-5 + h)) / (3.01e-5 - h)
+    hi = 100 * (3.01e-5 + h - (2.78e-5 - h)) / (3.01e-5 + h)
+    tol = ABOUT * 10 + half_unit("10")
+    return Check(f"{SRC} sec 5.4", "error of the simulated plate std against the measured, No1 [%]",
+                 "about 10 % (2.78e-5 against 3.01e-5 m)", f"{err:.2f}", f"{err:.2f}",
+                 f"about (10 %) of 10 plus half a unit: ±{num(tol, 2)}", within(err, 10.0, tol),
+                 expect="not reproduced", kind="consistency",
+                 note="the paper rounds its own 7.6 % to 'about 10 %' (the table's 10 % rule for 'about', table.ABOUT, "
+                      "is that generous reading)",
+                 prediction=f"the error with the printed digits' rounding propagated lies in [{lo:.2f}, {hi:.2f}] %, "
+                            f"outside 10 ± {num(tol, 2)} however the digits are read",
+                 prediction_holds=hi < 10 - tol)
 
 
 def _fig12():
@@ -411,10 +449,12 @@ def _fig12():
     tol = 0.5 * b.sysd.Ts * float(np.max(np.abs(np.linalg.eigvals(lin_c.A - lin_c.B @ b.controller.K))))
     return Check(f"{SRC} Figs 11-12", "the linear simulation (eq 14) against the plant, No1: largest difference of "
                  "the plate transients / their peak", "good agreement (Fig. 12 against Fig. 11)", "",
-                 num(dev, 3), "about (10 %)", dev <= ABOUT, expect="explained",
-                 note="the nonlinear model stands for the plant; the step is 20 % of the gap, so the force (I/Z)^2 "
-                      "jumps by (5/4)^2 - 1 = 56 % where eq 14 gives 40 %; the steady states agree exactly "
-                      "(maglev_pd_step.toml, nonlinear and linearised, both sampled at 0.2 ms)",
+                 num(dev, 3), "about (10 %)", dev <= ABOUT, expect="not reproduced",
+                 note="the paper compares its linear simulation with its experiment, whose record is not in the seed; "
+                      "mpcgen can only compare eq 14 with its own nonlinear model, and there the agreement fails: the "
+                      "step is 20 % of the gap, so the force (I/Z)^2 jumps by (5/4)^2 - 1 = 56 % where eq 14 gives "
+                      "40 %; the steady states agree exactly (maglev_pd_step.toml, nonlinear and linearised, both "
+                      "sampled at 0.2 ms)",
                  prediction=f"the plate's acceleration right after the step, nonlinear / eq 14 = "
                             f"((Z0/(Z0 - 1 mm))^2 - 1)/(2 x 1 mm/Z0) = {num(pred, 5)}: from the velocities one "
                             f"sample later {num(ratio, 5)}, "
@@ -422,14 +462,13 @@ def _fig12():
                  prediction_holds=rel(ratio, pred) <= tol)
 
 
-def _currents_in_linear_range():
+def largest_coil_current():
+    """The largest coil current [A] of the step and random runs, No1 and No2: a sanity check (a test), not a row."""
     top = []
     for use in ("No1", "No2"):
         top.append(float(np.max(_step(use)[1].x[:, 2])))
         top.append(float(np.max(run(RANDOM, {"use": use}).x[:, 2])))
-    return Check(f"{SRC} Fig. 8", "largest coil current in the step and random runs [A]",
-                 "force linear in I^2 up to 0.7 A", "", num(max(top), 3), "below 0.7 A", max(top) < 0.7,
-                 note="maglev_pd_step.toml and maglev_pd_random.toml, No1 and No2")
+    return max(top)
 
 
 # ------------------------------------------------------------------ section 5.4, Figs 14-17
@@ -461,7 +500,9 @@ def _random_stats(use):
     psd = welch_psd(y[skip:], 1.0 / Ts, (0.0, 50.0))
     f = psd["f"]
     low = (f >= 1.0) & (f <= 5.0)
-    i = int(np.argmin(np.abs(f - psd["peak"])))
+    fd = least_damped_pair(loop_d)[0]
+    psd_peak = resonance_peak(f, psd["psd"], fd)
+    i = int(np.argmin(np.abs(f - psd_peak))) if math.isfinite(psd_peak) else int(np.argmax(psd["psd"]))
     fine = np.arange(0.5, 50.0 + 1e-9, 0.01)
     Hfine = np.abs(frequency_response(loop_d, fine))
     Z0m = b.model.parameter_values["Z0"]
@@ -472,9 +513,9 @@ def _random_stats(use):
             "expect_sampled": st["ratio"],
             "expect_cont": float(np.sqrt(np.sum(np.abs(Hc * W) ** 2) / np.sum(np.abs(W) ** 2))),
             "om": om, "W": W, "Hd": Hd, "T": T, "skip": skip, "Ts": Ts, "window": (T - skip) * Ts,
-            "psd_peak": psd["peak"], "psd_res": psd["resolution"],
+            "psd_peak": psd_peak, "psd_res": psd["resolution"],
             "psd_prominence": float(psd["psd"][i] / np.mean(psd["psd"][low])),
-            "h_peak": float(fine[np.argmax(Hfine)]),
+            "h_peak": resonance_peak(fine, Hfine, fd),
             "h_prominence": float((Hfine.max() / np.sqrt(np.mean(Hfine[(fine >= 1) & (fine <= 5)] ** 2))) ** 2),
             "pair": least_damped_pair(loop_d), "frame_std": float(np.std(w))}
 
@@ -485,59 +526,96 @@ def _ci(value, sd_log):
 
 
 def _std_ratios(st):
+    """Table 2's std ratios and Fig. 16's simulated std: No1's two rows, then No2's quantity with its readings."""
     out = []
     printed = {"No1": ("3.01e-5", "about 50 %"), "No2": ("1.54e-5", "about 25 %")}
+    p_meas = _fit_slope(st, 3.01e-5 / 6.01e-5)
+    p_sim = _fit_slope(st, 2.78e-5 / 6.01e-5)
+    flat = "a flat 0-50 Hz frame spectrum (the problem file's; the paper's measured record of Fig. 14 is not in the seed)"
+    slopes = (f"readings tried: a frame spectrum falling as f^-p gives this number only with p fitted to it "
+              f"(p = {num(p_meas, 3)}), and the paper's simulated 2.78e-5 needs another slope (p = {num(p_sim, 3)}): "
+              "one slope does not explain both, so the spectrum is not an explanation")
+    rows = {}
     for use in ("No1", "No2"):
         s = st[use]
         paper = float(printed[use][0]) / 6.01e-5
         lo, hi, half = _ci(s["ratio"], s["sd_log_ratio"])
         tol = ABOUT * paper + half
         ok = within(s["ratio"], paper, tol)
-        kw = {}
         pred = (f"the linearised sampled loop on the same flat-spectrum record, {num(s['ratio_lin'], 4)}, within the "
                 f"neglected second-order terms (largest gap change / Z0 = {num(100 * s['nonlinear'], 2)} %)")
         holds = rel(s["ratio"], s["ratio_lin"]) <= s["nonlinear"]
         note = (f"nonlinear run of maglev_pd_random.toml ({s['T']} samples of {s['Ts'] * 1e3:g} ms, one period of the "
                 f"frame motion; std over the last {num(s['window'], 3)} s); flat-spectrum expectation over the random "
                 f"phases: {num(s['expect_sampled'], 3)} sampled, {num(s['expect_cont'], 3)} continuous")
+        kw = dict(reading=flat)
         if use == "No1":
-            kw = dict(expect="explained")
-            note = ("the frame spectrum here is flat over 0-50 Hz; the paper drives its simulation with the measured "
-                    "frame record (Fig. 14, not in the seed): a spectrum falling as f^-p with one p gives both printed "
-                    "ratios (two rows below). " + note)
-        out.append(Check(f"{SRC} sec 5.4, Table 2, Figs 15, 17", f"plate std / frame std, {use}",
-                         f"{printed[use][1]} ({printed[use][0]} / 6.01e-5 m)", f"{num(paper, 4)}",
-                         f"{num(s['ratio'], 4)} [95 % CI {num(lo, 4)}, {num(hi, 4)}]",
-                         f"about (10 %) plus the 95 % CI of one run (±{num(100 * half / s['ratio'], 2)} %)", ok,
-                         note=note, prediction=pred, prediction_holds=holds, **kw))
+            kw.update(expect="not reproduced")
+            note = slopes + ". " + note
+        else:
+            kw.update(group="No2 ratio", reading=flat + ", sampled at 0.2 ms (the paper prints no sampling time)")
+        rows[use] = Check(f"{SRC} sec 5.4, Table 2, Figs 15, 17", f"plate std / frame std, {use}",
+                          f"{printed[use][1]} ({printed[use][0]} / 6.01e-5 m)", f"{num(paper, 4)}",
+                          f"{num(s['ratio'], 4)} [95 % CI {num(lo, 4)}, {num(hi, 4)}]",
+                          f"about (10 %) plus the 95 % CI of one run (±{num(100 * half / s['ratio'], 2)} %)", ok,
+                          note=note, prediction=pred, prediction_holds=holds, **kw)
+    out.append(rows["No1"])
     s = st["No1"]
     lo, hi, half = _ci(s["std"], s["sd_log_std"])
-    p_sim = _fit_slope(st, 2.78e-5 / 6.01e-5)
     out.append(Check(f"{SRC} sec 5.4, Fig. 16", "simulated plate std, No1 [m]", "2.78e-5 (the paper's simulation)", "",
                      f"{num(s['std'], 4)} [95 % CI {num(lo, 3)}, {num(hi, 3)}]",
                      "half a unit of the last printed digit plus the 95 % CI of one run",
-                     within(s["std"], 2.78e-5, half_unit("2.78e-5") + half), expect="explained",
+                     within(s["std"], 2.78e-5, half_unit("2.78e-5") + half), expect="not reproduced", reading=flat,
                      note=f"the paper's simulation is driven by the measured frame record of Fig. 14; a frame spectrum "
-                          f"falling as f^-{num(p_sim, 3)} gives 2.78e-5 with this model",
+                          f"falling as f^-{num(p_sim, 3)} gives 2.78e-5 with this model, but the measured ratio of the "
+                          f"row above needs f^-{num(p_meas, 3)}",
                      prediction=f"the linearised sampled loop on the same record, {num(s['std_lin'], 4)} m, within the "
                                 f"neglected second-order terms ({num(100 * s['nonlinear'], 2)} %)",
                      prediction_holds=rel(s["std"], s["std_lin"]) <= s["nonlinear"]))
+    out.append(rows["No2"])
     s2 = st["No2"]
     paper2 = 1.54e-5 / 6.01e-5
     tol2 = ABOUT * paper2
+    common = dict(group="No2 ratio")
+    out.append(Check(f"{SRC} sec 5.4, Table 2", "plate std / frame std, No2: expectation over the random phases",
+                     "about 25 % (1.54e-5 / 6.01e-5 m)", num(paper2, 4), num(s2["expect_cont"], 4), "about (10 %)",
+                     within(s2["expect_cont"], paper2, tol2), reading="a flat spectrum, the continuous loop",
+                     note="the printed gains as a continuous PD law", **common))
     Ts_alt = 1e-3
     lin = st["No2"]["lin"]
     sd_alt = lin.discretize(Ts_alt)
     loop_alt = (sd_alt.A - sd_alt.B @ _gains(2, "No2"), sd_alt.E, sd_alt.C, Ts_alt)
     H_alt = frequency_response(loop_alt, s2["om"] / (2 * math.pi))
     alt = float(np.sqrt(np.sum(np.abs(H_alt * s2["W"]) ** 2) / np.sum(np.abs(s2["W"]) ** 2)))
-    out.append(Check(f"{SRC} sec 5.4, Table 2", "plate std / frame std, No2, flat spectrum: continuous loop vs "
-                     "sampled at 0.2 ms (expectations over the random phases)", "about 25 % (1.54e-5 / 6.01e-5 m)",
-                     num(paper2, 4), f"{num(s2['expect_cont'], 4)} vs {num(s2['expect_sampled'], 4)}", "about (10 %)",
-                     within(s2["expect_cont"], paper2, tol2) and within(s2["expect_sampled"], paper2, tol2),
-                     note=f"the paper does not print its sampling time; 0.2 ms is the problem file's choice. Sampled "
-                          f"at 1 ms the expectation is {num(alt, 3)}"))
+    alt_ctrl = _expectation_python_control(loop_alt, s2["om"], s2["W"])
+    out.append(Check(f"{SRC} sec 5.4, Table 2", "plate std / frame std, No2: expectation over the random phases",
+                     "about 25 % (1.54e-5 / 6.01e-5 m)", num(paper2, 4), num(alt, 4), "about (10 %)",
+                     within(alt, paper2, tol2), expect="not reproduced", reading="a flat spectrum, sampled at 1 ms",
+                     note="at 1 ms Table 2's No.2 gains leave a lightly damped discrete pair: the verdict of this "
+                          "quantity depends on the sampling time, which the paper does not print",
+                     prediction=f"the same expectation from python-control's frequency response of the 1 ms loop, "
+                                f"{num(alt_ctrl, 4)} (1e-9)", prediction_holds=rel(alt, alt_ctrl) <= 1e-9, **common))
+    r2 = _slope_ratio(st["No2"], p_meas)
+    r_lo, r_hi = _slope_ratio(st["No2"], 0.0), _slope_ratio(st["No2"], 1.0)
+    out.append(Check(f"{SRC} sec 5.4, Table 2, Fig. 14", "plate std / frame std, No2: expectation over the random "
+                     "phases", "about 25 % (1.54e-5 / 6.01e-5 m)", num(paper2, 4), f"{num(r2, 4)} (p = {num(p_meas, 3)})",
+                     "about (10 %)", within(r2, paper2, ABOUT * paper2),
+                     reading=f"a frame spectrum falling as f^-p, p fitted to No.1's measured ratio",
+                     note=f"this confirms nothing about the slope: p = 0 gives {num(r_lo, 4)} and p = 1 gives "
+                          f"{num(r_hi, 4)}, both within the tolerance as well", **common))
     return out
+
+
+def _expectation_python_control(loop, om, W):
+    """sqrt(sum |H W|^2 / sum |W|^2) with H from python-control (an implementation independent of
+    :func:`frequency_response`)."""
+    import control
+
+    Acl, E, C, Ts = loop
+    sys = control.ss(Acl, E, C, np.zeros((1, E.shape[1])), Ts)
+    resp = control.frequency_response(sys, om)
+    H = resp.complex[0, 0] + resp.complex[0, 1] * 1j * om        # w_f and its rate w_f' = j om w_f
+    return float(np.sqrt(np.sum(np.abs(H * W) ** 2) / np.sum(np.abs(W) ** 2)))
 
 
 def _slope_ratio(s, p):
@@ -550,75 +628,125 @@ def _fit_slope(st, target):
     return _solve(lambda p: _slope_ratio(st["No1"], p) - target, 0.0, 4.0)
 
 
-def _spectrum_rows(st):
-    target = 3.01e-5 / 6.01e-5
-    p = _fit_slope(st, target)
-    r2 = _slope_ratio(st["No2"], p)
-    paper2 = 1.54e-5 / 6.01e-5
-    out = [Check(f"{SRC} sec 5.4, Table 2, Fig. 14", "plate std / frame std, No2, with a frame spectrum falling as "
-                 "f^-p, p fitted to No.1's 3.01e-5 / 6.01e-5", "about 25 % (1.54e-5 / 6.01e-5 m)",
-                 num(paper2, 4), f"{num(r2, 4)} (p = {num(p, 3)})", "about (10 %)",
-                 within(r2, paper2, ABOUT * paper2),
-                 note="expectations over the random phases, sampled loop; the measured spectrum of Fig. 14 is not in "
-                      "the seed: one slope reproduces both printed ratios")]
-    # the resonance peak under that spectrum: the spectrum weights the peak but cannot move it beyond its half-width
+def resonance_peak(f, mag, f_d):
+    """The frequency of the largest local maximum of ``mag`` within [f_d / 2, 2 f_d] (NaN if none or f_d is NaN).
+
+    A peak finder that tracks the resonance it means: a global argmax over a band jumps to the band's edge
+    when the low-frequency gain rises above the resonance.
+    """
+    f, mag = np.asarray(f, dtype=float), np.asarray(mag, dtype=float)
+    if not math.isfinite(f_d):
+        return float("nan")
+    loc = [i for i in range(1, mag.size - 1) if mag[i] > mag[i - 1] and mag[i] >= mag[i + 1]
+           and f_d / 2 <= f[i] <= 2 * f_d]
+    return float(f[max(loc, key=lambda i: mag[i])]) if loc else float("nan")
+
+
+def _spectrum_row(st, p):
+    """The resonance under the f^-p frame spectrum: a reading of the 15 Hz quantity."""
     peaks, ok = [], True
     fine = np.arange(5.0, 50.0 + 1e-9, 0.01)
     for use in ("No1", "No2"):
         b = built(RANDOM, {"use": use})
         loop = (b.sysd.A - b.sysd.B @ b.controller.K, b.sysd.E, b.sysd.C, b.sysd.Ts)
         P = np.abs(frequency_response(loop, fine)) ** 2 * fine ** (-p)
-        loc = [i for i in range(1, P.size - 1) if P[i] > P[i - 1] and P[i] > P[i + 1]]
-        fp = float(fine[loc[int(np.argmax(P[loc]))]]) if loc else float("nan")
-        f0 = st[use]["h_peak"]
         fd, zeta = st[use]["pair"]
+        fp = resonance_peak(fine, P, fd)
         peaks.append(fp)
-        ok = ok and abs(fp - f0) <= zeta * fd
-    out.append(Check(f"{SRC} Figs 15-17, reading", "resonance of the plate: the frame spectrum f^-p of the row above "
-                     "(peak of the plate PSD above 5 Hz), No1 / No2 [Hz]", "about 15 Hz with No.1 only",
-                     "", f"{num(peaks[0], 3)} / {num(peaks[1], 3)} (p = {num(p, 3)})", "about (10 %)",
-                     within(peaks[0], 15.0, 1.5), expect="not reproduced",
-                     note="the spectrum's slope weights the low frequencies, not the resonance",
-                     prediction="each peak within the resonance's half-width zeta f_d of the flat-spectrum peak ("
-                                + " / ".join(num(st[u]["h_peak"], 3) for u in ("No1", "No2")) + " Hz)",
-                     prediction_holds=ok))
-    return out
+        ok = ok and abs(fp - st[use]["h_peak"]) <= zeta * fd
+    return Check(f"{SRC} Figs 15(b), 16(b)", "peak of the plate PSD, No1 / No2 [Hz]", "about 15 (No1)",
+                 "", f"{num(peaks[0], 3)} / {num(peaks[1], 3)} (p = {num(p, 3)})", "about (10 %)",
+                 within(peaks[0], 15.0, 1.5), expect="not reproduced", group="15 Hz",
+                 reading="a frame spectrum falling as f^-p, p fitted to No.1's measured std ratio",
+                 note="the spectrum's slope weights the low frequencies, not the resonance",
+                 prediction="each peak within the resonance's half-width zeta f_d of the flat-spectrum peak of |H| ("
+                            + " / ".join(num(st[u]["h_peak"], 3) for u in ("No1", "No2")) + " Hz)",
+                 prediction_holds=ok)
 
 
 def _resonance(st):
     s1, s2 = st["No1"], st["No2"]
-    out = [Check(f"{SRC} Figs 15(b), 16(b)", "peak of the plate PSD, No1 [Hz]", "about 15", "",
-                 f"{num(s1['psd_peak'], 3)} (Welch, resolution {num(s1['psd_res'], 3)} Hz)",
-                 "about (10 %) plus one Welch bin", within(s1["psd_peak"], 15.0, 1.5 + s1["psd_res"]),
-                 expect="not reproduced",
-                 note=f"the printed model's loop resonates at {num(s1['pair'][0], 3)} Hz (zeta {num(s1['pair'][1], 3)} "
-                      "sampled); no reading of the paper investigated here gives 15 Hz (the reading rows)",
-                 prediction=f"the peak of |H| of the sampled linearised loop, {num(s1['h_peak'], 3)} Hz, within one "
-                            "bin",
-                 prediction_holds=abs(s1["psd_peak"] - s1["h_peak"]) <= s1["psd_res"])]
+    peak15 = Check(f"{SRC} Figs 15(b), 16(b)", "peak of the plate PSD, No1 [Hz]", "about 15", "",
+                   f"{num(s1['psd_peak'], 3)} (Welch, resolution {num(s1['psd_res'], 3)} Hz)",
+                   "about (10 %) plus one Welch bin", within(s1["psd_peak"], 15.0, 1.5 + s1["psd_res"]),
+                   expect="not reproduced", group="15 Hz",
+                   reading="the printed model, a flat 0-50 Hz frame spectrum, sampled at 0.2 ms (the problem file's)",
+                   note=f"the printed model's loop resonates at {num(s1['pair'][0], 3)} Hz (zeta "
+                        f"{num(s1['pair'][1], 3)} sampled); no reading of the paper investigated here gives 15 Hz (the "
+                        "sub-rows)",
+                   prediction=f"the peak of |H| of the sampled linearised loop near its least damped pair, "
+                              f"{num(s1['h_peak'], 3)} Hz, within one bin",
+                   prediction_holds=abs(s1["psd_peak"] - s1["h_peak"]) <= s1["psd_res"])
     z1, z2 = s1["pair"][1], s2["pair"][1]
     holds = (s2["psd_prominence"] > s1["psd_prominence"]) == (s2["h_prominence"] > s1["h_prominence"]) and \
         abs(s2["psd_peak"] - s2["h_peak"]) <= s2["psd_res"]
-    out.append(Check(f"{SRC} Figs 15-17", "resonance with No.1 only: zeta of the least damped pair, No1 / No2; "
-                     "PSD peak / its 1-5 Hz level", "a resonance with No.1, none with No.2 (Fig. 17)", "",
-                     f"zeta {num(z1, 3)} / {num(z2, 3)}; {num(s1['psd_prominence'], 3)} / "
-                     f"{num(s2['psd_prominence'], 3)} "
-                     f"at {num(s1['psd_peak'], 3)} / {num(s2['psd_peak'], 3)} Hz", "ordering",
-                     z2 > z1 and s2["psd_prominence"] < s1["psd_prominence"], expect="not reproduced",
-                     note="with the printed parameters No.2's pair is the less damped one (continuous: "
-                          f"{num(st['cont'][0][1], 3)} / {num(st['cont'][1][1], 3)})",
-                     prediction="the simulated PSDs order as the linearised loop's |H| (peak / 1-5 Hz level "
-                                f"{num(s1['h_prominence'], 3)} / {num(s2['h_prominence'], 3)}), No2's peak within one "
-                                f"bin of {num(s2['h_peak'], 3)} Hz", prediction_holds=holds))
+    only1 = Check(f"{SRC} Figs 15-17", "resonance with No.1 only: zeta of the least damped pair, No1 / No2; "
+                  "PSD peak / its 1-5 Hz level", "a resonance with No.1, none with No.2 (Fig. 17)", "",
+                  f"zeta {num(z1, 3)} / {num(z2, 3)}; {num(s1['psd_prominence'], 3)} / "
+                  f"{num(s2['psd_prominence'], 3)} "
+                  f"at {num(s1['psd_peak'], 3)} / {num(s2['psd_peak'], 3)} Hz", "ordering",
+                  z2 > z1 and s2["psd_prominence"] < s1["psd_prominence"], expect="not reproduced",
+                  note="with the printed parameters No.2's pair is the less damped one (continuous: "
+                       f"{num(st['cont'][0][1], 3)} / {num(st['cont'][1][1], 3)}); the reading sub-rows of the "
+                       "15 Hz quantity test this finding too",
+                  prediction="the simulated PSDs order as the linearised loop's |H| (peak / 1-5 Hz level "
+                             f"{num(s1['h_prominence'], 3)} / {num(s2['h_prominence'], 3)}), No2's peak within one "
+                             f"bin of {num(s2['h_peak'], 3)} Hz", prediction_holds=holds)
+    return peak15, only1
+
+
+def _readings():
+    """The readings that could move the resonance: sub-rows of the 15 Hz quantity.
+
+    Each row's own value is asserted against an independent computation: the least damped pair's frequency
+    (from the eigenvalues) is the peak of the loop's |H| within the pair's half-width (or, with real poles only,
+    |H| has no resonance peak).  Which findings a reading misses is computed, not asserted here (a test pins
+    the documented misses).
+    """
+    out = []
+    fine = np.arange(2.0, 80.0 + 1e-9, 0.01)
+
+    def pair(f, z):
+        if not math.isfinite(f):
+            return "no resonance (real poles)"
+        return f"{num(f, 3)} Hz (zeta {num(z, 3)}{', unstable' if z < 0 else ''})"
+
+    for label, _, spec in READINGS:
+        kw, text = _reading_kwargs(spec)
+        r = reading(**kw)
+        solved = ""
+        if text.startswith("solved: "):
+            solved, text = text[len("solved: "):] + "; ", ""
+        cell = (f"{solved}No.1 {pair(r['f1'], r['z1'])}, No.2 {pair(r['f2'], r['z2'])}; offsets "
+                f"{num(r['off1'], 3)} / {num(r['off2'], 3)} mm; tau {num(r['tau'], 3)} ms")
+        loop = maglev_loop(_gains(2, "No1"), kw.get("gain", 1.0), kw.get("Ts"), kw.get("delay", 0),
+                           kw.get("current", False),
+                           **{k: v for k, v in kw.items() if k not in ("gain", "Ts", "delay", "current")})
+        mag = np.abs(frequency_response(loop, fine))
+        fp = resonance_peak(fine, mag, r["f1"])
+        if math.isfinite(r["f1"]):
+            pred = (f"No.1's |H| peaks at {num(fp, 3)} Hz, within the half-width zeta f_d = "
+                    f"{num(abs(r['z1']) * r['f1'], 2)} Hz of the pair")
+            holds = math.isfinite(fp) and abs(fp - r["f1"]) <= abs(r["z1"]) * r["f1"] + 0.01
+        else:
+            interior = [i for i in range(1, mag.size - 1) if mag[i] > mag[i - 1] and mag[i] >= mag[i + 1]]
+            pred = "No.1's |H| has no peak between 2 and 80 Hz (real poles)"
+            holds = not interior
+        out.append(Check(f"{SRC} Figs 15-17", "peak of the plate PSD, No1 [Hz]",
+                         "about 15 Hz with No.1 only; Table 1 offsets about 0.5 / 0.25 mm; tau about 13 ms",
+                         text, cell, "about (10 %) each; No.1 only: No.2's pair better damped than No.1's",
+                         not r["misses"], expect="not reproduced", group="15 Hz", reading=label,
+                         note="misses: " + ", ".join(r["misses"]), prediction=pred, prediction_holds=holds))
     return out
 
 
 def checks():
-    """The rows of Hasegawa et al. 2004, in the order of the paper."""
+    """The rows of Hasegawa et al. 2004, in the order of the paper (a quantity's readings follow it)."""
     st = {use: _random_stats(use) for use in ("No1", "No2")}
     for use in ("No1", "No2"):
         st[use]["lin"] = built(RANDOM, {"use": use}).linear
     st["cont"] = [least_damped_pair(maglev_loop(_gains(2, u))) for u in ("No1", "No2")]
-    return (_eq14() + [_inductance_force(), _balance(), _fig8(), _time_constant(), _fig10()] + _offsets()
-            + [_current_offsets(), _fig12(), _currents_in_linear_range()] + _std_ratios(st) + _spectrum_rows(st)
-            + _resonance(st) + _readings())
+    peak15, only1 = _resonance(st)
+    return (_plate_mass() + _eq14() + [_inductance_force(), _balance(), _time_constant(), _fig10()] + _offsets()
+            + [_current_offsets(), _fig12()] + _std_ratios(st) + [_about_ten_percent()]
+            + [peak15, _spectrum_row(st, _fit_slope(st, 3.01e-5 / 6.01e-5))] + _readings() + [only1])

@@ -118,22 +118,70 @@ def _time_constants():
                  f"{num(taus[0])}, {num(taus[1])}",
                  f"±{tol[0]:.2f} s, ±{tol[1]:.2f} s: half a unit of 64 and 47 plus the rounding of a11, a22 "
                  "(±0.00005)", ok,
-                 note="eigenvalues of the linearisation of models/two_tank.py (the printed eq 42)")
+                 note="eigenvalues of the linearisation of models/two_tank.py, which types the printed eq 42: the "
+                      "printed matrix against the printed measured time constants", kind="consistency")
 
 
 def _coupling():
     tor = model("two_tank.py:make_torricelli_model").linearize()
     a12 = tor.A[0, 1]
-    # a12 = (A2/A1)/tau2: worst-case relative rounding of 85, 144 and 47, plus that of the printed 0.0128
-    rr = half_unit("85") / 85 + half_unit("144") / 144 + half_unit("47") / 47
-    tol = a12 * rr + half_unit("0.0128")
+    # a12 = (A2/A1)/tau2: the relative rounding of 85, 144 and 47, worst case and root-sum-square, plus 0.0128's
+    parts = [half_unit("85") / 85, half_unit("144") / 144, half_unit("47") / 47]
+    wc, rss = sum(parts), math.sqrt(sum(v * v for v in parts))
+    tol_wc, tol_rss = a12 * wc + half_unit("0.0128"), a12 * rss + half_unit("0.0128")
+    ok_wc, ok_rss = within(a12, 0.0128, tol_wc), within(a12, 0.0128, tol_rss)
+    both = "both agree" if ok_wc and ok_rss else (
+        "the worst case agrees, root-sum-square does not" if ok_wc else "neither agrees")
     return Check(f"{SRC} eq 42", "coupling a12 [1/s] from the printed cross-sections and time constants "
                  "(Torricelli outflow)", "0.0128", f"(85/144)/47 = {85 / 144 / 47:.4g}",
-                 num(a12), f"±{tol:.2g}: rounding of 85 cm², 144 cm², 47 s ({100 * rr:.1f} %) and of 0.0128",
-                 within(a12, 0.0128, tol),
+                 num(a12), f"worst case ±{tol_wc:.2g} ({100 * wc:.1f} % of 85 cm², 144 cm², 47 s, plus 0.0128's "
+                 f"rounding); root-sum-square ±{tol_rss:.2g} ({100 * rss:.1f} %): {both}", ok_wc,
                  note=f"models/two_tank.py:make_torricelli_model, linearised at its operating level; "
-                      f"{100 * (1 - a12 / 0.0128):.1f} % below the printed entry, inside the rounding of the printed "
-                      "inputs")
+                      f"{100 * (1 - a12 / 0.0128):.1f} % below the printed entry: the verdict depends on how the "
+                      "printed digits are propagated (the verdict column is the worst case)",
+                 kind="consistency")
+
+
+def _xi_not_dominant():
+    """Sec 3.2: 0 <= xi <= 0.9 "so that xi is not a dominant root": xi is a pole of the loop, inside the others."""
+    rows, ok, worst = [], True, 0.0
+    for xi in XIS:
+        b, _ = tank_runs(xi)
+        K = b.controller.feedback_controller()
+        A, B, C = b.sysd.A, b.sysd.B, b.sysd.C
+        Acl = np.block([[A + B @ K.D @ C, B @ K.C], [K.B @ C, K.A]])
+        ev, V = np.linalg.eig(Acl)
+        tol = np.finfo(float).eps * np.linalg.cond(V) * np.linalg.norm(Acl, 2) * 10
+        i = int(np.argmin(np.abs(ev - xi)))
+        others = np.delete(ev, i)
+        dominant = float(np.max(np.abs(others)))
+        worst = max(worst, tol)
+        ok = ok and abs(ev[i] - xi) <= tol and xi < dominant
+        rows.append(f"xi = {xi:g}: pole {num(ev[i].real, 6)}, others up to |{num(dominant, 4)}|")
+    return Check(f"{SRC} sec 3.2", "xi is a closed-loop pole and, for 0 <= xi <= 0.9, not the dominant one",
+                 "0 <= xi <= 0.9 so that xi is not a dominant root", "", "; ".join(rows),
+                 f"xi an eigenvalue of the loop (Kalman configuration) to 10 ε cond(V) |A_cl| = {worst:.1e}; "
+                 "the ordering of the moduli", ok,
+                 note=f"the slowest other poles are the design's, of modulus {num(dominant, 4)}: a larger xi would "
+                      "become the dominant root")
+
+
+def _clarke_setpoint_like_xi09():
+    """Sec 3.2: Clarke's set-point response is about that of the optimal GPC with xi = 0.9."""
+    _, rc = _clarke(False)
+    diffs = {}
+    for obs in ("kalman", "none"):
+        _, ro = tank_runs(0.9, obs, False)
+        diffs[obs] = float(np.max(np.abs(rc.y[:150, 0] - ro.y[:150, 0])))
+    d = diffs["kalman"]
+    return Check(f"{SRC} sec 3.2", "set-point response, Clarke vs optimal GPC xi = 0.9: largest difference of y "
+                 "before the disturbance / the unit step", "about the same (the same characteristics)", "",
+                 num(d, 3), "about (10 %)", d <= 0.10, expect="not reproduced",
+                 note="the rise times are the same by design (R7), but Clarke's overshoot is 5 times larger, which "
+                      "the paper itself shows (Fig. 3(d), R8): the two statements of the paper disagree",
+                 prediction=f"the same difference with the state measured, {num(diffs['none'], 3)}, since the "
+                            "set-point response does not depend on the observer (eq 37) (1e-9)",
+                 prediction_holds=within(diffs["none"], d, 1e-9))
 
 
 def _rise_times():
@@ -266,10 +314,10 @@ def _clarke_disturbance(peaks):
                                  + "; ".join(f"{num(a, 3)} < {num(b, 3)}"
                                              for a, b in zip(peaks["none"], peaks["kalman"])),
                       prediction_holds=all(a < b for a, b in zip(peaks["none"], peaks["kalman"])))
-        out.append(Check(f"{SRC} Fig. 4", f"peak effect of the disturbance, Clarke vs optimal GPC xi = 0.9, {label}",
+        out.append(Check(f"{SRC} Fig. 4", "peak effect of the disturbance, Clarke vs optimal GPC xi = 0.9",
                          "about the same", "", f"{num(pc, 3)} vs {num(p09, 3)}",
                          f"±{num(tol, 2)}: nearer xi = 0.9 than the paper's next design (half the gap to xi = 0.5, "
-                         f"{num(p05, 3)})", ok, **kw))
+                         f"{num(p05, 3)})", ok, group="fig4-clarke", reading=label, **kw))
     b09, r09 = tank_runs(0.9)
     d09 = disturbance_effect(r09.y, tank_runs(0.9, disturbance=False)[1].y,
                              b09.problem.simulation.input_disturbance.at, b09.sysd.Ts)
@@ -290,17 +338,22 @@ def _eq27():
     zeros = np.sort_complex(np.concatenate([sysd.zeros(), [0.0]]))
     A, B, C = sysd.A, sysd.B, sysd.C
     Pi0 = A - B @ np.linalg.solve(C @ B, C @ A)                      # eq 27 with d = 1
-    eq27 = np.sort_complex(np.linalg.eigvals(Pi0))
-    tol = np.finfo(float).eps * np.linalg.cond(g.D)
-    dev = float(np.max(np.abs(poles - zeros)))
+    w0, V0 = np.linalg.eig(Pi0)
+    eq27 = np.sort_complex(w0)
+    # Bauer-Fike: every eigenvalue of A - BF lies within cond(V0) |A - BF - Pi0| of one of Pi0's
+    tol = float(np.linalg.cond(V0) * np.linalg.norm(A - B @ g.F - Pi0, 2))
+    tol_z = float(np.finfo(float).eps * np.linalg.cond(V0) * np.linalg.norm(Pi0, 2) * 10)
+    dev = float(np.max(np.abs(poles - eq27)))
+    dev_z = float(np.max(np.abs(eq27 - zeros)))
     return Check(f"{SRC} eq 27", "poles of A - BF at lambda = 0: the plant zero and the origin",
                  "eq 27: n - 1 zeros of P(z) and d zeros at the origin",
                  "zero " + ", ".join(num(z.real, 5) for z in zeros) + "; eig of eq 27: "
                  + ", ".join(num(p.real, 5) for p in eq27),
                  ", ".join(num(p.real, 5) for p in poles),
-                 f"ε cond(D) = {tol:.1e} (inverting D = G1'G1)", dev <= tol,
-                 note=f"OptimalGPC(N = 30, lambda = 0) on the discretised models/two_tank.py; largest deviation "
-                      f"{dev:.1e}")
+                 f"Bauer-Fike: cond(V) |A - BF - eq 27| = {tol:.1e} (to eq 27's eigenvalues); those to the zeros: "
+                 f"10 ε cond(V) |eq 27| = {tol_z:.1e}", dev <= tol and dev_z <= tol_z,
+                 note=f"OptimalGPC(N = 30, lambda = 0) on the discretised models/two_tank.py; deviations {dev:.1e} "
+                      f"and {dev_z:.1e}")
 
 
 def _eq28():
@@ -336,6 +389,7 @@ def checks():
     """The rows of Kobayashi et al. 1999, in the order of the paper."""
     m = tank_step_metrics()
     peaks, fig4 = _disturbance_peaks()
-    return ([_time_constants(), _coupling(), _eq27(), _eq28(), _eq36(), _kalman_keeps_response(), _rise_times(),
-             _overshoot(m), _setpoint_independent_of_xi(), _noise_to_input(), _clarke_input_noise(), fig4]
+    return ([_time_constants(), _coupling(), _eq27(), _eq28(), _eq36(), _kalman_keeps_response(), _xi_not_dominant(),
+             _rise_times(), _overshoot(m), _clarke_setpoint_like_xi09(), _setpoint_independent_of_xi(),
+             _noise_to_input(), _clarke_input_noise(), fig4]
             + _clarke_disturbance(peaks) + [_input_sensitivity()])

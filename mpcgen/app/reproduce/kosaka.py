@@ -1,7 +1,8 @@
 """Kosaka 2015 (the textbook, chapter 1.1): state space <-> transfer function, examples 1.1-1.4 and eq 1.16.
 
-Example 1.1 is the symbolic linearisation of ``models/mass_spring_damper.py``
-with ``m = 0``; the others use :func:`mpcgen.ss_to_tf`,
+Example 1.1 is not a row: ``models/mass_spring_damper.py`` types the book's
+own solution step (eq 1.6), so its symbolic linearisation with ``m = 0`` is
+a check of mpcgen's construction (``tests/test_reproduce.py``).  The rows use :func:`mpcgen.ss_to_tf`,
 :func:`mpcgen.controllable_canonical` and :func:`mpcgen.similarity_transform`
 (``mpcgen convert`` runs the first two).  The book's results are exact, so
 every entry is held to :data:`~mpcgen.app.reproduce.table.ROUNDING`.
@@ -60,21 +61,9 @@ def _ss_row(source, quantity, paper, got, ref):
 
 def checks():
     """The rows of Kosaka 2015, in the order of the book."""
-    import sympy as sp
-
     import mpcgen
-    from .common import model
 
     out = []
-    msd = model("mass_spring_damper.py", m=0)
-    sym = msd.symbolic(msd.equilibrium())
-    k, c = sym.symbols["k"], sym.symbols["c"]
-    ref = (sp.Matrix([[-k / c]]), sp.Matrix([[1 / c]]), sp.Matrix([[1]]), sp.Matrix([[0]]))
-    got = [sym[m] for m in ("A", "B", "C", "D")]
-    ok = all(sp.simplify(g - r) == sp.zeros(*r.shape) for g, r in zip(got, ref))
-    out.append(Check(f"{SRC} ex. 1.1", "spring-damper u = c y' + k y with x = y: (A, B, C, D)", "(-k/c, 1/c, 1, 0)",
-                     "", "(" + ", ".join(sp.sstr(g[0, 0]) for g in got) + ")", "symbolic identity (sympy)", ok,
-                     note="symbolic linearisation of models/mass_spring_damper.py with m = 0"))
     # ex. 1.2: y' + 2 y = 3 u; G(s) = 3/(s + 2); with the state x = y, i.e. T = C of the canonical form
     A, B, C, D = mpcgen.controllable_canonical([3.0], [1.0, 2.0])
     bar = mpcgen.similarity_transform(mpcgen.ss(A, B, C, D), C)

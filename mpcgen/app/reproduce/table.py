@@ -16,6 +16,23 @@ documents (``expect``):
     mpcgen's own value is asserted against an independent computation (its
     ``prediction``) so that it cannot drift unnoticed.
 
+Each row is of one of two kinds (``kind``), counted apart:
+
+``"reproduction"``
+    mpcgen's pipeline (the shipped models, controllers and problem files)
+    against a printed result.
+``"consistency"``
+    a check of the paper against itself (a printed number against other
+    printed numbers): useful, but not a reproduction.
+
+Checks of mpcgen's own construction (a model against its own definition) are
+tests (``tests/test_reproduce.py``), not rows.  Rows that report one printed
+quantity under several readings of the paper share a ``group``: the first row
+of a group is the default reading (the one the text supports), the others are
+its sub-rows, and the quantity is counted once, with the verdict of its
+default reading.  A row names the reading it makes (``reading``) wherever the
+paper is ambiguous.
+
 The :attr:`Check.status` is the documented verdict when it holds, and
 ``"FAILS"`` otherwise: a row that should agree and does not, a documented
 disagreement that now agrees, or an explanation whose prediction fails.
@@ -45,10 +62,13 @@ from dataclasses import dataclass
 from decimal import Decimal
 from typing import Optional
 
-__all__ = ["Check", "VERDICTS", "ABOUT", "ROUNDING", "Z95", "half_unit", "num", "within", "rel"]
+__all__ = ["Check", "VERDICTS", "KINDS", "ABOUT", "ROUNDING", "Z95", "half_unit", "num", "within", "rel"]
 
 #: The verdicts a row may document.
 VERDICTS = ("agrees", "explained", "not reproduced")
+
+#: The kinds of row (see the module docstring).
+KINDS = ("reproduction", "consistency")
 
 #: Relative tolerance of "about" a measured value against a model (Hasegawa et al. 2004 sec 5.4).
 ABOUT = 0.10
@@ -127,6 +147,12 @@ class Check:
         The verdict as computed: ``expect`` when it holds, else ``"FAILS"`` (see the module).
     reason : str
         Why the row fails ("" when it does not).
+    kind : str
+        One of :data:`KINDS`.
+    group : str
+        Rows with the same non-empty group report one printed quantity under several readings ("": its own).
+    reading : str
+        The reading of the paper the row makes, where the paper is ambiguous ("" when it is not).
     """
 
     source: str
@@ -142,10 +168,15 @@ class Check:
     prediction_holds: Optional[bool] = None
     status: str = ""
     reason: str = ""
+    kind: str = "reproduction"
+    group: str = ""
+    reading: str = ""
 
     def __post_init__(self):
         if self.expect not in VERDICTS:
             raise ValueError(f"expect must be one of {VERDICTS}, got {self.expect!r}")
+        if self.kind not in KINDS:
+            raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")
         self.agrees = bool(self.agrees)          # numpy bools are not JSON
         if self.prediction_holds is not None:
             self.prediction_holds = bool(self.prediction_holds)

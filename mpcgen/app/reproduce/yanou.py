@@ -83,10 +83,20 @@ def checks():
                                       float(B[0]), "b0"),
                                      ("open-loop gain with the feedback cut", "1.542", g, plant_gain, "B(1)/A(1)")):
         text, holds = _rounding_prediction(kw, pg, printed, label)
+        group = "1.542" if printed == "1.542" else ""
         out.append(Check(f"{SRC} eq 45", q, printed, "", num(v, 7), "half a unit of the last printed digit",
                          within(v, float(printed), half_unit(printed)), expect="explained",
                          note="the printed value is computed from the gain of eq 42 rounded to 0.1927 (eq 53 prints "
-                              "the exact 0.1541)", prediction=text, prediction_holds=holds))
+                              "the exact 0.1541)", prediction=text, prediction_holds=holds, group=group,
+                         reading="eq 45: the open loop of eq 44" if group else ""))
+    s0 = ssgpc(0.0).s
+    text, holds = _rounding_prediction(kw, plant_gain, "1.542")
+    out.append(Check(f"{SRC} eqs 16, 45", "s(0) = open-loop gain", "1.542", "", num(s0, 7),
+                     "half a unit of the last printed digit", within(s0, 1.542, half_unit("1.542")), expect="explained",
+                     note="as eq 45: the same printed number", prediction=text, prediction_holds=holds, group="1.542",
+                     reading="eq 16: the strong stability rate s(0)"))
+    out.append(_fig5(ssgpc))
+    out += _closed_loop_gain(gpc, ssgpc, kw, ky)
     s1 = ssgpc(1.0)
     cf = s1.factorization
     out.append(_printed("eqs 46-47", "N = 0.8 z^-1/T, D = (1 - 0.9 z^-1)/T, T = 1 - 0.8459 z^-1: "
@@ -112,23 +122,16 @@ def checks():
                         [("0.1541", np.trim_zeros(num53, "f")[0])]))
     out.append(Check(f"{SRC} eq 16", "s(1)", "1", "", num(s1.s, 12), "identity: 1e-12",
                      within(s1.s, 1.0, 1e-12)))
-    s0 = ssgpc(0.0).s
-    text, holds = _rounding_prediction(kw, plant_gain, "1.542")
-    out.append(Check(f"{SRC} eqs 16, 45", "s(0) = open-loop gain", "1.542", "", num(s0, 7),
-                     "half a unit of the last printed digit", within(s0, 1.542, half_unit("1.542")), expect="explained",
-                     note="as eq 45", prediction=text, prediction_holds=holds))
-    out += _figures(ssgpc)
+    out += _figures()
     return out
 
 
-def _figures(ssgpc):
-    """Fig. 5 (deterministic), Fig. 6 (alpha = 1 after the cut) and Fig. 7 (the estimates), with their CIs."""
+def _fig5(ssgpc):
+    """Fig. 5: the level after the feedback cut with alpha = 0, the printed 1.542 once more."""
+    from ..sim import LinearPlant, simulate
     from .common import built
 
-    out = []
     b = built("first_order_gpc.toml")
-    from ..sim import LinearPlant, simulate
-
     res = simulate(LinearPlant(b.sysd), ssgpc(0.0), 1000, r=1.0, feedback_cut=500)
     y_end = float(res.y[-1, 0])
     _, _, gpc_kw, _ = first_order_design()
@@ -137,43 +140,129 @@ def _figures(ssgpc):
     s0 = ssgpc(0.0).s
     text += f"; and the simulated level is s(0) of eq 16, {num(s0, 7)} (1e-12)"
     holds = holds and within(y_end, s0, 1e-12)
-    out.append(Check(f"{SRC} Fig. 5", "output after the feedback cut at step 500, set point 1 (alpha = 0)",
-                     "settles at 1.542 (eq 45)", "", num(y_end, 7), "half a unit of the last printed digit",
-                     within(y_end, 1.542, half_unit("1.542")), expect="explained",
-                     note="simulate() with feedback_cut = 500 on the plant of first_order_gpc.toml",
-                     prediction=text, prediction_holds=holds))
-    # Fig. 6: alpha = 1, the settled part of each half period after the cut
-    r = strong_stability_experiment(1.0)
-    levels, n = [], 0
+    return Check(f"{SRC} Fig. 5", "output after the feedback cut at step 500, set point 1 (alpha = 0)",
+                 "settles at 1.542 (eq 45)", "", num(y_end, 7), "half a unit of the last printed digit",
+                 within(y_end, 1.542, half_unit("1.542")), expect="explained",
+                 note="simulate() with feedback_cut = 500 on the plant of first_order_gpc.toml",
+                 prediction=text, prediction_holds=holds, group="1.542",
+                 reading="Fig. 5: the simulated level after the cut")
+
+
+def _closed_loop_gain(gpc, ssgpc, kw, ky):
+    """Eqs 10/43: N(1)K(1) = 1; the extended law's pole inside the unit circle; alpha = 0 gives eq 42."""
+    from ...control.polynomials import polyval
+
+    out = []
+    alphas = (0.0, 0.3, 0.7, 1.0)
+    gains = []
+    for a in alphas:
+        n, d = ssgpc(a).closed_loop()
+        gains.append(float(polyval(np.asarray(n)) / polyval(np.asarray(d))))
+    n, d = gpc.closed_loop()
+    g42 = float(polyval(np.asarray(n)) / polyval(np.asarray(d)))
+    dev = max(abs(v - 1.0) for v in gains + [g42])
+    out.append(Check(f"{SRC} eqs 10, 43", "steady gain N(1)K(1) of the closed loop, GPC of eq 42 and the extended law "
+                     "for alpha = 0, 0.3, 0.7, 1", "1 (a compensator designed for constant set points)", "",
+                     ", ".join(num(v, 12) for v in [g42] + gains), f"identity: {ROUNDING:g}", dev <= ROUNDING))
+    poles = [float(-ssgpc(a).controller_polynomials()[0][1]) for a in alphas]
+    printed = [0.8459 - 0.0834 * a for a in alphas]
+    tol = half_unit("0.8459") + half_unit("0.0834")
+    ok = all(abs(p) < 1 for p in poles) and all(within(p, q, tol) for p, q in zip(poles, printed))
+    out.append(Check(f"{SRC} eq 52", "pole of the extended law 0.8459 - 0.0834 alpha, alpha = 0, 0.3, 0.7, 1: inside "
+                     "the unit circle (a stable compensator: strong stability)",
+                     "inside for every alpha shown (Fig. 6)",
+                     ", ".join(f"{q:.4f}" for q in printed), ", ".join(num(p, 6) for p in poles),
+                     "modulus < 1, and within the rounding of 0.8459 and 0.0834", ok))
+    R0, S0, T0 = ssgpc(0.0).controller_polynomials()
+    dev0 = float(max(np.max(np.abs(T0 - kw * R0)), np.max(np.abs(S0[:R0.size] - ky * R0))))
+    out.append(Check(f"{SRC} eq 52 with alpha = 0", "the extended law at alpha = 0 against eq 42: T = Kw R, S = Ky R "
+                     "(the common factor 1 - 0.8459 z^-1 cancels)", "alpha = 0 gives eq 42", "",
+                     f"largest coefficient deviation {dev0:.1e}", f"identity: {ROUNDING:g}", dev0 <= ROUNDING))
+    return out
+
+
+def _fig6_level(r):
+    levels = []
     for k in range(500, 1000, 100):
         seg = slice(k + 50, k + 100)
         levels.append(float(np.mean(r.y[seg] * np.sign(r.w[seg]))))
-        n += 50
-    level = float(np.mean(levels))
-    # standard error of a mean of the AR(1) noise xi/A (pole 0.9, printed noise std 0.1), blocks of 50
-    a, sig = 0.9, 0.1
-    sd_y = sig / math.sqrt(1 - a * a)
-    se = sd_y * math.sqrt((1 + a) / (1 - a) / n)
-    ci = Z95 * se
-    out.append(Check(f"{SRC} Fig. 6", "alpha = 1: output level / set point after the cut (last 50 samples of each "
-                     "half period, 5 half periods)", "tracks the set point (s(1) = 1)", "",
-                     f"{num(level, 4)} [95 % CI ±{num(ci, 2)}]",
-                     f"95 % CI of the mean of 250 samples of the AR(1) noise (pole 0.9, std 0.1): ±{num(ci, 2)}",
-                     within(level, 1.0, ci),
-                     note="strong_stability_experiment(1.0), seed 0; per half period "
-                          + ", ".join(num(v, 3) for v in levels)))
-    # Fig. 7: the estimates at the end against the truth, with the LS standard errors
+    return float(np.mean(levels)), levels
+
+
+def _batch_least_squares(r, Gamma0=10.0, nominal=0.8):
+    """The regularised least-squares estimate over the run's own data: what RLS with forgetting 1 computes (eq 58)."""
     psi = np.column_stack([-r.y[:-1], r.u[:-1]])
-    info = psi.T @ psi
-    se_th = sig * np.sqrt(np.diag(np.linalg.inv(info)))
-    est = r.estimates[-1]
-    ok = all(within(e, t, Z95 * s) for e, t, s in zip(est, (-0.9, 0.8), se_th))
-    out.append(Check(f"{SRC} Fig. 7", "alpha = 1: identified a1, b0 at step 1000", "converge to the true -0.9, 0.8",
-                     "", f"{num(est[0], 5)} [±{num(Z95 * se_th[0], 2)}], {num(est[1], 4)} [±{num(Z95 * se_th[1], 2)}]",
-                     "95 % CI: the least-squares standard errors from the printed noise std 0.1 and the run's "
-                     "regressors", ok,
-                     note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x true)"))
-    return out
+    theta0 = nominal * np.array([-0.9, 0.8])
+    info = np.eye(2) / Gamma0 + psi.T @ psi
+    return np.linalg.solve(info, theta0 / Gamma0 + psi.T @ r.y[1:])
+
+
+#: The readings of the noise of Figs 6-7: (key, text); the first is the one the text supports (section 5:
+#: "the output has a white noise of mean 0 and variance 0.1^2 mixed into it").
+NOISE_READINGS = (("measurement", "noise mixed into the output, as section 5 says (y = z^-1 B/A u + xi)"),
+                  ("equation", "noise in the equation (A y = z^-1 B u + xi), the CARIMA-style reading"))
+
+
+def _figures():
+    """Fig. 6 (alpha = 1 after the cut) and Fig. 7 (the estimates), under each reading of the noise."""
+    from .common import built
+
+    b = built("first_order_gpc.toml")
+    g_true = float(b.sysd.dc_gain().ravel()[0])
+    fig6, fig7 = [], []
+    sig, n = 0.1, 250
+    for key, text in NOISE_READINGS:
+        r = strong_stability_experiment(1.0, noise=key)
+        level, levels = _fig6_level(r)
+        if key == "equation":
+            # standard error of a mean of the AR(1) noise xi/A (pole 0.9), blocks of 50
+            a = 0.9
+            se = sig / math.sqrt(1 - a * a) * math.sqrt((1 + a) / (1 - a) / n)
+            rule = f"95 % CI of the mean of {n} samples of the AR(1) noise (pole 0.9, std 0.1)"
+        else:
+            se = sig / math.sqrt(n)
+            rule = f"95 % CI of the mean of {n} samples of the white output noise (std 0.1)"
+        ci = Z95 * se
+        kw = {}
+        if not within(level, 1.0, ci):
+            # the level the inputs give on the true plant: the controller's bias, not the noise
+            u_level = float(np.mean(np.concatenate([r.u[k + 50:k + 100] * np.sign(r.w[k + 50:k + 100])
+                                                    for k in range(500, 1000, 100)])))
+            pred = g_true * u_level
+            kw = dict(expect="not reproduced",
+                      note="the identified model's gain is off (the estimates are biased by the output noise, "
+                           "next row), so the open loop with alpha = 1 tracks the identified model, not the plant; "
+                           "the other reading (sub-row) passes only with its wider CI",
+                      prediction=f"the level the run's own inputs give on the true plant, B(1)/A(1) x mean u = "
+                                 f"{num(pred, 4)}, within the CI", prediction_holds=within(level, pred, ci))
+        fig6.append(Check(f"{SRC} Fig. 6", "alpha = 1: output level / set point after the cut (last 50 samples of each "
+                          "half period, 5 half periods)", "tracks the set point (s(1) = 1)", "",
+                          f"{num(level, 4)} [95 % CI ±{num(ci, 2)}]", f"{rule}: ±{num(ci, 2)}",
+                          within(level, 1.0, ci), group="fig6", reading=text,
+                          **dict(dict(note="strong_stability_experiment(1.0), seed 0; per half period "
+                                      + ", ".join(num(v, 3) for v in levels)), **kw)))
+        psi = np.column_stack([-r.y[:-1], r.u[:-1]])
+        se_th = sig * np.sqrt(np.diag(np.linalg.inv(psi.T @ psi)))
+        est = r.estimates[-1]
+        ok = all(within(e, t, Z95 * s) for e, t, s in zip(est, (-0.9, 0.8), se_th))
+        kw = {}
+        if not ok:
+            batch = _batch_least_squares(r)
+            kw = dict(expect="not reproduced",
+                      note="with the noise in the output, the regressor -y(t-1) carries the noise and least squares "
+                           "is biased (errors in variables): b0 converges to about 1, not 0.8; the equation-noise "
+                           "reading (sub-row) gives the printed convergence",
+                      prediction=f"the batch regularised least-squares estimate over the run's own data "
+                                 f"(Γ(0)^-1 + ΨᵀΨ)^-1 (Γ(0)^-1 θ(0) + Ψᵀy) = {num(batch[0], 5)}, {num(batch[1], 5)} "
+                                 f"(1e-6)", prediction_holds=bool(np.max(np.abs(batch - est)) <= 1e-6))
+        fig7.append(Check(f"{SRC} Fig. 7", "alpha = 1: identified a1, b0 at step 1000",
+                          "converge to the true -0.9, 0.8", "",
+                          f"{num(est[0], 5)} [±{num(Z95 * se_th[0], 2)}], {num(est[1], 4)} [±{num(Z95 * se_th[1], 2)}]",
+                          "95 % CI: the least-squares standard errors from the printed noise std 0.1 and the run's "
+                          "regressors", ok, group="fig7", reading=text,
+                          **dict(dict(note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x "
+                                           "true)"), **kw)))
+    return fig6 + fig7
 
 
 # ------------------------------------------------------------------ Figs 5-7
