@@ -883,8 +883,11 @@ def study(study_path, out, workers, scheduler, connect_timeout, quiet, as_json):
 @cli.command()
 @click.option("--out", "out", type=click.Path(file_okay=False), default=None,
               help="Also write reproduce.md and reproduce.json into this folder.")
+@click.option("--sensitivity", is_flag=True,
+              help="Also rerun each document's rows with each model parameter scaled by 1.05 and write which rows "
+                   "notice (sensitivity.md in --out; minutes).")
 @json_option("Print the checks as JSON.")
-def reproduce(out, as_json):
+def reproduce(out, as_json, sensitivity):
     """Recompute every number the four source documents print and say whether it agrees.
 
     A row agrees within its tolerance, or differs with an explanation whose predicted value is
@@ -897,9 +900,15 @@ def reproduce(out, as_json):
 
     if out:
         check_out(out)              # a file of the user's is refused before the long run
+    if sensitivity and not out:
+        raise click.UsageError("--sensitivity writes sensitivity.md into a folder: give --out DIR")
     checks = run_checks()
     if out:
         write_report(checks, out)
+    if sensitivity:
+        from .app.reproduce.sensitivity import write_sensitivity
+
+        write_sensitivity(out)
     if as_json:
         echo_json(as_dicts(checks), indent=1)
     else:

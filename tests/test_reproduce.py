@@ -284,3 +284,38 @@ def test_multisine_confidence_interval_matches_seeds():
     sd_emp = float(np.std(logs, ddof=1))
     assert 0.7 < sd_emp / st["sd_log_ratio"] < 1.4
     assert abs(np.mean(logs) - math.log(st["ratio"])) < 3 * sd_emp / math.sqrt(60) + 2 * st["sd_log_ratio"] ** 2
+
+
+def test_sensitivity_lists_the_rows_that_notice_a_parameter():
+    """Yanou's rows under a 5 % change of the plant of eq 41: the printed coefficients notice it, the identities
+    (s(1) = 1, N(1)K(1) = 1) cannot."""
+    from mpcgen.app.reproduce.sensitivity import markdown, sensitivity
+
+    rows = sensitivity(documents=("yanou",))
+    by = {(r["source"], r["quantity"][:12]): r for r in rows}
+    assert set(by[("Yanou et al. eq 42", "u = Kw w - ")]["noticed_by"]) == {"a", "b"}
+    assert by[("Yanou et al. eq 16", "s(1)")]["noticed_by"] == []
+    assert by[("Yanou et al. eqs 10, 43", "steady gain ")]["noticed_by"] == []
+    text = markdown(rows)
+    assert "**nothing**" in text and "rows notice at least one parameter" in text
+
+
+def test_committed_sensitivity_covers_every_row(report):
+    rows = json.loads(report[0].stdout)
+    committed = json.loads((ROOT / "generated" / "reproduce" / "sensitivity.json").read_text())
+    key = {(r["source"], r["quantity"], r["reading"]) for r in committed}
+    assert key == {(c["source"], c["quantity"], c["reading"]) for c in rows
+                   if not c["source"].startswith("Kosaka")}
+
+
+def test_sensitivity_needs_out():
+    from mpcgen.cli import cli
+
+    res = CliRunner().invoke(cli, ["reproduce", "--sensitivity"])
+    assert res.exit_code == 2 and "--out" in res.output
+
+
+def test_the_readme_quotes_the_committed_sensitivity():
+    line = next(l for l in (ROOT / "generated" / "reproduce" / "sensitivity.md").read_text().splitlines()
+                if "rows notice at least one parameter" in l)
+    assert " ".join(line.split()) in " ".join((ROOT / "README.md").read_text().split())

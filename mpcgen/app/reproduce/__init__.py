@@ -26,7 +26,8 @@ from .kobayashi import tank_step_metrics
 from .table import KINDS, VERDICTS, Check
 from .yanou import StrongStabilityRun, square_wave, strong_stability_experiment
 
-__all__ = ["Check", "VERDICTS", "KINDS", "run_checks", "quantities", "as_dicts", "markdown_table", "summary", "check_out", "write_report", "tank_step_metrics",
+__all__ = ["Check", "VERDICTS", "KINDS", "run_checks", "quantities", "as_dicts", "unchecked", "markdown_table", "summary",
+           "check_out", "write_report", "tank_step_metrics",
            "strong_stability_experiment", "StrongStabilityRun", "square_wave"]
 
 
@@ -158,7 +159,7 @@ def _is_reproduce_json(text):
 
 
 def check_out(out):
-    """Refuse ``out`` when it holds a ``reproduce.md`` or ``reproduce.json`` that ``mpcgen reproduce`` did not write.
+    """Refuse ``out`` when it holds a ``reproduce.md``, ``reproduce.json`` or ``sensitivity.*`` that mpcgen did not write.
 
     Raises
     ------
@@ -168,7 +169,14 @@ def check_out(out):
     from ...output import refuse_foreign_files
 
     refuse_foreign_files(out, {"reproduce.md": lambda text: text.startswith(_TITLE),
-                               "reproduce.json": _is_reproduce_json}, "mpcgen reproduce")
+                               "reproduce.json": _is_reproduce_json,
+                               "sensitivity.md": lambda text: text.startswith("# Sensitivity of the reproduction table"),
+                               "sensitivity.json": _is_sensitivity_json}, "mpcgen reproduce")
+
+
+def _is_sensitivity_json(text):
+    data = json.loads(text)
+    return isinstance(data, list) and all(isinstance(d, dict) and {"noticed_by", "moved_by"} <= set(d) for d in data)
 
 
 def write_report(checks, out):
@@ -196,9 +204,25 @@ def write_report(checks, out):
             "quantity is counted once (`R3`); the rows that report it under other readings of the paper are its "
             "sub-rows (`R3b`, `R3c`), and the *reading* column names the reading a row makes where the paper is "
             "ambiguous; the first row of a quantity is the reading the text supports.\n\n"
-            f"{summary(checks)}\n\n" + markdown_table(checks))
+            f"{summary(checks)}\n\n" + markdown_table(checks) + _unchecked_text())
     atomic_write_text(out / "reproduce.md", text)
     atomic_write_text(out / "reproduce.json", json.dumps(as_dicts(checks), indent=1) + "\n")
+
+
+def unchecked():
+    """The printed numbers and claims no row checks, with the reason: (document, where, what, why)."""
+    from . import hasegawa, kobayashi, kosaka, yanou
+
+    return [(mod.SRC, *item) for mod in (kobayashi, yanou, kosaka, hasegawa) for item in mod.UNCHECKED]
+
+
+def _unchecked_text():
+    items = unchecked()
+    if not items:
+        return ""
+    lines = ["", "### Printed numbers no row checks, and why", ""]
+    lines += [f"- {src} {where}: {what}: {why}." for src, where, what, why in items]
+    return "\n".join(lines) + "\n"
 
 
 def as_dicts(checks):

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from functools import lru_cache
+from pathlib import Path
 
 from ...shipped import examples_root
 
-__all__ = ["ROOT", "problem", "built", "run", "model"]
+__all__ = ["ROOT", "problem", "built", "run", "model", "perturbed"]
 
 #: The shipped examples' folder: models/ and problems/ live here (the repository, or ``mpcgen/examples/`` of
 #: an installed wheel; :func:`mpcgen.shipped.examples_root`).
@@ -35,6 +37,10 @@ def problem(name, controller=None, simulation=None, params=None):
 
     prob = load_problem(ROOT / "problems" / name)
     upd = {}
+    factors = _PERTURBATION.get(Path(prob.model.path).name.split(":")[0])
+    if factors:
+        base = {**_defaults(Path(prob.model.path).name), **prob.model.params}
+        params = {**{k: base[k] * f for k, f in factors.items() if k in base}, **dict(params or {})}
     if controller:
         upd["controller"] = prob.controller.model_copy(update=dict(controller))
     if simulation:
@@ -82,4 +88,49 @@ def _model(path, params):
 
 def model(path, **params):
     """A shipped model (``models/<path>``, optionally ``file.py:factory``) with parameter overrides (cached)."""
+    factors = _PERTURBATION.get(path.split(":")[0], {})
+    if factors:
+        base = _defaults(path)
+        params = {**{k: base[k] * f for k, f in factors.items() if k in base}, **params}
     return _model(path, tuple(sorted(params.items())))
+
+
+@lru_cache(maxsize=None)
+def _defaults(path):
+    from ...plant.loader import load_model
+
+    return dict(load_model(ROOT / "models" / path).parameter_values)
+
+
+#: Model parameters scaled in every problem and model of the table while :func:`perturbed` is active:
+#: ``{model file name: {parameter: factor}}``.
+_PERTURBATION = {}
+
+
+def _clear_caches():
+    for f in (_built, _run, _model):
+        f.cache_clear()
+
+
+@contextmanager
+def perturbed(model_file, **factors):
+    """Run the table's rows with parameters of one shipped model scaled (the sensitivity of the table).
+
+    Every :func:`problem`, :func:`built`, :func:`run` and :func:`model` of that model file sees the
+    parameter (the problem file's value or the model's default) times its factor; explicit overrides
+    of a row (a reading's R, say) still win.  The caches are cleared on entry and exit.
+
+    Parameters
+    ----------
+    model_file : str
+        File name under ``models/`` (``"maglev.py"``).
+    **factors : float
+        The parameters to scale and their factors (``R=1.05``).
+    """
+    _PERTURBATION[model_file] = dict(factors)
+    _clear_caches()
+    try:
+        yield
+    finally:
+        _PERTURBATION.pop(model_file, None)
+        _clear_caches()

@@ -34,8 +34,11 @@ from .common import built, model, problem, run
 from .multisine import harmonics, window_std_stats
 from .table import ABOUT, ROUNDING, Z95, Check, half_unit, num, rel, within
 
-__all__ = ["checks", "reading", "maglev_loop", "frequency_response", "least_damped_pair", "resonance_peak", "READINGS",
+__all__ = ["checks", "UNCHECKED", "reading", "maglev_loop", "frequency_response", "least_damped_pair", "resonance_peak", "READINGS",
            "fig8_force_line", "largest_coil_current"]
+
+#: Printed numbers and claims of the document that no row checks, and why.
+UNCHECKED = ()
 
 SRC = "Hasegawa et al. 2004"
 STEP, RANDOM = "maglev_pd_step.toml", "maglev_pd_random.toml"

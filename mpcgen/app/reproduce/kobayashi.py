@@ -20,7 +20,15 @@ from .common import built, model, run
 from .segments import disturbance_effect, segments, setpoint_metrics
 from .table import ROUNDING, Check, half_unit, num, within
 
-__all__ = ["checks", "tank_step_metrics", "tank_runs", "h2_noise_to_input"]
+__all__ = ["checks", "tank_step_metrics", "tank_runs", "h2_noise_to_input", "UNCHECKED"]
+
+#: Printed numbers and claims of the paper that no row checks, and why.
+UNCHECKED = (
+    ("sec 3.1", "the level sensors' scale, 1 V = 3 cm", "the model, like eq 42, is in volts: the scale only converts "
+     "the figures' axes, and no printed result depends on it"),
+    ("sec 3.2", "N = 30, 'determined by simulation'", "the paper does not say by which criterion; the rows use N = 30 "
+     "as printed"),
+)
 
 SRC = "Kobayashi et al. 1999"
 OGPC, CLARKE = "tank_ogpc.toml", "tank_clarke.toml"
@@ -264,6 +272,19 @@ def _clarke_input_noise():
                  hc > h09 and nc > n09, note="tank_clarke.toml against tank_ogpc.toml with xi = 0.9 (Kalman)")
 
 
+def _noise_gain_high_frequency():
+    """Fig. 5(b): the gain noise -> input at high frequency grows as xi is made smaller."""
+    from ...control.frequency import noise_to_input
+
+    sysd = built(OGPC).sysd
+    w = np.array([math.pi / sysd.Ts * (1 - 1e-9)])
+    db = [20 * math.log10(abs(noise_to_input(sysd, tank_runs(xi)[0].controller.feedback_controller(), w)[0, 0, 0]))
+          for xi in XIS]
+    return Check(f"{SRC} Fig. 5(b), sec 3.2", "gain noise -> input at the Nyquist frequency [dB], xi = 0 / 0.5 / 0.9",
+                 "larger at high frequency for smaller xi", "", " / ".join(num(v, 3) for v in db), "ordering",
+                 db[0] > db[1] > db[2], note="loops of tank_ogpc.toml with xi replaced (Kalman)")
+
+
 def _input_sensitivity():
     from ...control.frequency import input_sensitivity
 
@@ -391,5 +412,5 @@ def checks():
     peaks, fig4 = _disturbance_peaks()
     return ([_time_constants(), _coupling(), _eq27(), _eq28(), _eq36(), _kalman_keeps_response(), _xi_not_dominant(),
              _rise_times(), _overshoot(m), _clarke_setpoint_like_xi09(), _setpoint_independent_of_xi(),
-             _noise_to_input(), _clarke_input_noise(), fig4]
+             _noise_to_input(), _noise_gain_high_frequency(), _clarke_input_noise(), fig4]
             + _clarke_disturbance(peaks) + [_input_sensitivity()])

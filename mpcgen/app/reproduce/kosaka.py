@@ -14,7 +14,10 @@ import numpy as np
 
 from .table import ROUNDING, Check
 
-__all__ = ["checks", "poly_text", "matrix_text"]
+__all__ = ["checks", "UNCHECKED", "poly_text", "matrix_text"]
+
+#: Printed numbers and claims of the document that no row checks, and why.
+UNCHECKED = ()
 
 SRC = "Kosaka 2015"
 

@@ -23,7 +23,11 @@ from ...control.strong_stability import SelfTuningGPC
 from ...errors import DimensionError
 from .table import ROUNDING, Z95, Check, half_unit, num, within
 
-__all__ = ["checks", "strong_stability_experiment", "StrongStabilityRun", "square_wave", "first_order_design"]
+__all__ = ["checks", "strong_stability_experiment", "StrongStabilityRun", "square_wave", "first_order_design",
+           "UNCHECKED"]
+
+#: Printed numbers and claims of the paper that no row checks, and why.
+UNCHECKED = ()
 
 SRC = "Yanou et al."
 
@@ -189,10 +193,10 @@ def _fig6_level(r):
     return float(np.mean(levels)), levels
 
 
-def _batch_least_squares(r, Gamma0=10.0, nominal=0.8):
+def _batch_least_squares(r, a1, b0, Gamma0=10.0, nominal=0.8):
     """The regularised least-squares estimate over the run's own data: what RLS with forgetting 1 computes (eq 58)."""
     psi = np.column_stack([-r.y[:-1], r.u[:-1]])
-    theta0 = nominal * np.array([-0.9, 0.8])
+    theta0 = nominal * np.array([a1, b0])
     info = np.eye(2) / Gamma0 + psi.T @ psi
     return np.linalg.solve(info, theta0 / Gamma0 + psi.T @ r.y[1:])
 
@@ -207,12 +211,16 @@ def _figures():
     """Fig. 6 (alpha = 1 after the cut) and Fig. 7 (the estimates), under each reading of the noise."""
     from .common import built
 
+    from ...control import ClarkeGPC
+
     b = built("first_order_gpc.toml")
     g_true = float(b.sysd.dc_gain().ravel()[0])
+    A, B = ClarkeGPC.polynomials_from_lti(b.sysd)
+    plant = dict(a1=float(A[1]), b0=float(np.trim_zeros(np.asarray(B), "f")[0]))     # eq 41, from the model
     fig6, fig7 = [], []
     sig, n = 0.1, 250
     for key, text in NOISE_READINGS:
-        r = strong_stability_experiment(1.0, noise=key)
+        r = strong_stability_experiment(1.0, noise=key, **plant)
         level, levels = _fig6_level(r)
         if key == "equation":
             # standard error of a mean of the AR(1) noise xi/A (pole 0.9), blocks of 50
@@ -247,7 +255,7 @@ def _figures():
         ok = all(within(e, t, Z95 * s) for e, t, s in zip(est, (-0.9, 0.8), se_th))
         kw = {}
         if not ok:
-            batch = _batch_least_squares(r)
+            batch = _batch_least_squares(r, **plant)
             kw = dict(expect="not reproduced",
                       note="with the noise in the output, the regressor -y(t-1) carries the noise and least squares "
                            "is biased (errors in variables): b0 converges to about 1, not 0.8; the equation-noise "
@@ -262,7 +270,18 @@ def _figures():
                           "regressors", ok, group="fig7", reading=text,
                           **dict(dict(note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x "
                                            "true)"), **kw)))
-    return fig6 + fig7
+    # Fig. 6's other curves: alpha = 0, 0.3, 0.7 after the cut, under the text's reading of the noise
+    levels = []
+    for a in (0.0, 0.3, 0.7):
+        levels.append(_fig6_level(strong_stability_experiment(a, noise=NOISE_READINGS[0][0], **plant))[0])
+    ci = Z95 * sig / math.sqrt(n)
+    ok = all(abs(v - 1.0) > ci for v in levels) and levels[0] > levels[1] > levels[2] > 1.0
+    others = Check(f"{SRC} Fig. 6", "alpha = 0 / 0.3 / 0.7: output level / set point after the cut",
+                   "shown beside alpha = 1, which alone tracks the set point open loop", "",
+                   " / ".join(num(v, 4) for v in levels), f"each outside 1 ± the 95 % CI (±{num(ci, 2)}), falling "
+                   "towards 1 as alpha grows (s(alpha) of eq 16)", ok, reading=NOISE_READINGS[0][1],
+                   note="strong_stability_experiment(alpha), seed 0")
+    return fig6 + [others] + fig7
 
 
 # ------------------------------------------------------------------ Figs 5-7
