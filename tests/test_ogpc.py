@@ -133,6 +133,31 @@ def test_kalman_gain_matches_riccati(tank):
     assert np.allclose(k.K, L, atol=1e-9)          # python-control's dlqe is the same predictor form
 
 
+def test_one_kalman_gain_for_the_predictor_and_the_filter(tank):
+    """KalmanPredictor (eq 37) and the offset-free KalmanFilter share kalman_gain: K = A L, one P."""
+    from mpcgen.control.estimation import DisturbanceModel, KalmanFilter
+
+    k = KalmanPredictor(tank, meas_var=2e-3)
+    f = KalmanFilter(tank, DisturbanceModel(tank, "none"), meas_cov=2e-3)
+    assert np.allclose(k.P, f.P, rtol=1e-12, atol=0)
+    assert np.allclose(k.K, tank.A @ f.L, rtol=1e-12, atol=0)
+    assert not np.allclose(k.K, f.L, rtol=1e-3)              # the two forms differ: the test can tell them apart
+
+
+def test_kalman_gain_refusals():
+    from mpcgen.control.estimation import kalman_gain
+    from mpcgen.plant.lti import DiscreteLTI
+
+    hidden = DiscreteLTI(np.diag([2.0, 0.5]), [[1.0], [1.0]], [[0.0, 1.0]], Ts=1.0)   # unstable mode not seen
+    with pytest.raises(mpcgen.LTIError, match=r"^Kalman predictor: the Riccati equation has no stabilising "):
+        KalmanPredictor(hidden)
+    with pytest.raises(mpcgen.LTIError, match=r"^Kalman filter: .*\); check the disturbance model"):
+        kalman_gain(hidden.A, hidden.C, np.eye(2), np.eye(1), "filter", "Kalman filter",
+                    "; check the disturbance model")
+    with pytest.raises(ValueError, match="form must be 'filter' or 'predictor', got 'smoother'"):
+        kalman_gain(hidden.A, hidden.C, np.eye(2), np.eye(1), "smoother", "Kalman filter")
+
+
 def test_kalman_recovers_from_a_wrong_initial_estimate(tank):
     g = OptimalGPC(tank, 30, 0.1, xi=0.5, observer="kalman")
     x = np.array([0.5, -0.3])

@@ -25,7 +25,7 @@ import scipy.linalg as sla
 
 from ..errors import DimensionError, LTIError
 
-__all__ = ["DISTURBANCE_KINDS", "DisturbanceModel", "KalmanFilter"]
+__all__ = ["DISTURBANCE_KINDS", "DisturbanceModel", "KalmanFilter", "kalman_gain"]
 
 #: The disturbance models of offset-free MPC.
 DISTURBANCE_KINDS = ("none", "input", "output")
@@ -48,6 +48,54 @@ def _cov(value, n, name):
     if np.min(np.linalg.eigvalsh(M)) < -1e-12 * max(1.0, np.abs(M).max()):
         raise DimensionError(f"{name} must be positive semidefinite")
     return M
+
+
+def kalman_gain(A, C, Q, R, form, what, hint=""):
+    """The steady-state Kalman gain of x+ = A x + w, y = C x + v (cov w = Q, cov v = R) and its covariance.
+
+    P is the stationary prediction-error covariance, the stabilising solution of the
+    discrete algebraic Riccati equation P = A P Aᵀ - A P Cᵀ (C P Cᵀ + R)⁻¹ C P Aᵀ + Q
+    (the DARE of (Aᵀ, Cᵀ, Q, R), solved by ``scipy.linalg.solve_discrete_are``).  The
+    filter gain corrects the prediction with the current measurement,
+    L = P Cᵀ (C P Cᵀ + R)⁻¹; the predictor gain, used in
+    x̂(t+1) = A x̂ + B u + K (y - C x̂) (Kobayashi et al. 1999, eq 37), is K = A L.
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+    C : ndarray (p, n)
+    Q : ndarray (n, n)
+        Process noise covariance (symmetric positive semidefinite).
+    R : ndarray (p, p)
+        Measurement noise covariance (positive definite).
+    form : {"filter", "predictor"}
+        Which gain to return: L (current-estimate form) or K = A L (one-step predictor).
+    what : str
+        The estimator's name in the error message ("Kalman predictor", "Kalman filter").
+    hint : str, optional
+        Appended to the error message when the Riccati equation has no stabilising solution.
+
+    Returns
+    -------
+    gain : ndarray (n, p)
+    P : ndarray (n, n)
+
+    Raises
+    ------
+    LTIError
+        If the Riccati equation has no stabilising solution ((A, C) not detectable, or
+        a mode on the unit circle that the noise does not excite).
+    ValueError
+        If ``form`` is neither "filter" nor "predictor".
+    """
+    if form not in ("filter", "predictor"):
+        raise ValueError(f"form must be 'filter' or 'predictor', got {form!r}")
+    try:
+        P = sla.solve_discrete_are(A.T, C.T, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise LTIError(f"{what}: the Riccati equation has no stabilising solution ({exc}){hint}") from None
+    G = A @ P if form == "predictor" else P
+    return G @ C.T @ np.linalg.inv(C @ P @ C.T + R), P
 
 
 class DisturbanceModel:
@@ -155,13 +203,8 @@ class KalmanFilter:
         if np.min(np.linalg.eigvalsh(Rv)) <= 0:
             raise DimensionError("meas_cov must be positive definite")
         Qw = sla.block_diag(Qx, Qd)
-        try:
-            P = sla.solve_discrete_are(self.Aa.T, self.Ca.T, Qw, Rv)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise LTIError(f"Kalman filter: the Riccati equation has no stabilising solution ({exc}); "
-                           "check the disturbance model and the covariances") from None
-        self.P = P
-        self.L = P @ self.Ca.T @ np.linalg.inv(self.Ca @ P @ self.Ca.T + Rv)
+        self.L, self.P = kalman_gain(self.Aa, self.Ca, Qw, Rv, "filter", "Kalman filter",
+                                     "; check the disturbance model and the covariances")
         self.nx, self.nd = nx, nd
         self.Qw, self.Rv = Qw, Rv
 

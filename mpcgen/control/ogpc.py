@@ -30,12 +30,12 @@ predictor x^(t+1) = A x^ + B u + K (y - C x^) (eq 37) supplies x(t).
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 
 from ..errors import DimensionError, LTIError
 from ..normalize import as_weight
 from ..plant.lti import DiscreteLTI, as_discrete_lti
 from ..plant.prediction import horizon_length, prediction_matrices
+from .estimation import kalman_gain
 from .base import Controller, complex_list
 
 __all__ = ["OptimalGPC", "KalmanPredictor", "steady_state_gains", "pole_loci", "stabilizing_lambda_range"]
@@ -98,12 +98,7 @@ class KalmanPredictor:
             raise DimensionError("Kalman covariances contain NaN or Inf")
         if np.min(np.linalg.eigvalsh(R)) <= 0:
             raise DimensionError("meas_var must be positive definite")
-        try:
-            P = sla.solve_discrete_are(A.T, C.T, Q, R)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise LTIError(f"Kalman predictor: the Riccati equation has no stabilising solution ({exc})") from None
-        self.P = P
-        self.K = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        self.K, self.P = kalman_gain(A, C, Q, R, "predictor", "Kalman predictor")
         self.A, self.B, self.C = A, B, C
 
     def predict(self, xhat, u, y):
