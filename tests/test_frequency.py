@@ -72,3 +72,32 @@ def test_fig5_and_pole_loci_plots(tank, tmp_path):
     path2 = tmp_path / "loci.png"
     plot_pole_loci(lams, pole_loci(tank, 30, lams), tank.zeros(), tank.poles(), path2)
     assert path2.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_frequency_response_equals_the_resolvent_and_scipy(tank, models_dir):
+    """python-control's evaluation gives C (zI - A)^-1 B + D to 1e-12, in the order of the frequencies given."""
+    import scipy.signal as ssig
+    from mpcgen.control.frequency import frequency_response
+
+    Kc = ogpc_feedback_controller(OptimalGPC(tank, 30, 0.1, xi=0.5, observer="kalman"))
+    w = W[::-1].copy()                                         # a descending grid stays in its order
+    for sys in (tank, Kc):
+        G = frequency_response(sys, w)
+        ref = np.array([sys.C @ np.linalg.solve(np.exp(1j * x * sys.Ts) * np.eye(sys.nx) - sys.A, sys.B) + sys.D
+                        for x in w])
+        assert G.shape == (w.size, sys.ny, sys.nu)
+        assert np.max(np.abs(G - ref) / np.abs(ref)) < 1e-12
+        _, h = ssig.dfreqresp(sys.to_scipy(), w * sys.Ts)          # scipy goes through the polynomials:
+        assert np.max(np.abs(G[:, 0, 0] - h)) < 1e-12 * np.max(np.abs(h))   # exact to the largest gain
+    qt = mpcgen.load_model(models_dir / "quadruple_tank.py").linearize().discretize(1.0)   # MIMO: (w, 2, 2)
+    G = frequency_response(qt, [0.01, 0.1])
+    ref = qt.C @ np.linalg.solve(np.exp(0.1j) * np.eye(qt.nx) - qt.A, qt.B) + qt.D
+    assert G.shape == (2, 2, 2) and np.max(np.abs(G[1] - ref)) < 1e-12 * np.max(np.abs(ref))
+
+
+def test_frequency_response_refuses_a_continuous_system(models_dir):
+    from mpcgen.control.frequency import frequency_response
+
+    cont = mpcgen.load_model(models_dir / "two_tank.py").linearize()
+    with pytest.raises(mpcgen.LTIError, match="^frequency_response takes a sampled system .*discretize it first$"):
+        frequency_response(cont, W)

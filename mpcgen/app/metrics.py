@@ -9,6 +9,20 @@ set-point change, a disturbance onset, the feedback cut) or the end of the
 run.  The activity functions (:func:`bound_mask`, :func:`input_activity`,
 :func:`output_activity`) say how a run uses its bounds; values and bounds must
 be in the same frame (both absolute, or both deviations).
+
+The rise time, overshoot and settling time are those of python-control's
+``control.step_info`` for a step that starts at zero and ends at the set
+point (``yfinal``); tests/test_metrics.py checks them against it on first and
+second order, oscillating, non-minimum phase and delayed responses, whole and
+cut into segments.  Where the two differ: a step here goes from y0 (the set
+point before the change, or y at the start) to the set point, while
+``step_info`` measures from 0 to its final value (the last sample unless
+``yfinal`` is given), so a segment matches it once shifted by y0; a sample
+exactly on the 2 % band edge counts as settled here and as outside there; a
+response that never reaches 10 % or 90 % of the step has a NaN rise time here
+and makes ``step_info`` raise IndexError (python-control 0.10); and a zero
+step has its band from the largest deviation here (``step_metrics``) or is
+left out (``step_segments``), where ``step_info`` divides by zero.
 """
 
 from __future__ import annotations

@@ -77,12 +77,28 @@ def rst_feedback_controller(R, S, Ts):
 
 
 def frequency_response(sys, omegas):
-    """G(e^{j w Ts}) = C (zI - A)^-1 B + D for each w (rad/s): an array (len(w), ny, nu)."""
-    out = []
-    for w in np.asarray(omegas, dtype=float):
-        z = np.exp(1j * w * sys.Ts)
-        out.append(sys.C @ np.linalg.solve(z * np.eye(sys.nx) - sys.A, sys.B) + sys.D)
-    return np.array(out)
+    """The frequency response G(e^{j w Ts}) = C (zI - A)^-1 B + D of a discrete system.
+
+    Evaluated by python-control (``control.StateSpace.__call__`` at z = e^{j w Ts},
+    in the order of ``omegas``).
+
+    Parameters
+    ----------
+    sys : DiscreteLTI
+        Sampled with period ``Ts``.
+    omegas : array_like
+        Frequencies in rad/s.
+
+    Returns
+    -------
+    ndarray (len(omegas), ny, nu)
+        Complex gains.
+    """
+    if sys.continuous:
+        raise LTIError("frequency_response takes a sampled system (DiscreteLTI), got a continuous one; "
+                       "discretize it first")
+    z = np.exp(1j * np.atleast_1d(np.asarray(omegas, dtype=float)) * sys.Ts)
+    return np.moveaxis(sys.to_control()(z, squeeze=False), -1, 0)
 
 
 def input_sensitivity(plant, controller, omegas):

@@ -93,15 +93,31 @@ def maglev_loop(K, gain=1.0, Ts=None, delay=0, current=False, **params):
 
 
 def frequency_response(loop, f):
-    """H(f) from the frame displacement w_f (with its rate w_f' = j 2 pi f w_f) to the plate z_a."""
+    """H(f) from the frame displacement w_f (with its rate w_f' = j 2 pi f w_f) to the plate z_a.
+
+    The loop's two disturbance inputs (w_f, w_f') are evaluated by python-control
+    (``control.StateSpace.__call__`` at s = j 2 pi f, or z = e^{s Ts} for a sampled loop)
+    and combined as H = G_wf + j 2 pi f G_wf'.
+
+    Parameters
+    ----------
+    loop : tuple
+        (Acl, E, C, Ts) of :func:`maglev_loop`.
+    f : array_like
+        Frequencies in Hz.
+
+    Returns
+    -------
+    ndarray
+        Complex gains, one per frequency.
+    """
+    import control
+
     Acl, E, C, Ts = loop
-    out = []
-    n = Acl.shape[0]
-    for fk in np.atleast_1d(f):
-        s = 2j * math.pi * fk
-        z = s if Ts is None else np.exp(s * Ts)
-        out.append((C @ np.linalg.solve(z * np.eye(n) - Acl, E @ np.array([1.0, s])))[0])
-    return np.array(out)
+    s = 2j * math.pi * np.atleast_1d(np.asarray(f, dtype=float))
+    G = control.ss(Acl, E, C, np.zeros((C.shape[0], E.shape[1])), 0 if Ts is None else Ts)
+    H = G(s if Ts is None else np.exp(s * Ts), squeeze=False)
+    return H[0, 0] + s * H[0, 1]
 
 
 def least_damped_pair(loop):
