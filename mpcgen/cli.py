@@ -34,6 +34,33 @@ class _Group(click.Group):
             except MpcgenError as exc:
                 click.echo(f"mpcgen: error: {exc}", err=True)
                 ctx.exit(2)
+            except MemoryError as exc:
+                click.echo(f"mpcgen: error: {_out_of_memory_message(ctx.invoked_subcommand, exc)}", err=True)
+                ctx.exit(2)
+
+
+def _out_of_memory_message(command, exc):
+    """The one line for a MemoryError in ``command``: what ran out and the ``[limits]`` that allowed the size.
+
+    Parameters
+    ----------
+    command : str or None
+        The subcommand that ran (``study``, ``generate``, ...).
+    exc : MemoryError
+        What was raised (numpy's says how much it tried to allocate).
+
+    Returns
+    -------
+    str
+    """
+    from .app.limits import SizeLimits
+
+    what = str(exc).splitlines()[0] if str(exc) else "MemoryError"
+    d = SizeLimits()
+    return (f"{command or 'mpcgen'}: out of memory ({what}); the size was allowed by the problem's [limits] "
+            f"(horizon, variables, memory_mb, steps, runs; by default {d.horizon:,} samples, {d.variables:,} "
+            f"variables, {d.memory_mb:,.0f} MB, {d.steps:,} steps, {d.runs:,} runs): lower the raised ones "
+            "or shrink the problem")
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})

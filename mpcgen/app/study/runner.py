@@ -92,19 +92,90 @@ def local_workers(requested, n_runs, cpus=None):
     return max(1, min(requested or cpus, cpus, n_runs))
 
 
+#: The most a Dask handshake may announce: a scheduler's first message is a few hundred bytes.
+_HANDSHAKE_MAX = 1 << 20
+
+
+def _first_line(exc):
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+def _probe_scheduler(scheduler, host, port, deadline, budget):
+    """Refuse a tcp peer that is not a Dask scheduler before Dask talks to it.
+
+    A Dask scheduler writes its handshake as soon as it accepts a connection (an 8-byte
+    little-endian length, then that many bytes), so the probe connects, sends nothing and
+    reads those 8 bytes until ``deadline`` (``time.monotonic``, ``budget`` seconds after the
+    start): a peer that accepts and stays silent, or answers with anything else (a web
+    server's ``HTTP/1.1 200 OK``, an absurd length), is refused in one line instead of
+    hanging Dask's handshake or making it allocate the announced length.
+    """
+    import socket
+    import struct
+    import time
+
+    timeout = deadline - time.monotonic()
+    try:
+        sock = socket.create_connection((host, port), timeout=max(timeout, 1e-3))
+    except (OSError, TimeoutError) as exc:
+        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {budget:g} s ({_first_line(exc)}); "
+                         "is one running there (dask scheduler)? --connect-timeout waits longer") from None
+    head = b""
+    try:
+        while len(head) < 8:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            sock.settimeout(left)
+            try:
+                chunk = sock.recv(8 - len(head))
+            except (TimeoutError, socket.timeout):
+                break
+            except OSError as exc:
+                raise StudyError(f"--scheduler {scheduler}: the peer dropped the connection ({_first_line(exc)}); "
+                                 "not a Dask scheduler") from None
+            if not chunk:
+                raise StudyError(f"--scheduler {scheduler}: the peer closed the connection without a Dask handshake; "
+                                 "not a Dask scheduler") from None
+            head += chunk
+    finally:
+        sock.close()
+    if len(head) < 8:
+        said = "nothing" if not head else f"only {len(head)} bytes"
+        raise StudyError(f"--scheduler {scheduler}: a peer accepted the connection but sent {said} within "
+                         f"--connect-timeout {budget:g} s; not a Dask scheduler (a scheduler greets at once)")
+    (length,) = struct.unpack("<Q", head)
+    if head.startswith(b"HTTP/") or length > _HANDSHAKE_MAX:
+        what = "a web server (HTTP)" if head.startswith(b"HTTP/") else f"a first message of {length:,} bytes"
+        raise StudyError(f"--scheduler {scheduler}: the peer answered as {what}, not with a Dask handshake "
+                         f"(it began {head!r}); not a Dask scheduler")
+
+
 def _dask_client(scheduler, timeout):
+    """A ``distributed.Client`` of ``scheduler``, or a one-line StudyError within about ``timeout`` seconds."""
+    import time
+
     from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    deadline = time.monotonic() + timeout
 
     try:
-        return Client(scheduler, timeout=timeout)
+        scheme, location = parse_address(scheduler)
+        if scheme == "tcp":
+            _probe_scheduler(scheduler, *parse_host_port(location), deadline, timeout)
+        return Client(scheduler, timeout=max(deadline - time.monotonic(), 0.5))
+    except StudyError:
+        raise
     except (ValueError, TypeError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise StudyError(f"--scheduler {scheduler}: not a scheduler address ({reason}); expected tcp://HOST:PORT"
-                         ) from None
+        raise StudyError(f"--scheduler {scheduler}: not a scheduler address ({_first_line(exc)}); "
+                         "expected tcp://HOST:PORT") from None
     except (OSError, TimeoutError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {timeout:g} s ({reason}); is one "
-                         "running there (dask scheduler)? --connect-timeout waits longer") from None
+        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {timeout:g} s ({_first_line(exc)}); "
+                         "is one running there (dask scheduler)? --connect-timeout waits longer") from None
+    except MemoryError:
+        raise StudyError(f"--scheduler {scheduler}: the peer announced a message larger than memory; "
+                         "not a Dask scheduler") from None
 
 
 def run_study(study_path, workers=None, scheduler=None, client=None, progress=None, connect_timeout=10.0):
