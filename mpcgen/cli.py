@@ -1047,7 +1047,8 @@ def _finite_result(arrays, given):
 def examples(dest):
     """Copy the shipped models and problem files (with the studies) into DIR.
 
-    Writes DIR/models/*.py and DIR/problems/*.toml, DIR/problems/studies/*.toml and
+    Writes DIR/models/*.py with DIR/models/TUTORIAL.md (your own plant, step by step) and
+    DIR/problems/*.toml, DIR/problems/studies/*.toml and
     DIR/problems/README.md, the problem files' relative paths intact, so that, for example,
     `mpcgen generate DIR/problems/tank_ogpc.toml` runs from anywhere.  DIR is created when
     missing; a file that exists is never overwritten (one line naming it, exit code 2, nothing

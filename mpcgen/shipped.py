@@ -23,10 +23,10 @@ from pathlib import Path
 __all__ = ["EXAMPLE_PATTERNS", "USER_PATTERNS", "examples_root", "example_files", "copy_examples"]
 
 #: What a wheel ships under ``mpcgen/examples/`` (glob patterns relative to the repository).
-EXAMPLE_PATTERNS = ("models/*.py", "problems/*.toml", "problems/README.md", "problems/studies/*.toml",
-                    "mpcgen/bench/problems/*.toml", "mpcgen/bench/problems/*.py")
-#: What ``mpcgen examples DIR`` copies out: the models and the problem files with their studies.
-USER_PATTERNS = EXAMPLE_PATTERNS[:4]
+EXAMPLE_PATTERNS = ("models/*.py", "models/TUTORIAL.md", "problems/*.toml", "problems/README.md",
+                    "problems/studies/*.toml", "mpcgen/bench/problems/*.toml", "mpcgen/bench/problems/*.py")
+#: What ``mpcgen examples DIR`` copies out: the models with the tutorial, the problem files with their studies.
+USER_PATTERNS = EXAMPLE_PATTERNS[:5]
 
 
 def examples_root():
