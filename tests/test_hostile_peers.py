@@ -118,17 +118,23 @@ def test_a_real_scheduler_still_connects(tmp_path):
     assert [r["u"] for r in runs] == [r["u"] for r in local] and len(runs) == 2
 
 
-def test_running_out_of_memory_is_one_line_naming_the_command_and_the_limits(monkeypatch, tmp_path):
-    """A MemoryError inside a command (forced here in the study's run) is one line, exit 2, no traceback."""
-    import mpcgen.app.study.runner as runner
+@pytest.mark.parametrize("args,module,name", [
+    (("study", STUDY, "--workers", "1", "--out", "OUT"), "mpcgen.app.study.runner", "run_one"),
+    (("simulate", ROOT / "problems" / "tank_ogpc.toml", "--csv", "OUT"), "mpcgen.app.scenario", "run_problem"),
+    (("generate", ROOT / "problems" / "tank_ogpc.toml", "-o", "OUT"), "mpcgen.codegen", "generate_problem"),
+])
+def test_running_out_of_memory_is_one_line_naming_the_command_and_the_limits(monkeypatch, tmp_path, args, module,
+                                                                             name):
+    """A MemoryError inside a command (forced here in a function it calls) is one line, exit 2, no traceback."""
+    import importlib
 
     def huge(*args, **kwargs):
         return np.empty(1 << 62, dtype=np.uint8)                 # numpy's own MemoryError: 4 EiB
 
-    monkeypatch.setattr(runner, "run_one", huge)
-    res = run_mpcgen("study", STUDY, "--workers", "1", "--out", tmp_path / "s")
+    monkeypatch.setattr(importlib.import_module(module), name, huge)
+    res = run_mpcgen(*(tmp_path / "s" if a == "OUT" else a for a in args))
     line = _one_line(res)
-    assert line.startswith("mpcgen: error: study: out of memory (Unable to allocate 4.00 EiB"), line
+    assert line.startswith(f"mpcgen: error: {args[0]}: out of memory (Unable to allocate 4.00 EiB"), line
     assert line.endswith("); the size was allowed by the problem's [limits] (horizon, variables, memory_mb, steps, "
                          "runs; by default 1,000 samples, 1,000 variables, 1,024 MB, 1,000,000 steps, 10,000 runs): "
                          "lower the raised ones or shrink the problem"), line
