@@ -93,6 +93,11 @@ def frequency_response(sys, omegas):
     -------
     ndarray (len(omegas), ny, nu)
         Complex gains.
+
+    Raises
+    ------
+    LTIError
+        For a continuous system.
     """
     if sys.continuous:
         raise LTIError("frequency_response takes a sampled system (DiscreteLTI), got a continuous one; "
