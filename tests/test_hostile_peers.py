@@ -6,6 +6,7 @@ command is one line naming the command and the ``[limits]`` that allowed the siz
 """
 
 import socket
+import struct
 import threading
 import time
 
@@ -21,8 +22,9 @@ MARGIN = 1.0          # the imports are done before the clock starts (see _study
 
 
 class Peer:
-    """A local TCP server on a free port: ``silent`` accepts and never answers; ``http`` answers like a web
-    server, at once (``banner``) or after reading the request (``reply``)."""
+    """A local TCP server on a free port: ``silent`` accepts and never answers; ``banner`` and ``reply``
+    answer like a web server, at once or after reading the request; ``truncated`` announces a
+    handshake of 300 bytes and sends 10."""
 
     def __init__(self, mode):
         self.mode = mode
@@ -47,6 +49,8 @@ class Peer:
                     conn.recv(65536)
                 if self.mode in ("banner", "reply"):
                     conn.sendall(answer)
+                if self.mode == "truncated":                        # a plausible length, then nothing
+                    conn.sendall(struct.pack("<Q", 300) + b"\x01" * 10)
             except OSError:
                 pass
 
@@ -88,6 +92,18 @@ def test_a_peer_that_never_greets_is_refused_within_the_timeout(tmp_path, mode):
                     f"within --connect-timeout {TIMEOUT:g} s; not a Dask scheduler (a scheduler greets at once)")
     assert TIMEOUT - 0.1 < elapsed < TIMEOUT + MARGIN, elapsed
     assert not (tmp_path / "s").exists()
+
+
+def test_a_peer_that_stops_half_way_is_refused_within_the_timeout(tmp_path):
+    peer = Peer("truncated")
+    try:
+        res, elapsed = _study_against(peer, tmp_path)
+    finally:
+        peer.close()
+    line = _one_line(res)
+    assert line == (f"mpcgen: error: --scheduler {peer.address}: the peer announced a handshake of 300 bytes but "
+                    f"sent 10 within --connect-timeout {TIMEOUT:g} s; not a Dask scheduler")
+    assert TIMEOUT - 0.1 < elapsed < TIMEOUT + MARGIN, elapsed
 
 
 def test_a_web_server_is_refused_not_allocated(tmp_path):

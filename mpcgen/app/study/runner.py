@@ -105,30 +105,28 @@ def _probe_scheduler(scheduler, host, port, deadline, budget):
 
     A Dask scheduler writes its handshake as soon as it accepts a connection (an 8-byte
     little-endian length, then that many bytes), so the probe connects, sends nothing and
-    reads those 8 bytes until ``deadline`` (``time.monotonic``, ``budget`` seconds after the
-    start): a peer that accepts and stays silent, or answers with anything else (a web
-    server's ``HTTP/1.1 200 OK``, an absurd length), is refused in one line instead of
-    hanging Dask's handshake or making it allocate the announced length.
+    reads the whole handshake until ``deadline`` (``time.monotonic``, ``budget`` seconds after
+    the start): a peer that accepts and stays silent or stops half-way, or answers with
+    anything else (a web server's ``HTTP/1.1 200 OK``, an absurd length), is refused in one
+    line instead of hanging Dask's handshake or making it allocate the announced length.
     """
     import socket
     import struct
     import time
 
-    timeout = deadline - time.monotonic()
     try:
-        sock = socket.create_connection((host, port), timeout=max(timeout, 1e-3))
+        sock = socket.create_connection((host, port), timeout=max(deadline - time.monotonic(), 1e-3))
     except (OSError, TimeoutError) as exc:
         raise StudyError(f"--scheduler {scheduler}: no scheduler answered within {budget:g} s ({_first_line(exc)}); "
                          "is one running there (dask scheduler)? --connect-timeout waits longer") from None
-    head = b""
-    try:
-        while len(head) < 8:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                break
+
+    def read(n):
+        """Up to n bytes, as many as arrive before the deadline."""
+        data = b""
+        while len(data) < n and (left := deadline - time.monotonic()) > 0:
             sock.settimeout(left)
             try:
-                chunk = sock.recv(8 - len(head))
+                chunk = sock.recv(min(n - len(data), 65536))
             except (TimeoutError, socket.timeout):
                 break
             except OSError as exc:
@@ -137,18 +135,26 @@ def _probe_scheduler(scheduler, host, port, deadline, budget):
             if not chunk:
                 raise StudyError(f"--scheduler {scheduler}: the peer closed the connection without a Dask handshake; "
                                  "not a Dask scheduler") from None
-            head += chunk
+            data += chunk
+        return data
+
+    try:
+        head = read(8)
+        if len(head) < 8:
+            said = "nothing" if not head else f"only {len(head)} bytes"
+            raise StudyError(f"--scheduler {scheduler}: a peer accepted the connection but sent {said} within "
+                             f"--connect-timeout {budget:g} s; not a Dask scheduler (a scheduler greets at once)")
+        (length,) = struct.unpack("<Q", head)
+        if head.startswith(b"HTTP/") or length > _HANDSHAKE_MAX:
+            what = "a web server (HTTP)" if head.startswith(b"HTTP/") else f"a first message of {length:,} bytes"
+            raise StudyError(f"--scheduler {scheduler}: the peer answered as {what}, not with a Dask handshake "
+                             f"(it began {head!r}); not a Dask scheduler")
+        body = read(length)
+        if len(body) < length:
+            raise StudyError(f"--scheduler {scheduler}: the peer announced a handshake of {length:,} bytes but sent "
+                             f"{len(body):,} within --connect-timeout {budget:g} s; not a Dask scheduler")
     finally:
         sock.close()
-    if len(head) < 8:
-        said = "nothing" if not head else f"only {len(head)} bytes"
-        raise StudyError(f"--scheduler {scheduler}: a peer accepted the connection but sent {said} within "
-                         f"--connect-timeout {budget:g} s; not a Dask scheduler (a scheduler greets at once)")
-    (length,) = struct.unpack("<Q", head)
-    if head.startswith(b"HTTP/") or length > _HANDSHAKE_MAX:
-        what = "a web server (HTTP)" if head.startswith(b"HTTP/") else f"a first message of {length:,} bytes"
-        raise StudyError(f"--scheduler {scheduler}: the peer answered as {what}, not with a Dask handshake "
-                         f"(it began {head!r}); not a Dask scheduler")
 
 
 def _dask_client(scheduler, timeout):
