@@ -2,7 +2,8 @@
 
 A fenced block whose info string names a file (```python models/heated_tank.py, ```toml
 problems/heated_tank.toml) is saved under that name first (a python one is then run as well); a
-```text block right after a python block is what that block prints, compared exactly.  Run this file
+```text block right after a python block is what that block prints, compared exactly; the
+``mpcgen ...`` lines of the ```sh blocks then run in the same folder and must exit 0.  Run this file
 as a script (``python tests/test_tutorial.py``) to rewrite the page's text blocks from a fresh run.
 """
 
@@ -52,6 +53,14 @@ def shown(text):
             if bs[i][0] == "python" and bs[i + 1][0] == "text" and text[bs[i][3][1]:bs[i + 1][3][0]].strip() == ""}
 
 
+def commands(text):
+    """The ``mpcgen ...`` lines of the page's ``sh`` blocks, as argument lists."""
+    import shlex
+
+    return [shlex.split(line)[1:] for lang, _, body, _ in blocks(text) if lang == "sh"
+            for line in body.splitlines() if line.startswith("mpcgen ")]
+
+
 def test_the_tutorial_runs_as_printed(tmp_path):
     text = PAGE.read_text()
     assert len(blocks(text)) >= 12
@@ -63,6 +72,17 @@ def test_the_tutorial_runs_as_printed(tmp_path):
     assert set(expected) <= {i for i, _ in printed}
     assert (tmp_path / "build" / "heated_tank" / "include").is_dir()
     assert (tmp_path / "studies" / "heated_tank_heater_weight" / "report.md").is_file()
+    from clirun import run_mpcgen
+
+    cmds = commands(text)
+    assert [c[0] for c in cmds] == ["check", "simulate", "generate", "verify", "study"]
+    for args in cmds:
+        res = run_mpcgen("-q", *args, cwd=tmp_path)
+        assert res.returncode == 0, (args, res.stdout, res.stderr)
+        if args[0] == "verify":
+            assert res.stdout.splitlines()[-1] == "verify generated/heated_tank: ok", res.stdout
+    assert (tmp_path / "heated_tank.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "studies" / "cli" / "runs.csv").is_file()
 
 
 def test_the_readme_links_the_tutorial():
