@@ -606,13 +606,13 @@ def _std_ratios(st):
     loop_alt = (sd_alt.A - sd_alt.B @ _gains(2, "No2"), sd_alt.E, sd_alt.C, Ts_alt)
     H_alt = frequency_response(loop_alt, s2["om"] / (2 * math.pi))
     alt = float(np.sqrt(np.sum(np.abs(H_alt * s2["W"]) ** 2) / np.sum(np.abs(s2["W"]) ** 2)))
-    alt_ctrl = _expectation_python_control(loop_alt, s2["om"], s2["W"])
+    alt_ctrl = _expectation_resolvent(loop_alt, s2["om"], s2["W"])
     out.append(Check(f"{SRC} sec 5.4, Table 2", "plate std / frame std, No2: expectation over the random phases",
                      "about 25 % (1.54e-5 / 6.01e-5 m)", num(paper2, 4), num(alt, 4), "about (10 %)",
                      within(alt, paper2, tol2), expect="not reproduced", reading="a flat spectrum, sampled at 1 ms",
                      note="at 1 ms Table 2's No.2 gains leave a lightly damped discrete pair: the verdict of this "
                           "quantity depends on the sampling time, which the paper does not print",
-                     prediction=f"the same expectation from python-control's frequency response of the 1 ms loop, "
+                     prediction=f"the same expectation from the 1 ms loop's resolvent solved directly, "
                                 f"{num(alt_ctrl, 4)} (1e-9)", prediction_holds=rel(alt, alt_ctrl) <= 1e-9, **common))
     r2 = _slope_ratio(st["No2"], p_meas)
     r_lo, r_hi = _slope_ratio(st["No2"], 0.0), _slope_ratio(st["No2"], 1.0)
@@ -625,15 +625,13 @@ def _std_ratios(st):
     return out
 
 
-def _expectation_python_control(loop, om, W):
-    """sqrt(sum |H W|^2 / sum |W|^2) with H from python-control (an implementation independent of
-    :func:`frequency_response`)."""
-    import control
-
+def _expectation_resolvent(loop, om, W):
+    """sqrt(sum |H W|^2 / sum |W|^2) with H = C (z I - A_cl)^-1 E [1, j om] solved directly (an implementation
+    independent of :func:`frequency_response`, which uses python-control)."""
     Acl, E, C, Ts = loop
-    sys = control.ss(Acl, E, C, np.zeros((1, E.shape[1])), Ts)
-    resp = control.frequency_response(sys, om)
-    H = resp.complex[0, 0] + resp.complex[0, 1] * 1j * om        # w_f and its rate w_f' = j om w_f
+    n = Acl.shape[0]
+    H = np.array([(C @ np.linalg.solve(np.exp(1j * w * Ts) * np.eye(n) - Acl, E @ np.array([1.0, 1j * w])))[0]
+                  for w in om])
     return float(np.sqrt(np.sum(np.abs(H * W) ** 2) / np.sum(np.abs(W) ** 2)))
 
 
