@@ -38,6 +38,7 @@ import numpy as np
 
 from ..errors import DimensionError, MpcgenError
 from ..normalize import as_rows
+from ..plant.delay import ShiftRegisters
 from ..plant.lti import as_discrete_lti
 
 __all__ = ["LinearPlant", "NonlinearPlant", "SimResult", "simulate", "signal_onsets"]
@@ -111,47 +112,81 @@ class NonlinearPlant:
         equilibrium when omitted.
     rtol, atol : float, optional
         CVODES tolerances.
+
+    Notes
+    -----
+    A model with input dead times (:mod:`mpcgen.plant.delay`) has its shift
+    registers as the last states of the plant (the past inputs, as in its
+    discretisation): during sample k a delay of n samples feeds u(k - n) to the
+    dynamics, which is exact for a dead time of n Ts under the zero-order hold.
     """
 
     def __init__(self, model, Ts=None, op=None, rtol=1e-10, atol=1e-12):
         self.model = model
-        self.nx, self.nu, self.ny, self.nw = model.nx, model.nu, model.ny, model.nw
         op = model.equilibrium() if op is None else op
+        if model.time == "discrete":
+            Ts = model.Ts
+        elif Ts is None or not Ts > 0:
+            raise MpcgenError(f"NonlinearPlant of the continuous model {model.name} needs Ts > 0, got {Ts!r}")
+        self.Ts = float(Ts)
+        regs = None
+        if model.delays:
+            regs = ShiftRegisters(model.delays, model.input_names, self.Ts,
+                                  model.state_names + model.input_names + model.output_names + model.disturbance_names,
+                                  f"model {model.name}",
+                                  model.time_unit, model.input_units)
+            op = regs.augment_point(op)
+        self._regs = regs
+        self._nxm = model.nx
+        self.nx = model.nx + (regs.count if regs else 0)
+        self.nu, self.ny, self.nw = model.nu, model.ny, model.nw
         self.op = op
         self.x_op, self.u_op, self.w_op, self.y_op = op.x, op.u, op.w, op.y
-        self.state_names, self.input_names = model.state_names, model.input_names
+        self.state_names = list(model.state_names) + (list(regs.state_names) if regs else [])
+        self.input_names = model.input_names
         self.output_names, self.disturbance_names = model.output_names, model.disturbance_names
-        self.units = {"x": model.state_units, "u": model.input_units, "y": model.output_units,
-                      "w": model.disturbance_units}
+        self.units = {"x": list(model.state_units) + (list(regs.state_units) if regs else []),
+                      "u": model.input_units, "y": model.output_units, "w": model.disturbance_units}
         self.time_unit = model.time_unit
         self._p = model.p_value
-        self._h = ca.Function("h", [model.x, model.u, model.w, model.p], [model.h])
+        ud = model.ud                               # empty without delays
+        self._h = ca.Function("h", [model.x, model.u, ud, model.w, model.p], [model.h_delayed])
         if model.time == "discrete":
-            self.Ts = model.Ts
-            self._F = ca.Function("F", [model.x, model.u, model.w, model.p], [model.f])
+            self._F = ca.Function("F", [model.x, model.u, ud, model.w, model.p], [model.f_delayed])
             self._integrator = None
         else:
-            if Ts is None or not Ts > 0:
-                raise MpcgenError(f"NonlinearPlant of the continuous model {model.name} needs Ts > 0, got {Ts!r}")
-            self.Ts = float(Ts)
-            pv = ca.vertcat(model.u, model.w, model.p)
-            self._integrator = ca.integrator("plant", "cvodes", {"x": model.x, "p": pv, "ode": model.f},
+            pv = ca.vertcat(model.u, ud, model.w, model.p)
+            self._integrator = ca.integrator("plant", "cvodes", {"x": model.x, "p": pv, "ode": model.f_delayed},
                                              0.0, self.Ts, {"abstol": atol, "reltol": rtol})
         self.rtol, self.atol = rtol, atol
 
+    def _late(self, x, u):
+        """The delayed inputs now (from the registers) and the model's own states."""
+        if self._regs is None:
+            return x, np.zeros(0)
+        x = np.asarray(x, dtype=float)
+        return x[:self._nxm], self._regs.taps(u, x[self._nxm:])
+
     def output(self, x, u, w):
         """y at the current sample."""
-        return np.array(self._h(x, u, w, self._p), dtype=float).reshape(-1)
+        xm, ud = self._late(x, u)
+        return np.array(self._h(xm, u, ud, w, self._p), dtype=float).reshape(-1)
 
     def advance(self, x, u, w):
-        """The state one sample later (CVODES with the input held)."""
+        """The state one sample later (CVODES with the input held; the registers shifted)."""
+        xm, ud = self._late(x, u)
         if self._integrator is None:
-            return np.array(self._F(x, u, w, self._p), dtype=float).reshape(-1)
-        try:
-            res = self._integrator(x0=x, p=np.concatenate([u, w, self._p]))
-        except RuntimeError as exc:
-            raise MpcgenError(f"integrating {self.model.name} failed at x = {x}: {str(exc).splitlines()[-1]}") from None
-        return np.array(res["xf"], dtype=float).reshape(-1)
+            nxt = np.array(self._F(xm, u, ud, w, self._p), dtype=float).reshape(-1)
+        else:
+            try:
+                res = self._integrator(x0=xm, p=np.concatenate([u, ud, w, self._p]))
+            except RuntimeError as exc:
+                raise MpcgenError(f"integrating {self.model.name} failed at x = {x}: "
+                                  f"{str(exc).splitlines()[-1]}") from None
+            nxt = np.array(res["xf"], dtype=float).reshape(-1)
+        if self._regs is None:
+            return nxt
+        return np.concatenate([nxt, self._regs.shift(u, np.asarray(x, dtype=float)[self._nxm:])])
 
 
 @dataclass

@@ -16,7 +16,7 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError
-from .lti import ContinuousLTI, DiscreteLTI
+from .lti import ContinuousLTI, DiscreteLTI, delayed_discrete, undelayed_part
 from .symbolic import matrix_to_sympy
 
 __all__ = ["linearize", "symbolic_linearization", "SymbolicLinearization"]
@@ -48,7 +48,11 @@ def linearize(model, op=None):
     ContinuousLTI or DiscreteLTI
         ``A = df/dx, B = df/du, E = df/dw, C = dh/dx, D = dh/du, Dw = dh/dw`` at
         the point, in deviation variables, with the model's names, units,
-        time unit and ``op``.
+        time unit and ``op``.  A model with input dead times
+        (:mod:`mpcgen.plant.delay`) gives a continuous system that carries them
+        (``input_delays``, the late parts of B and D in ``B_delayed``,
+        ``D_delayed``; its ``discretize`` adds the shift registers), and a
+        discrete model the system with its registers as the last states.
     """
     if op is None:
         op = model.equilibrium()
@@ -63,9 +67,26 @@ def linearize(model, op=None):
               state_units=model.state_units, input_units=model.input_units, output_units=model.output_units,
               disturbance_units=model.disturbance_units, time_unit=model.time_unit)
     A, B, C, D, E, Dw = (v.reshape(J[k].shape) for v, k in zip(vals, keys))
+    if model.delays:
+        Bdel, Ddel = _delayed_columns(model, op)
+        if model.time == "discrete":
+            Bnow, Dnow = undelayed_part(B, D, Bdel, Ddel, model.delays, model.input_names)
+            return delayed_discrete(A, Bnow, C, Dnow, E, Dw, Bdel, Ddel, model.delays, model.Ts, None, kw)
+        return ContinuousLTI(A, B, C, D, E, Dw, input_delays=model.delays, B_delayed=Bdel, D_delayed=Ddel, **kw)
     if model.time == "discrete":
         return DiscreteLTI(A, B, C, D, E, Dw, Ts=model.Ts, **kw)
     return ContinuousLTI(A, B, C, D, E, Dw, **kw)
+
+
+def _delayed_columns(model, op):
+    """df/dud and dh/dud at the point (every delayed input at its input's value: u(t - tau) = u in steady state)."""
+    fun = ca.Function("lin_delayed", [model.x, model.u, model.ud, model.w, model.p],
+                      [ca.densify(ca.jacobian(model.f_delayed, model.ud)),
+                       ca.densify(ca.jacobian(model.h_delayed, model.ud))])
+    ud = [op.u[model.input_names.index(d.input)] for d in model.delays]
+    Bd, Dd = fun(op.x, op.u, ud, op.w, model.p_value)
+    k = len(model.delays)
+    return np.array(Bd, dtype=float).reshape(model.nx, k), np.array(Dd, dtype=float).reshape(model.ny, k)
 
 
 class SymbolicLinearization:
@@ -83,9 +104,14 @@ class SymbolicLinearization:
         The substituted values of the fixed operating-point variables.
     names : dict
         Row and column names of each matrix.
+    delays : tuple of str
+        One line per declared input dead time: the delayed symbol, its input and
+        time, and the equations it enters (``B`` and ``D`` are the delay-free
+        totals; the delays change where the input arrives, not the point).
     """
 
-    def __init__(self, model_name, matrices, symbols, point, names, time):
+    def __init__(self, model_name, matrices, symbols, point, names, time, delays=()):
+        self.delays = tuple(delays)
         self.model_name = model_name
         self.matrices = matrices
         self.symbols = symbols
@@ -105,7 +131,8 @@ class SymbolicLinearization:
         """A copy with symbols replaced, ``values`` mapping names (or Symbols) to expressions."""
         rep = {self.symbols.get(k, k) if isinstance(k, str) else k: v for k, v in values.items()}
         mats = {k: sp.simplify(M.subs(rep)) for k, M in self.matrices.items()}
-        return SymbolicLinearization(self.model_name, mats, self.symbols, self.point, self.names, self.time)
+        return SymbolicLinearization(self.model_name, mats, self.symbols, self.point, self.names, self.time,
+                                     self.delays)
 
     def numeric(self, parameter_values, extra=None):
         """Evaluate every matrix at parameter values (and values of remaining symbols)."""
@@ -140,6 +167,9 @@ class SymbolicLinearization:
                 lines.append("  (all zero)")
             else:
                 lines.append(sp.pretty(M, use_unicode=True, wrap_line=False))
+        if self.delays:
+            lines += ["", "input dead times (B and D above are the delay-free totals)"]
+            lines += [f"  {d}" for d in self.delays]
         return "\n".join(lines)
 
     def latex(self):
@@ -205,4 +235,16 @@ def symbolic_linearization(model, op=None, simplify=True):
             expr = ca.substitute(expr, ca.vertcat(*subs_from), ca.vertcat(*subs_to))
         mats[key] = matrix_to_sympy(expr, symbols, simplify=simplify)
         names[key] = (tuple(rows), tuple(cols))
-    return SymbolicLinearization(model.name, mats, symbols, point, names, model.time)
+    return SymbolicLinearization(model.name, mats, symbols, point, names, model.time, _delay_lines(model))
+
+
+def _delay_lines(model):
+    """One line per delayed input: ``R_late11 = R(t - 1 min), enters dx11/dt``."""
+    lines = []
+    dot = "d{}/dt" if model.time == "continuous" else "{}+"
+    for k, d in enumerate(model.delays):
+        sym = model.ud[k]
+        into = [dot.format(n) for n, e in zip(model.state_names, ca.vertsplit(model.f_delayed)) if ca.depends_on(e, sym)]
+        into += [n for n, e in zip(model.output_names, ca.vertsplit(model.h_delayed)) if ca.depends_on(e, sym)]
+        lines.append(f"{d.name} = {d.input}(t - {d.time:g} {model.time_unit}), enters {', '.join(into) or 'nothing'}")
+    return lines

@@ -26,10 +26,12 @@ import scipy.signal as ssig
 from ..choices import DISCRETIZATION_METHODS, METHOD_ALIASES
 from ..errors import DimensionError, LTIError
 from ..normalize import as_matrix
+from .delay import ShiftRegisters
 
 __all__ = [
     "ContinuousLTI", "DiscreteLTI", "ss", "as_lti", "as_discrete_lti", "discretize", "DISCRETIZATION_METHODS",
     "METHOD_ALIASES", "controllable_canonical", "similarity_transform", "tf_to_ss", "ss_to_tf",
+    "undelayed_part", "delayed_discrete",
 ]
 
 
@@ -268,10 +270,33 @@ class ContinuousLTI(_LTI):
         Units of the channels ("" by default), carried along to derived systems.
     time_unit : str, optional
         The unit of time ("s" by default): of Ts, and the rates of A, B, E are per it.
+    input_delays : sequence of InputDelay, optional
+        Dead times of the inputs (a linearised model that declares them,
+        :mod:`mpcgen.plant.delay`); ``B_delayed`` and ``D_delayed`` then hold,
+        one column per delay, the parts of ``B`` and ``D`` that arrive late.
+        ``B`` and ``D`` stay the delay-free totals (poles, DC gain and the
+        rational part of the transfer functions are the delay-free model's);
+        :meth:`discretize` turns the delays into exact shift-register states.
+    B_delayed, D_delayed : array_like, optional
+        The delayed columns (n x k and p x k for k delays).
     """
 
     continuous = True
     Ts = None
+
+    def __init__(self, A, B, C, D=None, E=None, Dw=None, *, input_delays=(), B_delayed=None, D_delayed=None,
+                 **kw):
+        super().__init__(A, B, C, D, E, Dw, **kw)
+        self.input_delays = tuple(input_delays)
+        k = len(self.input_delays)
+        self.B_delayed = np.zeros((self.nx, k)) if B_delayed is None else as_matrix(B_delayed, "B_delayed",
+                                                                                     rows=self.nx, cols=k)
+        self.D_delayed = np.zeros((self.ny, k)) if D_delayed is None else as_matrix(D_delayed, "D_delayed",
+                                                                                     rows=self.ny, cols=k)
+        for d in self.input_delays:
+            if d.input not in self.input_names:
+                raise LTIError(f"input_delays: {d.name} delays {d.input!r}, which is not an input "
+                               f"({', '.join(self.input_names)})")
 
     def discretize(self, Ts, method="zoh", prewarp=None):
         """Discretise; see :func:`discretize`."""
@@ -303,6 +328,9 @@ class DiscreteLTI(_LTI):
     """
 
     continuous = False
+    #: The :class:`~mpcgen.plant.delay.ShiftRegisters` of a system made from delayed inputs (the last
+    #: ``registers.count`` states), None otherwise.
+    registers = None
 
     def __init__(self, A, B, C, D=None, E=None, Dw=None, *, Ts, method=None, **kw):
         super().__init__(A, B, C, D, E, Dw, **kw)
@@ -563,10 +591,79 @@ def discretize(sys, Ts, method="zoh", prewarp=None):
         raise LTIError("a prewarp frequency is only used with method='prewarp'")
     scipy_method = {"zoh": "zoh", "euler": "euler", "backward": "backward_diff",
                     "tustin": "bilinear", "prewarp": "bilinear"}[method]
+    k = len(sys.input_delays)
+    if k:
+        Bnow, Dnow = undelayed_part(sys.B, sys.D, sys.B_delayed, sys.D_delayed, sys.input_delays, sys.input_names)
+        Bfull = np.hstack([Bnow, sys.B_delayed, sys.E])
+        Dfull = np.hstack([Dnow, sys.D_delayed, sys.Dw])
     Ad, Bd, Cd, Dd, _ = ssig.cont2discrete((sys.A, Bfull, sys.C, Dfull), dt, method=scipy_method)
     m = sys.nu
+    if k:
+        return delayed_discrete(Ad, Bd[:, :m], Cd, Dd[:, :m], Bd[:, m + k:], Dd[:, m + k:], Bd[:, m:m + k],
+                                Dd[:, m:m + k], sys.input_delays, float(Ts), method, sys._kw())
     return DiscreteLTI(Ad, Bd[:, :m], Cd, Dd[:, :m], Bd[:, m:], Dd[:, m:], Ts=float(Ts), method=method,
                        **sys._kw())
+
+
+def undelayed_part(B, D, B_delayed, D_delayed, delays, input_names):
+    """The columns of B and D of the inputs now: the totals less the delayed parts.
+
+    Parameters
+    ----------
+    B, D : ndarray
+        Delay-free totals (n x m, p x m).
+    B_delayed, D_delayed : ndarray
+        One column per delay.
+    delays : sequence of InputDelay
+    input_names : sequence of str
+
+    Returns
+    -------
+    Bnow, Dnow : ndarray
+    """
+    Bnow, Dnow = np.array(B, dtype=float), np.array(D, dtype=float)
+    names = list(input_names)
+    for j, d in enumerate(delays):
+        i = names.index(d.input)
+        Bnow[:, i] -= B_delayed[:, j]
+        Dnow[:, i] -= D_delayed[:, j]
+    return Bnow, Dnow
+
+
+def delayed_discrete(A, B, C, D, E, Dw, B_delayed, D_delayed, delays, Ts, method, kw):
+    """The discrete system of delayed inputs with their shift registers as states (:mod:`mpcgen.plant.delay`).
+
+    Parameters
+    ----------
+    A, B, C, D, E, Dw : ndarray
+        The discrete system of the inputs now.
+    B_delayed, D_delayed : ndarray
+        The discrete columns of the delayed symbols.
+    delays : sequence of InputDelay
+    Ts : float
+    method : str or None
+    kw : dict
+        Names, units, ``op`` and ``time_unit`` of the delay-free system; the
+        register states are appended to the states and to the point.
+
+    Returns
+    -------
+    DiscreteLTI
+        nx + sum_i m_i states, the registers last.
+    """
+    kw = dict(kw)
+    names = list(kw.get("input_names") or [f"u{i + 1}" for i in range(B.shape[1])])
+    taken = list(kw.get("state_names") or []) + names + list(kw.get("output_names") or []) \
+        + list(kw.get("disturbance_names") or [])
+    regs = ShiftRegisters(delays, names, Ts, taken, "delays", kw.get("time_unit", "s"), kw.get("input_units"))
+    A, B, C, D, E, Dw = regs.augment(A, B, C, D, B_delayed, D_delayed, E, Dw)
+    nx = A.shape[0] - regs.count
+    kw["state_names"] = tuple(kw.get("state_names") or [f"x{i + 1}" for i in range(nx)]) + regs.state_names
+    kw["state_units"] = tuple(kw.get("state_units") or [""] * nx) + regs.state_units
+    kw["op"] = regs.augment_point(kw.get("op"))
+    sysd = DiscreteLTI(A, B, C, D, E, Dw, Ts=Ts, method=method, **kw)
+    sysd.registers = regs
+    return sysd
 
 
 def ss_to_tf(A, B, C, D=None):
@@ -636,6 +733,9 @@ def similarity_transform(sys, T):
     output y = C x = C T⁻¹ x̄ must not change), Ē = T E.
     """
     sys = as_lti(sys, what="similarity_transform")
+    if getattr(sys, "input_delays", ()):
+        raise LTIError("similarity_transform: the system has input dead times; transform its discretisation "
+                       "(the shift registers are states there)")
     T = as_matrix(T, "T", rows=sys.nx, cols=sys.nx)
     if np.linalg.cond(T) > 1e12:
         raise LTIError("the transformation T is singular or nearly so")

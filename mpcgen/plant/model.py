@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import ModelError, ParameterError
 from ..normalize import as_vector
 from ..names import check_identifier, check_text
+from .delay import InputDelay, check_delay_time
 
 __all__ = ["Variable", "Parameter", "Model", "ModelBuilder"]
 
@@ -144,6 +145,16 @@ class Model:
         Signal expressions, one entry per signal.
     doc : str
         Where the model comes from.
+    delays : tuple of InputDelay
+        The delayed inputs declared with :meth:`ModelBuilder.delay` (see
+        :mod:`mpcgen.plant.delay`); empty for a model without dead time.
+    ud : casadi.SX
+        Column vector of the delayed-input symbols, in the order of ``delays``.
+    f_delayed, h_delayed : casadi.SX
+        Dynamics and outputs with the delayed symbols; ``f`` and ``h`` are the
+        same with every delayed symbol replaced by its input (the delay-free
+        model, which has the same equilibrium and the same linearisation
+        apart from where the input arrives late).
     time_unit : str
         The unit of time of the dynamics (``"s"`` unless the model says
         otherwise, e.g. ``"min"``): the derivatives are per this unit, and so
@@ -152,7 +163,8 @@ class Model:
     """
 
     def __init__(self, name, time, states, inputs, disturbances, parameters, symbols,
-                 f, outputs, h, signals=(), s=None, op_spec=None, Ts=None, doc="", source=None, time_unit="s"):
+                 f, outputs, h, signals=(), s=None, op_spec=None, Ts=None, doc="", source=None, time_unit="s",
+                 delays=(), delay_symbols=None):
         self.name = check_identifier(name, "model")
         if time not in ("continuous", "discrete"):
             raise ModelError(f"model {name}: time must be 'continuous' or 'discrete', got {time!r}")
@@ -179,9 +191,18 @@ class Model:
             if self.disturbances else ca.SX(0, 1)
         self.p = ca.vertcat(*[self._symbols[v.name] for v in self.parameters]) \
             if self.parameters else ca.SX(0, 1)
+        self.delays = tuple(delays)
+        self._delay_symbols = dict(delay_symbols or {})      # name -> SX symbol of each delayed input
+        self.ud = ca.vertcat(*[self._delay_symbols[d.name] for d in self.delays]) if self.delays else ca.SX(0, 1)
+        s = s if s is not None else ca.SX(0, 1)
+        self.f_delayed, self.h_delayed, self.s_delayed = f, h, s
+        if self.delays:
+            late = [self._symbols[d.input] for d in self.delays]
+            f, h, s = (ca.substitute(e, self.ud, ca.vertcat(*late)) if isinstance(e, ca.SX) else e
+                       for e in (f, h, s))
         self.f = f
         self.h = h
-        self.s = s if s is not None else ca.SX(0, 1)
+        self.s = s
         if time == "discrete":
             if Ts is None or not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
                 raise ModelError(f"model {name}: a discrete model needs a positive sampling time Ts, got {Ts!r}")
@@ -191,6 +212,7 @@ class Model:
         self.Ts = Ts
         self._op_spec = op_spec or _OperatingPointSpec()
         self._validate()
+        self._validate_delays()
         self._fun = ca.Function(
             f"{self.name}_fhs", [self.x, self.u, self.w, self.p], [self.f, self.h, self.s],
             ["x", "u", "w", "p"], ["f", "h", "s"],
@@ -428,6 +450,34 @@ class Model:
                 f"{where}: operating point does not say whether {missing} are fixed or solved for"
             )
 
+    def _validate_delays(self):
+        """Every delayed symbol delays a declared input, and the delayed expressions use only known symbols."""
+        where = f"model {self.name}"
+        for d in self.delays:
+            if d.input not in self.input_names:
+                raise ModelError(f"{where}: delay {d.name} delays {d.input!r}, which is not an input of the model")
+            if self.time == "discrete":
+                n = d.time / self.Ts
+                if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                    raise ModelError(f"{where}: delay {d.name} of input {d.input}: {d.time:g} {self.time_unit} is "
+                                     f"not a multiple of the model's Ts = {self.Ts:g} {self.time_unit}")
+        known = set(self._symbols) | set(self._delay_symbols)
+        for label, expr in (("dynamics", self.f_delayed), ("outputs", self.h_delayed), ("signals", self.s_delayed)):
+            for sym in ca.symvar(expr):
+                if sym.name() not in known:
+                    raise ModelError(f"{where}: the {label} depend on the symbol {sym.name()!r}, which is not a "
+                                     "declared state, input, disturbance, parameter or delayed input of this model")
+
+    @property
+    def dead_time(self):
+        """The largest declared input dead time, in the model's time unit (0.0 without delays)."""
+        return max((d.time for d in self.delays), default=0.0)
+
+    def delayed_function(self):
+        """The CasADi function ``(x, u, ud, w, p) -> (f, h)`` with the delayed inputs ``ud`` separate."""
+        return ca.Function(f"{self.name}_delayed", [self.x, self.u, self.ud, self.w, self.p],
+                           [self.f_delayed, self.h_delayed], ["x", "u", "ud", "w", "p"], ["f", "h"])
+
     def _validate_values(self):
         """The model must evaluate to finite numbers at its operating-point guess."""
         where = f"model {self.name}"
@@ -487,6 +537,8 @@ class ModelBuilder:
         self._h = []
         self._s = []
         self._op = _OperatingPointSpec()
+        self._delays = []           # InputDelay, in order of declaration
+        self._delay_symbols = {}    # name -> SX
 
     def _check_texts(self, name, unit, doc):
         check_text(unit, f"model {self.name}: {name}: unit", limit=40)
@@ -563,6 +615,54 @@ class ModelBuilder:
         self._vars["signal"].append(Variable(name, "signal", unit, doc))
         self._s.append(_as_sx_scalar(expr, f"model {self.name}: signal {name}"))
 
+    def delay(self, input, time, name=None):
+        """Declare a dead time on an input and return the symbol of the delayed input.
+
+        Parameters
+        ----------
+        input : casadi.SX or str
+            A declared input (its symbol or its name).
+        time : float
+            The dead time tau >= 0 in the model's time unit: the returned symbol
+            is input(t - tau).  After sampling it must be a whole number of
+            samples (see :mod:`mpcgen.plant.delay`).
+        name : str, optional
+            The name of the delayed symbol; ``f"{input}_delay{k}"`` (k counting
+            the delays of the model) when omitted.
+
+        Returns
+        -------
+        casadi.SX
+            The delayed input; the same symbol for the same input and time.
+
+        Notes
+        -----
+        Use it in :meth:`dynamics` (or :meth:`output`) where the input arrives
+        late, e.g. one delayed symbol per element of a transfer matrix whose
+        input-output pairs have different dead times.
+        """
+        if isinstance(input, ca.SX):
+            names = [v.name for v in self._vars["input"] if ca.is_equal(self._symbols[v.name], input)]
+            if not names:
+                raise ModelError(f"model {self.name}: delay: the symbol {input} is not a declared input")
+            input = names[0]
+        if not isinstance(input, str) or input not in [v.name for v in self._vars["input"]]:
+            raise ModelError(f"model {self.name}: delay: {input!r} is not a declared input; declare it with input() "
+                             f"first (inputs: {', '.join(v.name for v in self._vars['input']) or 'none'})")
+        time = check_delay_time(time, f"model {self.name}: delay of input {input}")
+        for d in self._delays:
+            if d.input == input and d.time == time and (name is None or name == d.name):
+                return self._delay_symbols[d.name]
+        name = f"{input}_delay{len(self._delays) + 1}" if name is None else name
+        check_identifier(name, "delayed input")
+        if name in self._symbols or name in self._delay_symbols or \
+                name in [v.name for vs in self._vars.values() for v in vs]:
+            raise ModelError(f"model {self.name}: name {name!r} is declared twice")
+        sym = ca.SX.sym(name)
+        self._delays.append(InputDelay(name, input, time))
+        self._delay_symbols[name] = sym
+        return sym
+
     def dynamics(self, **exprs):
         """Give the dynamics, one keyword per state (derivative or next state)."""
         states = [v.name for v in self._vars["state"]]
@@ -607,5 +707,6 @@ class ModelBuilder:
         return Model(
             self.name, self.time, states, self._vars["input"], self._vars["disturbance"],
             self._params, self._symbols, f, self._vars["output"], h, self._vars["signal"], s,
-            spec, self.Ts, self.doc, time_unit=self.time_unit,
+            spec, self.Ts, self.doc, time_unit=self.time_unit, delays=self._delays,
+            delay_symbols=self._delay_symbols,
         )
