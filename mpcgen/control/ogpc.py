@@ -123,7 +123,13 @@ class OptimalGPC(Controller):
     lam : float or array_like
         Input weight lambda (scalar, per-input diagonal, or matrix).
     d : int, optional
-        Delay, computed when omitted.
+        The prediction's delay in samples: the predicted outputs are
+        y(t+d) ... y(t+N) and the free inputs u(t) ... u(t+N-d).  It is the
+        plant's, the smallest j with C A^(j-1) B != 0 (one sample of the hold
+        plus the dead time in samples of a model that declares one; the smallest
+        over every input-output pair of a MIMO plant), computed when omitted; a
+        given d is a check and is refused when it differs (a d larger than the
+        plant's drops inputs that reach the predicted outputs: a wrong model).
     xi : float, optional
         Integrator parameter 0 <= xi < 1 of eq (44); ``None`` for no integrator.
     observer : {None, "kalman"} or KalmanPredictor, optional
@@ -157,7 +163,13 @@ class OptimalGPC(Controller):
         sysd = as_discrete_lti(sysd, "OptimalGPC")
         self.sys = sysd
         self.G1, self.G2 = prediction_matrices(sysd, N, d)
-        self.d = sysd.delay(jmax=N) if d is None else int(d)
+        delay = sysd.delay(jmax=N)
+        if d is not None and int(d) != delay:
+            raise LTIError(f"d = {int(d)} disagrees with the plant's delay of {delay} samples (the smallest j with "
+                           f"C A^(j-1) B != 0): the prediction y(t+d..t+N) would treat the inputs that reach it "
+                           f"{'before' if d < delay else 'after'} y(t+d) wrongly; omit d, and declare a dead time in "
+                           f"the model (ModelBuilder.delay), where it becomes part of the plant")
+        self.d = delay
         self.N = int(N)
         A, B, C = sysd.A, sysd.B, sysd.C
         nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
