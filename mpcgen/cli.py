@@ -920,19 +920,45 @@ def reproduce(out, as_json):
 @click.option("--B", "B_text", default=None, metavar="ROW;ROW", help="B (one column), rows separated by ';'.")
 @click.option("--C", "C_text", default=None, metavar="ROW", help="C (one row).")
 @click.option("--D", "D_text", default=None, metavar="D", help="D (a number; 0 when omitted).")
+@click.option("--tf", "tf_text", default=None, metavar="NUM/DEN@TAU, ...; ...",
+              help="A matrix of transfer functions with dead times (rows ';', inputs ','; e.g. "
+                   "\"12.8/(16.7 1)@1, -18.9/(21 1)@3; 6.6/(10.9 1)@7, -19.4/(14.4 1)@3\") -> a model file.")
+@click.option("--out", "out_path", default=None, type=click.Path(dir_okay=False),
+              help="With --tf: write the model file here (printed when omitted).")
+@click.option("--name", "model_name", default="converted", show_default=True, help="With --tf: the model name.")
+@click.option("--time-unit", "time_unit", default="s", show_default=True,
+              help="With --tf: the unit of time of s and the dead times.")
+@click.option("--Ts", "Ts", default=None, type=float,
+              help="With --tf: print the discrete state space at this sampling time instead (zero-order hold, "
+                   "the dead times as shift-register states).")
 @json_option("Print the result as JSON.")
-def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
-    """Convert a SISO transfer function to state space or back (Kosaka 2015, section 1.1).
+def convert(num_text, den_text, A_text, B_text, C_text, D_text, tf_text, out_path, model_name, time_unit, Ts,
+            as_json):
+    """Convert a SISO transfer function to state space or back (Kosaka 2015, section 1.1), or a MIMO
+    transfer matrix with dead times to a model file.
 
     With --num and --den: the controllable canonical form (A, B, C, D) of G(s) (eqs 1.20-1.21,
     and eqs 1.31-1.32 when numerator and denominator have the same degree).  With --A, --B and --C
     (and --D): G(s) = C (sI - A)^-1 B + D (eq 1.12), denominator monic.  The order is at most
     MAX_CONVERT_ORDER (100: a denominator of 101 coefficients, or a 100 x 100 A), and a result
-    that overflows (finite input, an infinite or NaN coefficient) is refused.
+    that overflows (finite input, an infinite or NaN coefficient) is refused.  With --tf: a model
+    file (mpcgen.plant.transfer) whose element (i, j) is G_ij with its dead time declared by
+    ModelBuilder.delay; with --Ts its zero-order-hold discretisation with the shift registers.
     """
     import numpy as np
 
     from .plant.lti import controllable_canonical, ss_to_tf
+
+    tf_only = {"--out": out_path is not None, "--name": model_name != "converted", "--time-unit": time_unit != "s",
+               "--Ts": Ts is not None}
+    if tf_text is not None:
+        if any(t is not None for t in (num_text, den_text, A_text, B_text, C_text, D_text)):
+            raise MpcgenError("--tf is a transfer matrix of its own; give it without --num/--den/--A/--B/--C/--D")
+        _convert_matrix(tf_text, out_path, model_name, time_unit, Ts, as_json)
+        return
+    given = [k for k, v in tf_only.items() if v]
+    if given:
+        raise MpcgenError(f"{given[0]} is for --tf (a transfer matrix with dead times) only")
 
     def matrix(text, what):
         if text is None:
@@ -998,6 +1024,56 @@ def convert(num_text, den_text, A_text, B_text, C_text, D_text, as_json):
     click.echo(f"G(s) = ({poly_text(num)}) / ({poly_text(den)})")
     click.echo(f"num = {num.tolist()}")
     click.echo(f"den = {den.tolist()}")
+
+
+def _convert_matrix(tf_text, out_path, model_name, time_unit, Ts, as_json):
+    """``mpcgen convert --tf``: the model file, or with --Ts the discrete state space, of a transfer matrix."""
+    import math
+    import pathlib
+    import tempfile
+
+    from .output import atomic_write_text
+    from .plant.loader import load_model
+    from .plant.transfer import model_source, parse_tf_matrix
+
+    matrix = parse_tf_matrix(tf_text)
+    text = model_source(matrix, model_name, time_unit, tf_text)
+    if out_path is not None:
+        out = pathlib.Path(out_path)
+        if out.suffix != ".py":
+            raise MpcgenError(f"--out {out}: a model file is a Python file (.py)")
+        if out.exists() and not out.read_text(errors="replace").startswith(text.split("\n", 1)[0]):
+            raise MpcgenError(f"--out {out}: the file exists and was not written by mpcgen convert --tf; "
+                              "choose another path or remove it")
+        atomic_write_text(out, text)
+    if Ts is None:
+        if out_path is None:
+            click.echo(text, nl=False)
+        elif as_json:
+            echo_json({"model": str(out_path), "outputs": len(matrix), "inputs": len(matrix[0])}, indent=1)
+        else:
+            click.echo(f"wrote {out_path}: {len(matrix)} outputs x {len(matrix[0])} inputs")
+        return
+    if not (math.isfinite(Ts) and Ts > 0):
+        raise MpcgenError(f"--Ts {Ts!r}: expected a positive sampling time")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(out_path) if out_path is not None else pathlib.Path(tmp) / f"{model_name}.py"
+        if out_path is None:
+            path.write_text(text)
+        sysd = load_model(path).linearize().discretize(Ts)
+    if as_json:
+        echo_json({"A": sysd.A.tolist(), "B": sysd.B.tolist(), "C": sysd.C.tolist(), "D": sysd.D.tolist(),
+                   "Ts": Ts, "state_names": list(sysd.state_names), "input_names": list(sysd.input_names),
+                   "output_names": list(sysd.output_names)}, indent=1)
+        return
+    regs = sysd.registers.count if sysd.registers is not None else 0
+    click.echo(f"zero-order hold at Ts = {Ts:g} {time_unit}: {sysd.nx} states ({sysd.nx - regs} of the elements, "
+               f"{regs} shift registers of the dead times)")
+    for name, M, rows, cols in (("A", sysd.A, sysd.state_names, sysd.state_names),
+                                ("B", sysd.B, sysd.state_names, sysd.input_names),
+                                ("C", sysd.C, sysd.output_names, sysd.state_names),
+                                ("D", sysd.D, sysd.output_names, sysd.input_names)):
+        click.echo(f"{name} =\n{_format_matrix(M, rows, cols)}")
 
 
 #: The highest order ``mpcgen convert`` takes (its matrices are dense: order 30,000 would take 7 GB).

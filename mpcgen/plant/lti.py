@@ -655,7 +655,7 @@ def delayed_discrete(A, B, C, D, E, Dw, B_delayed, D_delayed, delays, Ts, method
     names = list(kw.get("input_names") or [f"u{i + 1}" for i in range(B.shape[1])])
     taken = list(kw.get("state_names") or []) + names + list(kw.get("output_names") or []) \
         + list(kw.get("disturbance_names") or [])
-    regs = ShiftRegisters(delays, names, Ts, taken, "delays", kw.get("time_unit", "s"), kw.get("input_units"))
+    regs = ShiftRegisters(delays, names, Ts, taken, "input dead times", kw.get("time_unit", "s"), kw.get("input_units"))
     A, B, C, D, E, Dw = regs.augment(A, B, C, D, B_delayed, D_delayed, E, Dw)
     nx = A.shape[0] - regs.count
     kw["state_names"] = tuple(kw.get("state_names") or [f"x{i + 1}" for i in range(nx)]) + regs.state_names
