@@ -699,7 +699,9 @@ def _pd(c, ctx):
         raise ProblemError(f"{ctx.where}: controller.gains: {unknown[0]!r} is not a state of {ctx.model_name}; "
                            f"expected {', '.join(sysd.state_names)}" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
     ctrl = StaticFeedback(np.array([[gains.get(n, 0.0) for n in sysd.state_names]]), sys=sysd)
-    ctrl.continuous_model = ctx.linear if ctx.linear is not None and ctx.linear.continuous else None
+    # the continuous loop of a PD: not with dead times (its gains on the shift registers have no continuous loop)
+    ctrl.continuous_model = ctx.linear if ctx.linear is not None and ctx.linear.continuous \
+        and not ctx.linear.input_delays else None
     return ctrl
 
 
