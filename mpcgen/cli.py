@@ -240,6 +240,10 @@ def linearize(model_path, params, at, release, guess, Ts, method, prewarp, symbo
         if M.size:
             click.echo(f"{label} =")
             click.echo(_format_matrix(M, r, c))
+    delays = getattr(sys_, "input_delays", ())
+    if delays:                      # B, D above are the delay-free totals: say where the inputs arrive late
+        click.echo(f"input dead times (B and D are the delay-free totals; the delayed parts below), in {model.time_unit}:")
+        click.echo(_format_matrix(sys_.B_delayed, x, [f"{d.input}(t-{d.time:g})" for d in delays]))
     rep = sys_.structure_report()
     poles = [f"{p.real:.6g}" if abs(p.imag) < 1e-12 * max(1.0, abs(p)) else f"{p:.6g}" for p in sys_.poles()]
     click.echo(f"poles: {', '.join(poles)}")
@@ -647,6 +651,7 @@ def _check_file(path):
                 "states": model.state_names, "inputs": model.input_names,
                 "disturbances": model.disturbance_names, "outputs": model.output_names,
                 "signals": model.signal_names,
+                "delays": [{"name": d.name, "input": d.input, "time": d.time} for d in model.delays],
                 "parameters": {p.name: {"value": p.value, "unit": p.unit} for p in model.parameters},
                 "equilibrium": op.as_dict()}
     elif Path(text).suffix == ".toml" and _is_study_file(text):

@@ -259,3 +259,17 @@ def test_wood_berry_ogpc_c_equals_python(tmp_path):
     folder = mpcgen.generate(g, tmp_path / "c", name="wb_ogpc")
     out = compare(CController(folder), g, samples=300, seed=0, sysd=sysd)
     assert out.ok, out
+
+
+def test_linearize_and_check_show_the_dead_times():
+    """The continuous linearisation's B is the delay-free total: the commands print the delayed parts beside it."""
+    from clirun import run_mpcgen
+
+    r = run_mpcgen("linearize", "models/wood_berry.py")
+    assert r.returncode == 0 and "input dead times" in r.stdout and "R(t-7)" in r.stdout, r.stderr
+    js = json.loads(run_mpcgen("linearize", "models/wood_berry.py", "--json").stdout)
+    assert [d["time"] for d in js["input_delays"]] == [1.0, 3.0, 7.0, 3.0] and len(js["B_delayed"]) == 4
+    js = json.loads(run_mpcgen("linearize", "models/wood_berry.py", "--discretize", "1", "--json").stdout)
+    assert len(js["states"]) == 14 and "input_delays" not in js
+    info = json.loads(run_mpcgen("check", "models/wood_berry.py", "--json").stdout)
+    assert {d["input"] for d in info["delays"]} == {"R", "S"}

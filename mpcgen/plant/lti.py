@@ -298,6 +298,15 @@ class ContinuousLTI(_LTI):
                 raise LTIError(f"input_delays: {d.name} delays {d.input!r}, which is not an input "
                                f"({', '.join(self.input_names)})")
 
+    def as_dict(self):
+        """Matrices and names as plain lists (for JSON), with the input dead times when there are any."""
+        d = super().as_dict()
+        if self.input_delays:
+            d["input_delays"] = [{"name": e.name, "input": e.input, "time": e.time} for e in self.input_delays]
+            d["B_delayed"] = (self.B_delayed + 0.0).tolist()
+            d["D_delayed"] = (self.D_delayed + 0.0).tolist()
+        return d
+
     def discretize(self, Ts, method="zoh", prewarp=None):
         """Discretise; see :func:`discretize`."""
         return discretize(self, Ts, method, prewarp)
