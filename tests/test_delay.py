@@ -273,3 +273,16 @@ def test_linearize_and_check_show_the_dead_times():
     assert len(js["states"]) == 14 and "input_delays" not in js
     info = json.loads(run_mpcgen("check", "models/wood_berry.py", "--json").stdout)
     assert {d["input"] for d in info["delays"]} == {"R", "S"}
+
+
+@pytest.mark.parametrize("method", ["euler", "backward", "tustin"])
+def test_other_discretisations_shift_the_delay_free_response(method):
+    """The delay is applied after the chosen method: the response is the delay-free discretisation's, shifted by
+    the dead time in samples (exact for any method, since e^(-n Ts s) is z^-n)."""
+    Ts, n, K = 0.5, 3, 30
+    free = _first_order_delayed(0.0).linearize().discretize(Ts, method)
+    late = _first_order_delayed(n * Ts).linearize().discretize(Ts, method)
+    assert late.nx == free.nx + n
+    y0 = _step_responses(free, K)[0][:, 0]
+    y = _step_responses(late, K)[0][:, 0]
+    assert np.max(np.abs(y - np.concatenate([np.zeros(n), y0[:K - n]]))) < 1e-14
