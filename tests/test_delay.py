@@ -286,3 +286,17 @@ def test_other_discretisations_shift_the_delay_free_response(method):
     y0 = _step_responses(free, K)[0][:, 0]
     y = _step_responses(late, K)[0][:, 0]
     assert np.max(np.abs(y - np.concatenate([np.zeros(n), y0[:K - n]]))) < 1e-14
+
+
+@pytest.mark.parametrize("kind", sorted(CONTROLLERS))
+def test_the_c_of_every_controller_kind_on_a_delayed_plant_equals_python(kind, tmp_path):
+    """The generated C of each kind on 2 e^(-3 s)/(3 s + 1) (4 states, 3 of them registers) equals its Python
+    reference in closed loop on the design plant (mpcgen verify's rule: inputs, statuses, QP iterations)."""
+    from mpcgen.compiled import CController
+    from mpcgen.reference import compare
+
+    cons = "[constraints]\nu_min = -2.0\nu_max = 2.0\n" if kind in ("ogpc_qp", "mpc") else ""
+    built = build(load_problem(_problem(tmp_path, "[controller]\n" + CONTROLLERS[kind], constraints=cons)))
+    folder = mpcgen.generate(built.controller, tmp_path / "c", name=f"late_{kind}")
+    out = compare(CController(folder), built.controller, samples=300, seed=0, sysd=built.sysd)
+    assert out.ok and out.iteration_mismatches == 0 and out.status_mismatches == 0, out
