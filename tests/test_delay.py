@@ -240,6 +240,8 @@ def test_wood_berry_mpc_is_offset_free_and_its_c_equals_python(tmp_path):
     assert built.sysd.nx == 14
     res = run_problem(built)
     assert np.max(np.abs(res.y[-1] - [1.0, 0.5])) < 1e-4
+    steady = np.linalg.solve([[12.8, -18.9], [6.6, -19.4]], [1.0, 0.5]) + [0.05, 0.0]   # the problem file's R, S
+    assert np.max(np.abs(res.u[-1] - steady)) < 1e-4 and np.allclose(steady, [0.13, 0.0016], atol=1e-3)
     assert np.all(res.u <= 0.25 + 1e-12) and np.all(res.u >= -0.25 - 1e-12)
     folder = mpcgen.generate(built.controller, tmp_path / "c", name="wb_mpc")
     out = compare(CController(folder), built.controller, samples=300, seed=0, sysd=built.sysd)
