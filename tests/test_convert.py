@@ -60,7 +60,8 @@ def _element_steps(sysd, K):
                           (1, 0): ([6.6], [10.9, 1], 7), (1, 1): ([-19.4], [14.4, 1], 3)}),
     ("(1 0.5)/(1 3 2)@1.5, 0; 0.5/(2 1), 2 1/(1 1 4)@0.25", 0.25,
      {(0, 0): ([1, 0.5], [1, 3, 2], 6), (1, 0): ([0.5], [2, 1], 0), (1, 1): ([2, 1], [1, 1, 4], 1)}),
-    ("3/(1 2 1)@0.7", 0.1, {(0, 0): ([3], [1, 2, 1], 7)}),
+    ("3/(1 2 1)@0.7, (1 2)/(1 3)@0.3, 2.5@0.2", 0.1,
+     {(0, 0): ([3], [1, 2, 1], 7), (0, 1): ([1, 2], [1, 3], 3), (0, 2): ([2.5], [1], 2)}),
 ])
 def test_convert_tf_matrix_round_trip(tmp_path, text, Ts, elements):
     """The model file of a transfer matrix with dead times: its discretisation step-responds, element by element,
@@ -136,3 +137,58 @@ def test_convert_tf_does_not_overwrite_a_foreign_file(tmp_path):
     assert run_mpcgen("convert", "--tf", "1/(1 1)", "--out", str(out)).returncode == 0
     assert run_mpcgen("convert", "--tf", "2/(1 1)", "--out", str(out)).returncode == 0
     assert "2.0 * x1_1_1" in out.read_text()
+
+
+def _random_matrix_text(rng, p, m, Ts):
+    """A p x m matrix of stable first- and second-order elements (some zero) with dead times of 0..7 samples."""
+    rows, elements = [], {}
+    for i in range(p):
+        cells = []
+        for j in range(m):
+            kind = rng.integers(0, 4)
+            n = int(rng.integers(0, 8))
+            if kind == 0:
+                cells.append("0")
+                continue
+            gain = float(np.round(rng.uniform(-5, 5), 3)) or 1.0
+            if kind == 1:
+                num, den = [gain], [float(np.round(rng.uniform(0.5, 20), 3)), 1.0]
+            else:
+                a, b = np.round(rng.uniform(0.2, 3, size=2), 3)
+                num, den = [float(np.round(rng.uniform(-2, 2), 3)), gain], [1.0, float(a + b), float(a * b)]
+            elements[(i, j)] = (num, den, n)
+            cells.append(f"({' '.join(map(repr, num))})/({' '.join(map(repr, den))})@{n * Ts!r}")
+        rows.append(", ".join(cells))
+    return "; ".join(rows), elements
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_tf_matrices_round_trip(tmp_path, seed):
+    """Random 1..3 x 1..3 matrices with dead times 0..7 samples: every element's step response of the model
+    file's discretisation is scipy's, shifted by its delay, to 1e-12 (relative to the element's gain)."""
+    import scipy.signal as ssig
+
+    from mpcgen.plant.loader import load_model
+    from mpcgen.plant.transfer import model_source, parse_tf_matrix
+
+    rng = np.random.default_rng(seed)
+    p, m, Ts = int(rng.integers(1, 4)), int(rng.integers(1, 4)), float(rng.choice([0.1, 0.5, 1.0]))
+    text, elements = _random_matrix_text(rng, p, m, Ts)
+    if not elements:
+        text, elements = "1/(1 1)", {(0, 0): ([1.0], [1.0, 1.0], 0)}
+        p = m = 1
+    path = tmp_path / "g.py"
+    path.write_text(model_source(parse_tf_matrix(text), "g"))
+    sysd = load_model(path).linearize().discretize(Ts)
+    K = 50
+    steps = _element_steps(sysd, K)
+    for i in range(p):
+        for j in range(m):
+            if (i, j) not in elements:
+                assert np.all(steps[j][:, i] == 0)
+                continue
+            num, den, n = elements[(i, j)]
+            _, s = ssig.step(ssig.lti(num, den), T=np.arange(K) * Ts)
+            ref = np.concatenate([np.zeros(n), s[:K - n]])
+            scale = max(1.0, np.max(np.abs(ref)))
+            assert np.max(np.abs(steps[j][:, i] - ref)) < 1e-12 * scale, (text, i, j)

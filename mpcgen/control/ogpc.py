@@ -165,7 +165,7 @@ class OptimalGPC(Controller):
         self.G1, self.G2 = prediction_matrices(sysd, N, d)
         delay = sysd.delay(jmax=N)
         if d is not None and int(d) != delay:
-            raise LTIError(f"d = {int(d)} disagrees with the plant's delay of {delay} samples (the smallest j with "
+            raise LTIError(f"d = {int(d)} disagrees with the plant's delay of {delay} sample{'s' if delay != 1 else ''} (the smallest j with "
                            f"C A^(j-1) B != 0): the prediction y(t+d..t+N) would treat the inputs that reach it "
                            f"{'before' if d < delay else 'after'} y(t+d) wrongly; omit d, and declare a dead time in "
                            f"the model (ModelBuilder.delay), where it becomes part of the plant")
