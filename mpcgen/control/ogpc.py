@@ -165,10 +165,11 @@ class OptimalGPC(Controller):
         self.G1, self.G2 = prediction_matrices(sysd, N, d)
         delay = sysd.delay(jmax=N)
         if d is not None and int(d) != delay:
-            raise LTIError(f"d = {int(d)} disagrees with the plant's delay of {delay} sample{'s' if delay != 1 else ''} (the smallest j with "
-                           f"C A^(j-1) B != 0): the prediction y(t+d..t+N) would treat the inputs that reach it "
-                           f"{'before' if d < delay else 'after'} y(t+d) wrongly; omit d, and declare a dead time in "
-                           f"the model (ModelBuilder.delay), where it becomes part of the plant")
+            why = ("a larger d leaves inputs that reach the predicted outputs out of the prediction, a wrong model"
+                   if d > delay else "a smaller d predicts outputs that no free input reaches")
+            raise LTIError(f"d = {int(d)} disagrees with the plant's delay of {delay} sample{'s' if delay != 1 else ''} "
+                           f"(the smallest j with C A^(j-1) B != 0): {why}; omit d, and declare a dead time in the "
+                           "model (ModelBuilder.delay), where it becomes part of the plant")
         self.d = delay
         self.N = int(N)
         A, B, C = sysd.A, sysd.B, sysd.C
