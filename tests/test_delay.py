@@ -148,6 +148,19 @@ def test_bad_delay_declarations_are_refused_in_one_line(call, fragment):
     assert fragment in str(exc.value) and "\n" not in str(exc.value)
 
 
+def test_a_delay_used_nowhere_is_refused():
+    """A declared dead time that no equation uses would be silently ignored."""
+    b = ModelBuilder("unused")
+    x = b.state("x")
+    u = b.input("u")
+    b.delay(u, 2.0)
+    b.dynamics(x=-x + u)
+    b.output("y", x)
+    b.operating_point(fixed={"u": 0.0}, solve={"x": 0.0})
+    with pytest.raises(ModelError, match=r"delay u_delay1 \(u delayed by 2 s\) is used in no dynamics, output or signal"):
+        b.build()
+
+
 def test_a_delay_that_is_not_a_multiple_of_ts_is_refused(tmp_path):
     with pytest.raises(ModelError, match=r"the dead time 1.5 s is not a multiple of the sampling time Ts = 1 s"):
         _first_order_delayed(1.5).linearize().discretize(1.0)

@@ -461,6 +461,11 @@ class Model:
                 if abs(n - round(n)) > 1e-9 * max(1.0, n):
                     raise ModelError(f"{where}: delay {d.name} of input {d.input}: {d.time:g} {self.time_unit} is "
                                      f"not a multiple of the model's Ts = {self.Ts:g} {self.time_unit}")
+        used = ca.vertcat(self.f_delayed, self.h_delayed, self.s_delayed)
+        for d in self.delays:
+            if not ca.depends_on(used, self._delay_symbols[d.name]):
+                raise ModelError(f"{where}: delay {d.name} ({d.input} delayed by {d.time:g} {self.time_unit}) is "
+                                 "used in no dynamics, output or signal; use the symbol delay() returned or remove it")
         known = set(self._symbols) | set(self._delay_symbols)
         for label, expr in (("dynamics", self.f_delayed), ("outputs", self.h_delayed), ("signals", self.s_delayed)):
             for sym in ca.symvar(expr):
