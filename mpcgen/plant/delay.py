@@ -110,6 +110,8 @@ class ShiftRegisters:
         The model, for messages.
     time_unit : str, optional
         The model's time unit, for messages.
+    input_units : sequence of str, optional
+        The inputs' units (a register has its input's unit).
 
     Attributes
     ----------

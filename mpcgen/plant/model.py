@@ -19,6 +19,9 @@ dynamics as CasADi ``SX`` expressions, and names its default operating point::
         b.operating_point(fixed={"u": 0.0}, solve={"y": 0.0})
         return b.build()
 
+An input that reaches the plant late is declared with ``late = b.delay(u, tau)`` and used in
+the dynamics where it arrives (see :mod:`mpcgen.plant.delay`).
+
 Every dimension is derived from the declared symbols; nothing is typed twice.
 :func:`load_model` imports such a file and turns every mistake in it into one
 :class:`~mpcgen.errors.ModelError` that names the file and what is wrong.
