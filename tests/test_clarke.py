@@ -402,8 +402,10 @@ def test_from_lti_delay_and_errors(tank):
         ClarkeGPC.from_lti(mpcgen.ContinuousLTI(TANK_A, TANK_B, TANK_C), 1, 5, 2, 1.0)
     with pytest.raises(LTIError, match="feed-through"):
         ClarkeGPC.from_lti(mpcgen.DiscreteLTI([[0.5]], [[1.0]], [[1.0]], [[2.0]], Ts=1.0), 1, 5, 2, 1.0)
-    with pytest.raises(LTIError, match="SISO"):
-        ClarkeGPC.from_lti(mpcgen.DiscreteLTI(np.eye(2) * 0.5, np.eye(2), np.eye(2), Ts=1.0), 1, 5, 2, 1.0)
+    # MIMO is the matrix-polynomial GPC (tests/test_clarke_mimo.py); more outputs than inputs is refused
+    assert ClarkeGPC.from_lti(mpcgen.DiscreteLTI(np.eye(2) * 0.5, np.eye(2), np.eye(2), Ts=1.0), 1, 5, 2, 1.0).nu == 2
+    with pytest.raises(GPCDesignError, match="at least as many inputs as outputs.*2 outputs and 1 inputs"):
+        ClarkeGPC.from_lti(mpcgen.DiscreteLTI(np.eye(2) * 0.5, np.ones((2, 1)), np.eye(2), Ts=1.0), 1, 5, 2, 1.0)
 
 
 def test_factory_and_repr():
