@@ -183,7 +183,7 @@ def diophantine_all(A, N2, C=1, integrate=True):
 
 def _depth(v):
     d = 0
-    while isinstance(v, (list, tuple, np.ndarray)) and np.ndim(v) > 0 and len(v):
+    while (isinstance(v, (list, tuple)) or (isinstance(v, np.ndarray) and v.ndim > 0)) and len(v):
         v = v[0]
         d += 1
     return d

@@ -11,6 +11,11 @@ f_j = F_j y(t) + Γ_j Δu(t-1) (C = 1), so the QP is
 with p = [y(t), y(t-1), ...; Δu(t-1), Δu(t-2), ...; r(t+N1) ... r(t+N2); u(t-1)].
 With no active constraint the first move is Clarke's law.  Only C = 1 (both
 papers' choice) is supported here.
+
+MIMO (the matrix-polynomial GPC of :class:`~mpcgen.control.clarke.ClarkeGPC`): ΔU stacks the
+nu moves of each step (time-major), the weights are Δ = diag(δ) per output and Λ = diag(λ) per
+input, the histories in p are per output (y) and per input (Δu), each newest first, and the
+bounds are per input.
 """
 
 from __future__ import annotations
@@ -28,7 +33,10 @@ __all__ = ["clarke_qp", "ConstrainedClarkeGPC"]
 
 
 def clarke_qp(c, constraints=None):
-    """The dense QP of a :class:`ClarkeGPC` (with Δ, C = 1) and optional Δu / u bounds.
+    """The dense QP of a :class:`ClarkeGPC` (with Δ, C = 1; SISO or MIMO) and optional Δu / u bounds.
+
+    The decision variable is ΔU = [Δu(t); ...; Δu(t+Nu-1)] (nu each, time-major), the cost
+    ½ ΔUᵀ(GᵀΔG + Λ)ΔU + (GᵀΔ(f - R))ᵀΔU with δ per output and λ per input.
 
     Returns
     -------
@@ -42,33 +50,50 @@ def clarke_qp(c, constraints=None):
         raise QPDefinitionError("the constrained Clarke GPC is built on the Δu form (integrate=True)")
     if c.C_poly.size != 1 or c.C_poly[0] != 1:
         raise QPDefinitionError("the constrained Clarke GPC supports C(z^-1) = 1 only")
-    cons = (constraints or Constraints()).normalised(1, 1)
+    nu, ny = c.nu, c.ny
+    cons = (constraints or Constraints()).normalised(nu, ny)
     if cons.has_output:
         raise QPDefinitionError("output bounds are not supported for Clarke's GPC; use the optimal GPC or MPC")
     G = c.G
-    rows, Nu = G.shape
-    nF = max(F.size for F in c.F)
-    nG = max(Gm.size for Gm in c.Gamma)
-    Fm = np.zeros((rows, nF))
-    Gm = np.zeros((rows, nG))
-    for i, (F, Gam) in enumerate(zip(c.F, c.Gamma)):
-        Fm[i, :F.size] = F
-        Gm[i, :Gam.size] = Gam
+    rows, nz = G.shape
+    Nu, steps = c.Nu, c.N2 - c.N1 + 1
+    nF = max(F.size for per in c.F_rows for F in per)
+    nG = max(Gm.size for per in c.Gamma_rows for row in per for Gm in row)
+    Fm = np.zeros((rows, ny * nF))
+    Gm = np.zeros((rows, nu * nG))
+    for s in range(steps):
+        for i in range(ny):
+            F = c.F_rows[i][s]
+            Fm[s * ny + i, i * nF:i * nF + F.size] = F
+            for l in range(nu):
+                Gam = c.Gamma_rows[i][l][s]
+                Gm[s * ny + i, l * nG:l * nG + Gam.size] = Gam
+    if c.siso:
+        ynames, unames = ["y"], ["u"]
+        rnames = tuple(f"r(t+{j})" for j in range(c.N1, c.N2 + 1))
+    else:
+        ynames = list(c.sys.output_names) if c.sys is not None else [f"y{i}" for i in range(ny)]
+        unames = list(c.sys.input_names) if c.sys is not None else [f"u{l}" for l in range(nu)]
+        rnames = tuple(f"r(t+{j})[{n}]" for j in range(c.N1, c.N2 + 1) for n in ynames)
     layout = ParameterLayout((
-        Segment("yhist", tuple(f"y(t-{i})" for i in range(nF))),
-        Segment("vhist", tuple(f"du(t-{i + 1})" for i in range(nG))),
-        Segment("R", tuple(f"r(t+{j})" for j in range(c.N1, c.N2 + 1)), repeat=rows),
-        Segment("u_prev", ("u(t-1)",)),
+        Segment("yhist", tuple(f"{n}(t-{k})" for n in ynames for k in range(nF))),
+        Segment("vhist", tuple(f"d{n}(t-{k + 1})" for n in unames for k in range(nG))),
+        Segment("R", rnames, repeat=steps),
+        Segment("u_prev", tuple(f"{n}(t-1)" for n in unames)),
     ))
     npar = layout.size
-    H = G.T @ G + c.lam * np.eye(Nu)
-    Fq = np.zeros((Nu, npar))
-    Fq[:, layout.slice("yhist")] = G.T @ Fm
-    Fq[:, layout.slice("vhist")] = G.T @ Gm
-    Fq[:, layout.slice("R")] = -G.T
-    Ac, Lm, l0, Um, u0, kinds, chans = cumulative_rows(cons, Nu, npar, layout.slice("u_prev").start)
-    return DenseQP(H, Fq, np.zeros(Nu), Ac, Lm, l0, Um, u0, layout=layout,
-                   z_names=[f"du(t+{k})" for k in range(Nu)], row_kinds=kinds, row_channels=chans, n_moves=Nu,
+    d = np.tile(c.deltas, steps)                     # Δ of the cost (δ per output)
+    sd = np.sqrt(d)
+    Gw = sd[:, None] * G
+    H = Gw.T @ Gw + np.diag(np.tile(c.lams, Nu))
+    Fq = np.zeros((nz, npar))
+    Fq[:, layout.slice("yhist")] = G.T @ (d[:, None] * Fm)
+    Fq[:, layout.slice("vhist")] = G.T @ (d[:, None] * Gm)
+    Fq[:, layout.slice("R")] = -(G.T * d[None, :])
+    Ac, Lm, l0, Um, u0, kinds, chans = cumulative_rows(cons, Nu, npar, layout.slice("u_prev").start, nu)
+    znames = [f"du(t+{k})" for k in range(Nu)] if c.siso else [f"d{n}(t+{k})" for k in range(Nu) for n in unames]
+    return DenseQP(H, Fq, np.zeros(nz), Ac, Lm, l0, Um, u0, layout=layout,
+                   z_names=znames, row_kinds=kinds, row_channels=chans, n_moves=Nu,
                    constraints=cons)
 
 
@@ -80,7 +105,7 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
     c : ClarkeGPC
         With Δ (``integrate=True``) and C = 1.
     constraints : Constraints
-        ``u_min``/``u_max`` and ``du_min``/``du_max`` (scalars: SISO).
+        ``u_min``/``u_max`` and ``du_min``/``du_max`` (one value for every input or one per input).
     solver : str, optional
         QP backend, ``"mpcgen"`` (mpcgen's own exact solver) by default.
 
@@ -96,7 +121,17 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
 
     def qp_input(self, z, p):
         """The input this controller applies for the QP answer z at p, before its clamp: u(t-1) + du(t)."""
-        return np.asarray(p, dtype=float)[self.qp.layout.slice("u_prev")] + np.asarray(z, dtype=float)[:1]
+        return np.asarray(p, dtype=float)[self.qp.layout.slice("u_prev")] + np.asarray(z, dtype=float)[:self.c.nu]
+
+    @property
+    def nu(self):
+        """Number of inputs (of the law's model)."""
+        return self.c.nu
+
+    @property
+    def ny(self):
+        """Number of outputs (of the law's model)."""
+        return self.c.ny
 
     def __init__(self, c, constraints, solver=DEFAULT_QP_BACKEND):
         self.c = c
@@ -109,9 +144,10 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
     def reset(self):
         """Zero past outputs and moves; the next QP starts cold."""
         super().reset()
-        self._y = np.zeros(self.qp.layout.segment("yhist").size)
-        self._v = np.zeros(self.qp.layout.segment("vhist").size)
-        self.u_prev = 0.0
+        lay = self.qp.layout
+        self._y = np.zeros((self.c.ny, lay.segment("yhist").size // self.c.ny))
+        self._v = np.zeros((self.c.nu, lay.segment("vhist").size // self.c.nu))
+        self.u_prev = np.zeros(self.c.nu)
         self.forget_warm_start()
 
     def numeric_state(self):
@@ -119,22 +155,24 @@ class ConstrainedClarkeGPC(QPControllerMixin, Controller):
         return [self._y, self._v, self.u_prev]
 
     def _step(self, meas, window):
-        """u(t) = u(t-1) + Δu(t) of the QP's first move, clamped to the bounds."""
-        y = float(meas[0])
-        self._y = np.concatenate([[y], self._y[:-1]]) if self._y.size else self._y
-        p = self.qp_parameter(yhist=self._y, vhist=self._v, R=window[self.c.N1:self.c.N2 + 1, 0],
-                              u_prev=[self.u_prev])
+        """u(t) = u(t-1) + Δu(t) of the QP's first moves, clamped to the bounds."""
+        y = np.asarray(meas, dtype=float).reshape(self.c.ny, 1)
+        self._y = np.concatenate([y, self._y[:, :-1]], axis=1) if self._y.shape[1] else self._y
+        p = self.qp_parameter(yhist=self._y.reshape(-1), vhist=self._v.reshape(-1),
+                              R=window[self.c.N1:self.c.N2 + 1].reshape(-1), u_prev=self.u_prev)
         z, info = self.solve_qp(p)
         cons = self.qp.constraints
+        nu = self.c.nu
         if info["solved"]:
-            u = float(cons.clip_input([self.u_prev + z[0]])[0])
+            u = cons.clip_input(self.u_prev + z[:nu])
         else:                      # the best input at hand: rate, then amplitude bounds
-            u = float(cons.clip_fallback([self.u_prev + z[0]], [self.u_prev])[0])
+            u = cons.clip_fallback(self.u_prev + z[:nu], self.u_prev)
+        u = np.asarray(u, dtype=float).reshape(nu)
         du = u - self.u_prev
-        self._v = np.concatenate([[du], self._v[:-1]]) if self._v.size else self._v
+        self._v = np.concatenate([du[:, None], self._v[:, :-1]], axis=1) if self._v.shape[1] else self._v
         self.u_prev = u
         self.last_info = info
-        return np.array([u])
+        return u.copy()
 
     def gains(self):
         """The unconstrained law's gains and the size of the QP."""

@@ -329,36 +329,39 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, s
     return Ac, L, l0, U, u0, [r[5] for r in rows], [r[6] for r in rows]
 
 
-def cumulative_rows(c, Nu, npar, i_up):
-    """Rows of a QP in the moves ΔU = [Δu(t) ... Δu(t+Nu-1)] of a single-input law (Clarke's GPC).
+def cumulative_rows(c, Nu, npar, i_up, nu=1):
+    """Rows of a QP in the moves ΔU = [Δu(t); ...; Δu(t+Nu-1)] (nu each, time-major) of Clarke's GPC.
 
-    Rate rows bound each move; amplitude rows bound u(t+k) = u(t-1) + Σ_{i<=k} Δu(t+i),
-    so their bounds carry ``-u(t-1)`` from p (index ``i_up``); the first is kind
+    Rate rows bound each move; amplitude rows bound u_l(t+k) = u_l(t-1) + Σ_{i<=k} Δu_l(t+i),
+    so their bounds carry ``-u_l(t-1)`` from p (index ``i_up + l``); the first is kind
     :attr:`RowKind.AMPLITUDE` (it bounds the first move alone), the others
     :attr:`RowKind.CUMULATIVE`.
 
     Returns
     -------
     Ac, L, l0, U, u0, kinds, channels
-        As :func:`constraint_rows` (every channel 0: a single input).
+        As :func:`constraint_rows` (the channel of a row is its input).
     """
+    nz = Nu * nu
     rows = []
     if c.has_rate:
-        lo = c.du_min[0] if c.du_min is not None else -np.inf
-        hi = c.du_max[0] if c.du_max is not None else np.inf
         for k in range(Nu):
-            a = np.zeros(Nu); a[k] = 1.0
-            rows.append((a, np.zeros(npar), lo, hi, RowKind.RATE_FIRST if k == 0 else RowKind.RATE))
+            for l in range(nu):
+                lo = c.du_min[l] if c.du_min is not None else -np.inf
+                hi = c.du_max[l] if c.du_max is not None else np.inf
+                a = np.zeros(nz); a[k * nu + l] = 1.0
+                rows.append((a, np.zeros(npar), lo, hi, RowKind.RATE_FIRST if k == 0 else RowKind.RATE, l))
     if c.u_min is not None or c.u_max is not None:
-        lo = c.u_min[0] if c.u_min is not None else -np.inf
-        hi = c.u_max[0] if c.u_max is not None else np.inf
         for k in range(Nu):
-            a = np.zeros(Nu); a[:k + 1] = 1.0
-            Lr = np.zeros(npar); Lr[i_up] = -1.0
-            rows.append((a, Lr, lo, hi, RowKind.AMPLITUDE if k == 0 else RowKind.CUMULATIVE))
+            for l in range(nu):
+                lo = c.u_min[l] if c.u_min is not None else -np.inf
+                hi = c.u_max[l] if c.u_max is not None else np.inf
+                a = np.zeros(nz); a[l:(k + 1) * nu:nu] = 1.0
+                Lr = np.zeros(npar); Lr[i_up + l] = -1.0
+                rows.append((a, Lr, lo, hi, RowKind.AMPLITUDE if k == 0 else RowKind.CUMULATIVE, l))
     nc = len(rows)
-    Ac = np.array([r[0] for r in rows]).reshape(nc, Nu)
+    Ac = np.array([r[0] for r in rows]).reshape(nc, nz)
     L = np.array([r[1] for r in rows]).reshape(nc, npar)
     l0 = np.array([r[2] for r in rows], dtype=float)
     u0 = np.array([r[3] for r in rows], dtype=float)
-    return Ac, L, l0, L.copy(), u0, [r[4] for r in rows], [0] * nc
+    return Ac, L, l0, L.copy(), u0, [r[4] for r in rows], [r[5] for r in rows]
