@@ -146,13 +146,16 @@ class MPCController(_Strict):
 
 
 class ClarkeController(_Strict):
-    """``type = "clarke"``: Clarke's GPC (Kobayashi et al. 1999 section 3.1, Yanou et al. section 4.1)."""
+    """``type = "clarke"``: Clarke's GPC (Kobayashi et al. 1999 section 3.1, Yanou et al. section 4.1), SISO or
+    MIMO (the matrix-polynomial GPC, Camacho and Bordons 2007 section 6.1): ``lam`` one number or one per
+    input, ``delta`` (the weight of each output's error, 1 by default) one number or one per output."""
 
     type: Literal["clarke"]
     N1: Annotated[int, Field(ge=1)] = 1
     N2: Annotated[int, Field(ge=1)]
     Nu: Optional[Annotated[int, Field(ge=1)]] = None
-    lam: NonNegFinite
+    lam: Union[NonNegFinite, List[NonNegFinite]]
+    delta: Union[NonNegFinite, List[NonNegFinite]] = 1.0
     C: List[Finite] = Field(default_factory=lambda: [1.0])
     integrate: bool = True
 
@@ -641,20 +644,22 @@ def _clarke(c, ctx):
     from ..control.constrained_clarke import ConstrainedClarkeGPC
 
     law = ClarkeGPC.from_lti(ctx.sysd, c.N1, c.N2, c.Nu if c.Nu is not None else c.N2, c.lam,
-                             C_poly=np.asarray(c.C), integrate=c.integrate)
+                             C_poly=np.asarray(c.C), integrate=c.integrate, delta=c.delta)
     return law if ctx.constraints is None else ConstrainedClarkeGPC(law, ctx.constraints, solver=ctx.backend)
 
 
 def _strong(c, ctx):
-    from ..control.strong_stability import StronglyStableGPC
+    from ..control.strong_stability import StronglyStableGPC, require_siso
 
+    require_siso(ctx.sysd.ny, ctx.sysd.nu)
     return StronglyStableGPC.from_lti(ctx.sysd, c.N1, c.N2, c.Nu, c.lam, c.alpha)
 
 
 def _stc(c, ctx):
     from ..control.clarke import ClarkeGPC
-    from ..control.strong_stability import SelfTuningGPC
+    from ..control.strong_stability import SelfTuningGPC, require_siso
 
+    require_siso(ctx.sysd.ny, ctx.sysd.nu)
     A, B = ClarkeGPC.polynomials_from_lti(ctx.sysd)
     delay = int(np.argmax(np.abs(B) > 0)) + 1
     B = B[delay - 1:]

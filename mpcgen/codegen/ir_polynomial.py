@@ -5,7 +5,8 @@ through polynomials in z^-1 rather than on a state, so their IR holds the
 coefficients of the law ``R(z^-1) v(t) = T(z^-1) w(t) - S(z^-1) y(t)`` and the
 lengths of the histories the C keeps:
 
-* ``clarke`` (:class:`~mpcgen.control.clarke.ClarkeGPC`, Kobayashi et al. 1999 eqs 38-41):
+* ``clarke`` (:class:`~mpcgen.control.clarke.ClarkeGPC`, Kobayashi et al. 1999 eqs 38-41; MIMO: one law
+  per input on every output's and input's history, Camacho and Bordons section 6.1):
   with Δ, v = Δu and the law is written as Clarke's receding-horizon move
   ``Δu(t) = (C ρ(t) - S y(t) - (R_0 - 1) Δu(t-1)) / R_0(0)``, u(t) = u(t-1) + Δu(t),
   with ρ(t) = Σ_j k_j r(t+j) (j = N1..N2), R_0 = C + z^-1 Σ k_j Γ_j and
@@ -156,23 +157,6 @@ def _pad(p, n, what):
     return np.concatenate([p, np.zeros(n - p.size)])
 
 
-def _clarke_R0(c):
-    """R_0 = C + z^-1 Σ k_j Γ_j of :meth:`ClarkeGPC._design`, computed as there (Kobayashi et al. 1999 eq 41):
-    the sum padded to the longer, trailing zeros trimmed (at least one coefficient kept)."""
-    nG = max(Gm.size for Gm in c.Gamma)
-    Gam_k = np.zeros(nG)
-    for kj, Gm in zip(c.k, c.Gamma):
-        Gam_k[:Gm.size] += kj * Gm
-    C, shifted = np.asarray(c.C_poly, dtype=float).reshape(-1), np.concatenate([np.zeros(1), Gam_k])
-    out = np.zeros(max(C.size, shifted.size))
-    out[:C.size] += C
-    out[:shifted.size] += shifted
-    n = out.size
-    while n > 1 and abs(out[n - 1]) <= 0.0:
-        n -= 1
-    return out[:n].copy()
-
-
 def _real(name, count, doc, macro=None):
     """A real workspace field."""
     return WorkspaceField(name=name, ctype="real", count=count, doc=doc, count_macro=macro)
@@ -184,8 +168,8 @@ def _history_fields(law, v_doc, w_doc):
             WorkspaceField(name="whist", ctype="real", count=law.n_whist, doc=w_doc)]
 
 
-def _tail_fields():
-    return [WorkspaceField(name="u_last", ctype="real", count=1, doc="last valid input", count_macro="NU"),
+def _tail_fields(nu=1):
+    return [WorkspaceField(name="u_last", ctype="real", count=nu, doc="last valid input", count_macro="NU"),
             WorkspaceField(name="status", ctype="status", doc="status of the last step")]
 
 
@@ -193,22 +177,29 @@ def _law_arrays(values, docs):
     return tuple(ConstArray(name=k, values=v, doc=docs[k]) for k, v in values.items())
 
 
-def _poly_ir(kind, comment, c, N, arrays, fields, settings, sizes=(), uses_sqrt=False):
+def _poly_ir(kind, comment, c, N, arrays, fields, settings, sizes=(), uses_sqrt=False, nu=1, ny=1):
     sysd = _sys(c)
-    return ControllerIR(kind=kind, comment=comment, dims=Dimensions(nx=sysd.nx, nu=1, ny=1, N=N, nmeas=1),
+    return ControllerIR(kind=kind, comment=comment, dims=Dimensions(nx=sysd.nx, nu=nu, ny=ny, N=N, nmeas=ny),
                         measures="output", model=model_context(sysd), arrays=arrays, workspace=tuple(fields),
                         statuses=common_statuses() + (POLY_STATUS,), sizes=tuple(sizes), settings=settings,
                         uses_sqrt=uses_sqrt)
 
 
+def _poly_rows(polys, what):
+    """Polynomials as the rows of one array, each padded with zeros to the longest (a zero adds nothing)."""
+    n = max(np.asarray(q).size for q in polys)
+    return np.array([_pad(q, n, what) for q in polys])
+
+
 def clarke_ir(c):
-    """IR of the unconstrained Clarke GPC (Kobayashi et al. 1999 section 3.1; Yanou et al. section 4.1 without Δ).
+    """IR of the unconstrained Clarke GPC (Kobayashi et al. 1999 section 3.1; Yanou et al. section 4.1 without Δ;
+    MIMO: the matrix-polynomial law of Camacho and Bordons, section 6.1).
 
     With Δ (``integrate=True``, Kobayashi et al. 1999 eqs 38-41) the arrays are ``k``
-    (the first row of (GᵀG + λI)⁻¹Gᵀ, weights of r(t+N1) ... r(t+N2)),
-    ``law_R`` = R_0 = C + z^-1 Σ k_j Γ_j (on the moves Δu), ``law_S`` =
-    Σ k_j F_j (on y) and ``law_T`` = C (on ρ(t) = Σ k_j r(t+j)).  Without Δ
-    (Yanou et al., eqs 36-37) they are R, S, T of R u = T w - S y with w = r(t+1).
+    (the first nu rows K of (GᵀΔG + Λ)⁻¹GᵀΔ, weights of r(t+N1) ... r(t+N2)),
+    ``law_R`` = R0 = C I + z^-1 Σ K Γ (on the moves Δu; nu x nu polynomials, one row each), ``law_S`` =
+    Σ K F (on y; nu x ny) and ``law_T`` = C (on ρ(t) = K R).  Without Δ
+    (Yanou et al., eqs 36-37, SISO) they are R, S, T of R u = T w - S y with w = r(t+1).
 
     Parameters
     ----------
@@ -220,16 +211,23 @@ def clarke_ir(c):
         Kind ``"clarke"``, N = N2 (``step`` reads r(t) ... r(t+N2)).
     """
     _sys(c)
-    R, S, _ = c.controller_polynomials()
-    Rl = _clarke_R0(c) if c.integrate else R
+    nu, ny = c.nu, c.ny
+    R_rows = c.R0_law if c.integrate else c.R_law
+    Rl = _poly_rows([q for row in R_rows for q in row], "R0")
+    Sl = _poly_rows([q for row in c.S_law for q in row], "S")
     Tl = c.setpoint_polynomial
-    values = {"law_R": Rl, "law_S": S, "law_T": Tl}
+    values = {"law_R": Rl, "law_S": Sl, "law_T": Tl}
     docs = {"law_S": "S = sum_j k_j F_j on y(t), y(t-1), ... (Kobayashi et al. 1999 eq 40; Yanou et al. eq 37: F_p)"}
     if c.integrate:
-        values["k"] = c.k
+        values["k"] = c.gain_K
         docs.update({"k": "first row of (G'G + lambda I)^-1 G', weights of r(t+N1) ... r(t+N2) (Kobayashi et al. 1999 eq 41)",
                      "law_R": "R0 = C + z^-1 sum_j k_j Gamma_j on du(t), du(t-1), ... (R = Delta R0)",
                      "law_T": "C(z^-1) on rho(t) = sum_j k_j r(t+j), rho(t-1), ..."})
+        if not c.siso:
+            docs.update({"k": "first nu rows K of (G' D G + L)^-1 G' D, weights of r(t+N1) ... r(t+N2), each step's "
+                              "outputs in turn (Camacho and Bordons, section 6.1)",
+                         "law_R": "R0_ml = I + z^-1 sum K Gamma on du_l(t-1), ..., row m * NU + l (R = Delta R0)",
+                         "law_S": "S_mi = sum_j K F_ij on y_i(t), y_i(t-1), ..., row m * NY + i"})
         what = "with Delta (Kobayashi et al. 1999), du(t) = (C rho - S y - (R0 - 1) du) / R0(0), u = u(t-1) + du"
         v_doc, w_doc = "du(t-1), du(t-2), ...", "rho(t) = sum_j k_j r(t+j), rho(t-1), ..."
     else:
@@ -237,13 +235,24 @@ def clarke_ir(c):
                      "law_T": "T = F_p + (1 + z^-1 S_p) K on w(t) = r(t+1), w(t-1), ... (Yanou et al. eq 36)"})
         what = "without Delta (Yanou et al.), R u = T w - S y with w = r(t+1)"
         v_doc, w_doc = "u(t-1), u(t-2), ...", "w(t) = r(t+1), w(t-1), ..."
-    comment = (f"Clarke's GPC (closed form, RST law {what}), N1 = {c.N1}, N2 = {c.N2}, Nu = {c.Nu}, "
-               f"lambda = {c.lam:g}")
-    law = PolyLaw(nR=Rl.size, nS=S.size, nT=Tl.size, n_yhist=S.size, n_vhist=max(Rl.size - 1, 1), n_whist=Tl.size)
-    fields = _history_fields(law, v_doc, w_doc)
-    fields.append(WorkspaceField(name="u_prev", ctype="real", count=1, doc="u(t-1)", count_macro="NU"))
-    return _poly_ir("clarke", comment, c, c.N2, _law_arrays(values, docs), fields + _tail_fields(),
-                    ClarkeSettings(law=law, N1=c.N1, N2=c.N2, integrate=bool(c.integrate)))
+    if c.siso:
+        comment = (f"Clarke's GPC (closed form, RST law {what}), N1 = {c.N1}, N2 = {c.N2}, Nu = {c.Nu}, "
+                   f"lambda = {c.lam:g}")
+    else:
+        comment = (f"Clarke's GPC, {ny} outputs and {nu} inputs (matrix-polynomial CARIMA, Camacho and Bordons "
+                   f"section 6.1; closed form, RST law {what}), N1 = {c.N1}, N2 = {c.N2}, Nu = {c.Nu}, lambda = "
+                   f"{', '.join(f'{v:g}' for v in c.lams)}, delta = {', '.join(f'{v:g}' for v in c.deltas)}")
+    nR, nS = Rl.shape[1], Sl.shape[1]
+    law = PolyLaw(nR=nR, nS=nS, nT=Tl.size, n_yhist=nS, n_vhist=max(nR - 1, 1), n_whist=Tl.size)
+    if c.siso:
+        fields = _history_fields(law, v_doc, w_doc)
+    else:
+        fields = [_real("yhist", ny * law.n_yhist, f"y_i(t), y_i(t-1), ... as the law sees them, {law.n_yhist} per output"),
+                  _real("vhist", nu * law.n_vhist, f"du_l(t-1), du_l(t-2), ..., {law.n_vhist} per input"),
+                  _real("whist", nu * law.n_whist, f"rho_m(t), rho_m(t-1), ..., {law.n_whist} per input")]
+    fields.append(WorkspaceField(name="u_prev", ctype="real", count=nu, doc="u(t-1)", count_macro="NU"))
+    return _poly_ir("clarke", comment, c, c.N2, _law_arrays(values, docs), fields + _tail_fields(nu),
+                    ClarkeSettings(law=law, N1=c.N1, N2=c.N2, integrate=bool(c.integrate)), nu=nu, ny=ny)
 
 
 def strong_ir(c):

@@ -407,9 +407,15 @@ def clarke_qp_ir(c):
     if c.sys is None:
         raise CodegenError("the constrained Clarke GPC needs its design model (build it with ClarkeGPC.from_lti)")
     lay = c.qp.layout
-    nF, nG = lay.segment("yhist").size, lay.segment("vhist").size
-    dims = Dimensions(nx=c.sys.nx, nu=1, ny=1, N=cl.N2, nmeas=1)
-    fields = [real_field("yhist", max(nF, 1), "y(t), y(t-1), ..."), real_field("vhist", max(nG, 1), "du(t-1), du(t-2), ...")]
-    return _qp_ir("clarke_qp", f"Clarke's GPC with input bounds (dense QP on the moves), "
-                  f"N1 = {cl.N1}, N2 = {cl.N2}, Nu = {cl.Nu}, lambda = {cl.lam:g}", dims, "output", c.sys,
-                  qp_ir_data(c.qp, 1, 1, _hot(c), _method(c)), fields=fields, settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))
+    nu, ny = cl.nu, cl.ny
+    nF, nG = lay.segment("yhist").size // ny, lay.segment("vhist").size // nu
+    dims = Dimensions(nx=c.sys.nx, nu=nu, ny=ny, N=cl.N2, nmeas=ny)
+    fields = [real_field("yhist", max(nF, 1) * ny, "y(t), y(t-1), ..." + (f" ({nF} per output)" if ny > 1 else "")),
+              real_field("vhist", max(nG, 1) * nu, "du(t-1), du(t-2), ..." + (f" ({nG} per input)" if nu > 1 else ""))]
+    lam = f"{cl.lam:g}" if cl.siso else ", ".join(f"{v:g}" for v in cl.lams)
+    what = "" if cl.siso else (f"{ny} outputs and {nu} inputs (matrix-polynomial CARIMA), delta = "
+                               f"{', '.join(f'{v:g}' for v in cl.deltas)}, ")
+    return _qp_ir("clarke_qp", f"Clarke's GPC with input bounds (dense QP on the moves), {what}"
+                  f"N1 = {cl.N1}, N2 = {cl.N2}, Nu = {cl.Nu}, lambda = {lam}", dims, "output", c.sys,
+                  qp_ir_data(c.qp, nu, ny, _hot(c), _method(c)), fields=fields,
+                  settings=ClarkeQPSettings(N1=cl.N1, n_yhist=nF, n_vhist=nG))

@@ -140,6 +140,7 @@ from .polynomials import (ControllerPolynomials, apply_law, exact_quotient, is_s
 from .rls import RecursiveLeastSquares, arx_regressor
 
 __all__ = [
+    "require_siso",
     "RationalFunction",
     "CoprimeFactorization",
     "coprime_factorization",
@@ -152,6 +153,29 @@ __all__ = [
 # ---------------------------------------------------------------- helpers
 
 # ---------------------------------------------------------------- factorisation
+
+def require_siso(ny, nu):
+    """Refuse a plant that is not SISO: the strong-stability design of Yanou et al. is SISO.
+
+    The coprime factorisation over the scalar closed-loop polynomial, the Youla parameter
+    U = -α D(1)⁻¹ X(1) (eq 51) and the rate s(α) of eq 16 are defined for one input and one output;
+    the paper proves nothing for a matrix plant, so none is invented here.
+
+    Parameters
+    ----------
+    ny, nu : int
+        Outputs and inputs of the plant.
+
+    Raises
+    ------
+    GPCDesignError
+        Unless ny = nu = 1.
+    """
+    if ny != 1 or nu != 1:
+        raise GPCDesignError(f"the strong-stability design of Yanou et al. is SISO (its coprime factorisation, "
+                             f"Youla parameter and strong stability rate, eqs 1-16 and 46-54, are scalar); the "
+                             f"plant has {ny} outputs and {nu} inputs: use Clarke's GPC (type = \"clarke\") for MIMO")
+
 
 class RationalFunction(NamedTuple):
     """num(z^-1)/den(z^-1), an element of RH∞ when den is stable."""
@@ -313,6 +337,9 @@ class StronglyStableGPC(Controller):
 
     def __init__(self, A_poly, B_poly, N1, N2, Nu, lam, alpha, C_poly=1):
         alpha = as_float(alpha, "alpha", error=GPCDesignError)
+        if isinstance(A_poly, (list, tuple, np.ndarray)) and len(A_poly) and \
+                isinstance(A_poly[0], (list, tuple, np.ndarray)) and np.ndim(A_poly[0]) > 0:
+            require_siso(len(A_poly), len(B_poly[0]) if len(B_poly) else 0)
         gpc = ClarkeGPC(A_poly, B_poly, N1, N2, Nu, lam, C_poly=C_poly, integrate=False)
         self._setup(gpc, alpha)
 
@@ -330,6 +357,7 @@ class StronglyStableGPC(Controller):
         if gpc.integrate:
             raise GPCDesignError("gpc must be a ClarkeGPC with integrate=False (Yanou et al.'s deviation system, "
                                  "eqs 17-40), got integrate=True")
+        require_siso(gpc.ny, gpc.nu)
         obj = cls.__new__(cls)
         obj._setup(gpc, as_float(alpha, "alpha", error=GPCDesignError))
         return obj
@@ -341,6 +369,10 @@ class StronglyStableGPC(Controller):
         The polynomials are those of
         :meth:`~mpcgen.control.clarke.ClarkeGPC.polynomials_from_lti`.
         """
+        from ..plant.lti import as_discrete_lti
+
+        sys = as_discrete_lti(sys, "StronglyStableGPC.from_lti")
+        require_siso(sys.ny, sys.nu)
         gpc = ClarkeGPC.from_lti(sys, N1, N2, Nu, lam, integrate=False)
         return cls.from_gpc(gpc, alpha)
 
