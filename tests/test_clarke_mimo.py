@@ -374,3 +374,119 @@ def test_random_stable_first_order_2x2_plants(elems, lam, Nu):
         r = constant_window(g, [0.5, -0.3])
         y, _ = closed_loop(sysd, g, 1500, lambda t: r, input_disturbance=lambda t: np.array([0.05, -0.05]) * (t >= 500))
         np.testing.assert_allclose(y[-1], [0.5, -0.3], atol=1e-5)
+
+
+# ---------------------------------------------------------------- the problem-file route
+
+def wood_berry_model_text():
+    """A discrete model file of the test plant (ModelBuilder): each lag behind its dead time's shift register."""
+    lines = ['"""The Wood-Berry column as a discrete model with dead-time shift registers (tests only)."""',
+             "from mpcgen import ModelBuilder", "", "", "def make_model():",
+             '    m = ModelBuilder("wood_berry_test", time="discrete", Ts=1.0)',
+             '    u = [m.input("reflux", doc="reflux flow"), m.input("steam", doc="steam flow")]']
+    dyn, states, outs = [], [], {0: [], 1: []}
+    for i, row in enumerate(WOOD_BERRY):
+        for l, (K, tau, d) in enumerate(row):
+            a = float(np.exp(-1.0 / tau))
+            regs = [f"r{i}{l}_{q}" for q in range(d)]
+            x = f"x{i}{l}"
+            for name in regs + [x]:
+                lines.append(f'    {name} = m.state("{name}", doc="element {i}{l}")')
+                states.append(name)
+            src = [f"u[{l}]"] + regs                            # what each register takes in
+            for q, name in enumerate(regs):
+                dyn.append(f"{name}={src[q]}")
+            drive = regs[-1] if regs else f"u[{l}]"
+            dyn.append(f"{x}={a!r} * {x} + {K * (1.0 - a)!r} * {drive}")
+            outs[i].append(x)
+    lines.append(f"    m.dynamics({', '.join(dyn)})")
+    lines.append(f'    m.output("xD", {" + ".join(outs[0])})')
+    lines.append(f'    m.output("xB", {" + ".join(outs[1])})')
+    guess = ", ".join(f'"{s}": 0.0' for s in states)
+    lines.append(f'    m.operating_point(fixed={{"reflux": 0.0, "steam": 0.0}}, solve={{{guess}}})')
+    lines.append("    return m.build()")
+    return "\n".join(lines) + "\n"
+
+
+PROBLEM = '''name = "wb_clarke"
+[model]
+path = "wood_berry_test.py"
+[controller]
+type = "{type}"
+N1 = 1
+N2 = 30
+Nu = 5
+lam = {lam}
+{extra}
+'''
+
+
+def _problem(tmp_path, type="clarke", lam="[20.0, 40.0]", extra="delta = [1.0, 2.0]"):
+    (tmp_path / "wood_berry_test.py").write_text(wood_berry_model_text())
+    path = tmp_path / "wb_clarke.toml"
+    path.write_text(PROBLEM.format(type=type, lam=lam, extra=extra))
+    return path
+
+
+def test_a_problem_file_gives_the_mimo_gpc_with_its_weights(tmp_path, wood_berry):
+    """lam per input and delta per output from [controller]; the model file's plant has the test plant's
+    polynomials, so the law equals the one built from the plant (1e-10); bad counts are one-line errors
+    naming the file and the key."""
+    from mpcgen.app.problem import build, load_problem
+
+    built = build(load_problem(_problem(tmp_path)))
+    g = built.controller
+    assert isinstance(g, ClarkeGPC) and (g.ny, g.nu) == (2, 2)
+    assert g.lams.tolist() == [20.0, 40.0] and g.deltas.tolist() == [1.0, 2.0]
+    direct = ClarkeGPC.from_lti(wood_berry, 1, 30, 5, [20.0, 40.0], delta=[1.0, 2.0])
+    np.testing.assert_allclose(g.gain_K, direct.gain_K, rtol=0, atol=1e-10 * np.abs(direct.gain_K).max())
+    for lam, extra, what in (("[1.0, 2.0, 3.0]", "", "lam must be one number or 2"),
+                             ("1.0", "delta = [1.0, 2.0, 3.0]", "delta must be one number or 2")):
+        with pytest.raises(MpcgenError) as info:
+            build(load_problem(_problem(tmp_path, lam=lam, extra=extra)))
+        msg = str(info.value)
+        assert "\n" not in msg and str(tmp_path / "wb_clarke.toml") in msg and what in msg, msg
+    for kind in ("strong", "stc"):
+        with pytest.raises(MpcgenError) as info:
+            build(load_problem(_problem(tmp_path, type=kind, lam="10.0", extra="")))
+        msg = str(info.value)
+        assert "\n" not in msg and "the strong-stability design of Yanou et al. is SISO" in msg, msg
+
+
+def _verify(tmp_path, extra):
+    import json
+
+    from clirun import run_mpcgen
+
+    require_tool("cc")
+    path = _problem(tmp_path, extra=extra)
+    out = tmp_path / "gen"
+    r = run_mpcgen("-q", "generate", path, "-o", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    r = run_mpcgen("verify", out, "--problem", path, "--samples", "300", "--json")
+    return r.returncode, json.loads(r.stdout)
+
+
+BOUNDS = ("delta = [1.0, 2.0]\n[constraints]\nu_min = [-0.2, -0.3]\nu_max = [0.3, 0.2]\ndu_max = 0.05\n"
+          "du_min = -0.05")
+
+
+def test_generate_and_verify_a_mimo_clarke_problem(tmp_path):
+    """mpcgen generate then verify on the Wood-Berry problem: every check passes (closed loop to 1e-12, the
+    overflow fault path); with bounds the closed loop, the iteration cap and the flipped bounds pass."""
+    code, out = _verify(tmp_path, "delta = [1.0, 2.0]")
+    assert code == 0 and out["ok"] and out["failed_checks"] == [], out
+    assert out["max_rel_error"] < 1e-12
+    code, out = _verify(tmp_path, BOUNDS)
+    assert out["ok"] and out["max_rel_error"] < out["tolerance"], out
+    paths = {p["name"]: p["ok"] for p in out["fault_paths"]}
+    assert paths["iteration_cap"] and paths["flipped_bounds"], out
+
+
+@pytest.mark.xfail(strict=True, reason="open: after two measurements of 1e307 the C QP solver reports an unusable "
+                                       "answer (status 5, no reset) where the Python solver finds the unconstrained "
+                                       "minimiser not finite and resets; the two then differ for 3 samples")
+def test_the_overflow_fault_path_of_the_bounded_mimo_clarke_gpc(tmp_path):
+    """The overflow fault path of the bounded Wood-Berry GPC (the sensor-glitch recovery of issue 22)."""
+    code, out = _verify(tmp_path, BOUNDS)
+    assert code == 0 and out["failed_checks"] == [], out

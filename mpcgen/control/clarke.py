@@ -776,18 +776,23 @@ class ClarkeGPC(Controller):
         Rv = window[self.N1:self.N2 + 1].reshape(-1)
         return np.array([float(self.gain_K[m] @ Rv) for m in range(self._nu)])
 
-    def _law(self, y_hist, u_hist, v_hist):
-        """u(t) of R u = T_v v - S y on histories (ny or nu rows, newest first)."""
+    def _law(self, y_hist, v_hist, w_hist, R_rows):
+        """v(t) of R_v v = T_v w - S y on histories (ny or nu rows, newest first), one entry per input."""
         Tv = self._Tv
         out = np.zeros(self._nu)
         for m in range(self._nu):
-            acc = Tv @ v_hist[m, :Tv.size]
+            acc = Tv @ w_hist[m, :Tv.size]
             for i, S in enumerate(self.S_law[m]):
                 acc = acc - S @ y_hist[i, :S.size]
-            for l, R in enumerate(self.R_law[m]):
-                acc = acc - R[1:] @ u_hist[l, :R.size - 1]
-            out[m] = acc / self.R_law[m][m][0]
+            for l, R in enumerate(R_rows[m]):
+                acc = acc - R[1:] @ v_hist[l, :R.size - 1]
+            out[m] = acc / R_rows[m][m][0]
         return out
+
+    @property
+    def _move_rows(self):
+        """The polynomials :meth:`step` applies to the past moves: R0 on Δu with Δ, R on u without."""
+        return self.R0_law if self.integrate else self.R_law
 
     def control(self, y_past, u_past, r_future):
         """u(t) from past signals (stateless, SISO).
@@ -820,31 +825,38 @@ class ClarkeGPC(Controller):
             raise DimensionError(f"u_past needs at least {self.n_u_past} values [u(t-1), u(t-2), ...], "
                                  f"got {u_past.size}")
         v = self._setpoint_term(self.window(r_future))
-        return float(self._law(y_past[None, :], u_past[None, :], np.full((1, self._Tv.size), v[0]))[0])
+        return float(self._law(y_past[None, :], u_past[None, :], np.full((1, self._Tv.size), v[0]), self.R_law)[0])
 
     def reset(self, y0=0.0, u0=0.0, r0=0.0):
         """Fill the histories of :meth:`step` with a constant past (y0, u0, set point r0; scalars or per channel)."""
         super().reset()
         y0 = np.broadcast_to(np.asarray(y0, dtype=float).reshape(-1), (self._ny,))
         u0 = np.broadcast_to(np.asarray(u0, dtype=float).reshape(-1), (self._nu,))
+        nv = max(max(R.size for row in self._move_rows for R in row) - 1, 1)
         self._y = np.repeat(y0[:, None], self.n_y_past, axis=1)
-        self._u = np.repeat(u0[:, None], max(self.n_u_past, 1), axis=1)
+        # the past moves: Δu = 0 for a constant past with Δ, the inputs themselves without
+        self._v = np.zeros((self._nu, nv)) if self.integrate else np.repeat(u0[:, None], nv, axis=1)
+        self._u_prev = u0.copy()
         r0 = np.asarray(r0, dtype=float)
         r0 = np.broadcast_to(r0.reshape(-1), (self._ny,)) if r0.size == 1 else r0
-        self._v = np.repeat(self._setpoint_term(self.window(r0))[:, None], self._Tv.size, axis=1)
+        self._w = np.repeat(self._setpoint_term(self.window(r0))[:, None], self._Tv.size, axis=1)
 
     def numeric_state(self):
-        """The histories of y, u and the set point term."""
-        return [self._y, self._u, self._v]
+        """The histories of y, of the moves and of the set point term, and u(t-1)."""
+        return [self._y, self._v, self._w, self._u_prev]
 
     def _step(self, meas, window):
-        """u(t) from R u(t) = T w(t) - S y(t) with the stored past; updates the histories."""
+        """The moves v(t) of R_v v(t) = T_v w(t) - S y(t) with the stored past (Kobayashi et al. 1999 eq 41:
+        with Δ, R0 Δu(t) = C ρ(t) - S y(t) and u(t) = u(t-1) + Δu(t), as the generated C computes it);
+        updates the histories."""
         y = np.asarray(meas, dtype=float).reshape(self._ny, 1)
         self._y = np.concatenate([y, self._y[:, :-1]], axis=1) if self._y.shape[1] else self._y
-        self._v = np.concatenate([self._setpoint_term(window)[:, None], self._v[:, :-1]], axis=1)
-        u = self._law(self._y, self._u, self._v)
-        self._u = np.concatenate([u[:, None], self._u[:, :-1]], axis=1)
-        return u
+        self._w = np.concatenate([self._setpoint_term(window)[:, None], self._w[:, :-1]], axis=1)
+        v = self._law(self._y, self._v, self._w, self._move_rows)
+        u = self._u_prev + v if self.integrate else v
+        self._v = np.concatenate([v[:, None], self._v[:, :-1]], axis=1)
+        self._u_prev = u
+        return u.copy()
 
     def feedback_controller(self):
         """u = -S/R y as an LTI controller (needs the design model's sampling time), or None without one (SISO)."""
