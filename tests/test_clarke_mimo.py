@@ -483,9 +483,9 @@ def test_generate_and_verify_a_mimo_clarke_problem(tmp_path):
     assert paths["iteration_cap"] and paths["flipped_bounds"], out
 
 
-@pytest.mark.xfail(strict=True, reason="open: after two measurements of 1e307 the C QP solver reports an unusable "
-                                       "answer (status 5, no reset) where the Python solver finds the unconstrained "
-                                       "minimiser not finite and resets; the two then differ for 3 samples")
+@pytest.mark.xfail(strict=True, reason="open: after two measurements of 1e307 the C QP returns status 5 with its "
+                                       "fallback input and no reset where the Python reference detects the overflow "
+                                       "and resets; the two then differ for 3 samples")
 def test_the_overflow_fault_path_of_the_bounded_mimo_clarke_gpc(tmp_path):
     """The overflow fault path of the bounded Wood-Berry GPC (the sensor-glitch recovery of issue 22)."""
     code, out = _verify(tmp_path, BOUNDS)
