@@ -435,7 +435,8 @@ class ControllerIR:
 def common_statuses():
     """OK and ERR_INPUT, the statuses of every controller."""
     return (Status(name="OK", value=0, doc="the input was computed"),
-            Status(name="ERR_INPUT", value=1, doc="NaN or Inf in the measurement or set points: the last valid "
+            Status(name="ERR_INPUT", value=1, doc="NaN or Inf in the measurement or set points (or, but for the "
+                                                  "self-tuning GPC, beyond NAME_INPUT_LIMIT): the last valid "
                                                   "input is returned, the state is not updated"))
 
 

@@ -29,6 +29,23 @@ A controller works in deviations from the operating point of its design model
 Subclasses implement ``_step(meas, window)`` with the checked measurement and
 window (and may override ``step`` to handle ``feedback`` themselves).
 
+Rejected inputs (the glitch rule)
+---------------------------------
+Before anything is computed, :meth:`Controller.step` checks the measurement and
+the set points: a value that is NaN, Inf or beyond :attr:`Controller.input_limit`
+(2^502, about 1.3e151, in double; 2^54, about 1.8e16, for a float reference: below
+the square root of the range, so that no product of two such values overflows) is
+rejected.  Then nothing the controller carries changes (the estimate, the
+integrator, the disturbance estimate, the past, u(t-1), the QP's warm start), the
+input is the last valid one (:meth:`Controller.held_input`: the last input the
+controller returned, clamped into the amplitude bounds where it has them; the
+operating input after a reset) and ``last_info["status"]`` is ``"input"`` with
+``rejected`` true: what the generated C does with ``NAME_ERR_INPUT`` (1).  The
+next valid sample continues from the last good state.  By default the Python
+controllers raise :class:`~mpcgen.errors.DimensionError` on NaN or Inf instead
+(:attr:`Controller.nonfinite` ``"raise"``); a reference copy
+(:meth:`Controller.reference_copy`) holds, as the C does.
+
 Numeric faults
 --------------
 After each sample :meth:`Controller.step` checks the input and the state the
@@ -41,8 +58,9 @@ input is the operating input (u = 0 in deviations, clamped into the amplitude
 bounds where the controller has them, :meth:`Controller.safe_output`) and
 ``last_info["status"]`` is ``"numeric"`` with ``overflow`` true: what the
 generated C does with ``NAME_ERR_NUMERIC`` (5).  A QP whose unconstrained
-minimiser is not finite (status ``"invalid"``) is an overflow too.  The normal
-path is unchanged.
+minimiser is not finite (status ``"invalid"``) is an overflow too.  With the
+inputs bounded by the glitch rule this takes gains beyond about 1e3 between the
+measurement and the computed values.  The normal path is unchanged.
 """
 
 from __future__ import annotations
@@ -54,13 +72,19 @@ import numpy as np
 from ..choices import DEFAULT_QP_BACKEND
 from ..errors import CodegenError, DimensionError
 
-__all__ = ["Controller", "QPControllerMixin", "complex_list", "c_status", "instability", "FLOAT_LIMIT"]
+__all__ = ["Controller", "QPControllerMixin", "complex_list", "c_status", "instability", "FLOAT_LIMIT",
+           "INPUT_LIMIT", "FLOAT_INPUT_LIMIT"]
 
 #: The largest finite float (a float build's range): the :attr:`Controller.numeric_limit` of a float reference.
 FLOAT_LIMIT = float(np.finfo(np.float32).max)
+#: A measurement or set point beyond this magnitude is rejected (double: 2^502, 2^-10 of the square root
+#: of the double range; the generated C's ``NAME_INPUT_LIMIT``).
+INPUT_LIMIT = 2.0 ** 502
+#: The same for a float build and reference (2^54, 2^-10 of the square root of the float range).
+FLOAT_INPUT_LIMIT = 2.0 ** 54
 
 #: The generated C's status for each Python QP status (``last_info["status"]``).
-_C_STATUS = {"solved": 0, "max_iter": 2, "infeasible": 3, "invalid": 5, "numeric": 5}
+_C_STATUS = {"solved": 0, "input": 1, "max_iter": 2, "infeasible": 3, "invalid": 5, "numeric": 5}
 
 
 def c_status(controller):
@@ -125,6 +149,15 @@ class Controller:
     #: Beyond this magnitude a value is an overflow (see the module): unlimited (double); a float
     #: reference has :data:`FLOAT_LIMIT`.
     numeric_limit = float("inf")
+    #: ``"raise"``: NaN or Inf in the measurement or set points raises DimensionError; ``"hold"``: it is
+    #: rejected as the generated C rejects it (the glitch rule of the module; a reference copy holds).
+    nonfinite = "raise"
+
+    @property
+    def input_limit(self):
+        """Measurements and set points beyond this magnitude are rejected (:data:`INPUT_LIMIT`, or
+        :data:`FLOAT_INPUT_LIMIT` for a float reference, whose :attr:`numeric_limit` is the float range)."""
+        return FLOAT_INPUT_LIMIT if self.numeric_limit <= FLOAT_LIMIT else INPUT_LIMIT
 
     # ---------------------------------------------------------------- sizes
     @property
@@ -151,15 +184,24 @@ class Controller:
     def reset(self):
         """Back to the state after construction."""
         self.last_info = {}
+        self._u_last = np.zeros(self.nu)
 
     def step(self, meas, r_future, feedback=True):
         """u(t) from the measurement and the set points r(t) ... r(t + horizon) (see the module)."""
-        m = self.measurement(meas)
+        finite = self.nonfinite != "hold"
+        m = self.measurement(meas, finite=finite)
+        w = self.window(r_future, finite=finite)
+        limit = self.input_limit
+        if not (np.all(np.abs(m) <= limit) and np.all(np.abs(w) <= limit)):    # NaN fails too
+            self.last_info = {"status": "input", "rejected": True, "solved": False, "iterations": 0}
+            return self.held_input()
         if not feedback:
             m = np.zeros_like(m)
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is reported by the status
-            u = np.asarray(self._step(m, self.window(r_future)), dtype=float).reshape(self.nu)
-            return self.checked(u)
+            u = self.checked(np.asarray(self._step(m, w), dtype=float).reshape(self.nu))
+        if not self.last_info.get("overflow"):
+            self._u_last = u.copy()
+        return u
 
     def _step(self, meas, window):
         raise NotImplementedError
@@ -172,6 +214,15 @@ class Controller:
     def safe_output(self):
         """The operating input: u = 0 in deviations, clamped into the amplitude bounds if there are any."""
         u = np.zeros(self.nu)
+        cons = getattr(self, "constraints", None)
+        if cons is None and getattr(self, "qp", None) is not None:
+            cons = self.qp.constraints
+        return cons.clip_input(u) if cons is not None else u
+
+    def held_input(self):
+        """The input of a rejected sample: the last input :meth:`step` returned (the operating input after a
+        reset), clamped into the amplitude bounds if there are any."""
+        u = np.array(getattr(self, "_u_last", np.zeros(self.nu)), dtype=float)
         cons = getattr(self, "constraints", None)
         if cons is None and getattr(self, "qp", None) is not None:
             cons = self.qp.constraints
@@ -194,36 +245,48 @@ class Controller:
         """
         info = getattr(self, "last_info", None) or {}
         if not (self.overflowed(u) or info.get("status") == "invalid"):
-            if info.get("overflow"):      # a closed-form law keeps no info of its own
+            if info.get("overflow") or info.get("rejected"):      # a closed-form law keeps no info of its own
                 self.last_info = {}
             return u
         self.reset()
         self.last_info = {"status": "numeric", "overflow": True, "solved": False, "iterations": 0}
         return self.safe_output()
 
-    def measurement(self, meas):
-        """The measurement as a finite array of :attr:`nmeas` values.
+    def measurement(self, meas, finite=True):
+        """The measurement as an array of :attr:`nmeas` values.
+
+        Parameters
+        ----------
+        meas : array_like
+        finite : bool, optional
+            Refuse NaN and Inf (False: pass them on, for the glitch rule's rejection).
 
         Raises
         ------
         DimensionError
-            Wrong length, or NaN/Inf.
+            Wrong length, or NaN/Inf with ``finite``.
         """
         m = np.asarray(meas, dtype=float).reshape(-1)
         what = "state x" if self.measures == "state" else "output y"
         if m.size != self.nmeas:
             raise DimensionError(f"step expects the {what} ({self.nmeas} values), got {m.size}")
-        if not np.all(np.isfinite(m)):
+        if finite and not np.all(np.isfinite(m)):
             raise DimensionError(f"the {what} contains NaN or Inf: {m.tolist()}")
         return m
 
-    def window(self, r_future):
-        """r(t) ... r(t + horizon) as a finite ``(horizon + 1, ny)`` array (see the module).
+    def window(self, r_future, finite=True):
+        """r(t) ... r(t + horizon) as a ``(horizon + 1, ny)`` array (see the module).
+
+        Parameters
+        ----------
+        r_future : array_like
+        finite : bool, optional
+            Refuse NaN and Inf (False: pass them on, for the glitch rule's rejection).
 
         Raises
         ------
         DimensionError
-            Too few rows, the wrong number of columns, or NaN/Inf.
+            Too few rows, the wrong number of columns, or NaN/Inf with ``finite``.
         """
         ny, rows = self.ny, self.horizon + 1
         r = np.asarray(r_future, dtype=float)
@@ -235,7 +298,7 @@ class Controller:
             raise DimensionError(f"r_future must hold r(t) .. r(t+{self.horizon}): {rows} rows of {ny} "
                                  f"(or one constant set point), got shape {np.shape(r_future)}")
         r = r[:rows]
-        if not np.all(np.isfinite(r)):
+        if finite and not np.all(np.isfinite(r)):
             raise DimensionError("r_future contains NaN or Inf")
         return r
 
@@ -243,6 +306,7 @@ class Controller:
         """A reset copy of this controller that computes what its generated C computes
         (:func:`mpcgen.reference.reference_controller`); this one is not changed."""
         ref = copy.deepcopy(self)
+        ref.nonfinite = "hold"
         ref.reset()
         return ref
 
@@ -339,6 +403,7 @@ class QPControllerMixin:
                 self._solver = solver
         ref.solver = make_solver(ref.qp, "mpcgen-box" if self.qp_method == "box" else "mpcgen",
                                  hot=self.qp_start == "hot")
+        ref.nonfinite = "hold"
         ref.reset()
         return ref
 
