@@ -765,8 +765,9 @@ def verify(folder, problem_path, samples, seed, as_json):
     Both run in closed loop, each on its own copy of the design plant, with the same set points and
     input disturbances scaled to the problem (see mpcgen.reference).  The statuses must be equal too.
     A tolerance above 1e-2 (a float QP too ill-conditioned for float) fails at once, in one line.  Then the fault paths random inputs never reach
-    (mpcgen.reference.fault_paths): an overflowing measurement (ERR_NUMERIC, the reset and the
-    operating input, the recovery), the QP's iteration cap (the library rebuilt with
+    (mpcgen.reference.fault_paths): a sensor glitch in closed loop (+-1e307, or 1e38 in float, then NaN
+    and Inf, two samples each: ERR_INPUT, the last valid input, nothing carried changed, the
+    continuation), the QP's iteration cap (the library rebuilt with
     NAME_QP_MAX_ITER=1: the fallback clamp) and flipped bounds through the setters (refused);
     each must equal the reference and keep every input finite and inside the amplitude bounds.
     Each check prints one line (passed or MISMATCH); the last line is the verdict on all of them,
@@ -802,7 +803,7 @@ def verify(folder, problem_path, samples, seed, as_json):
             else:
                 click.echo(f"verify {folder}: FAILED ({res.reason})")
             raise SystemExit(1)
-        paths = fault_paths(folder, built.controller, seed=seed)
+        paths = fault_paths(folder, built.controller, seed=seed, sysd=built.sysd)
     failed = (["random samples"] if not res.ok else []) + [f"fault path {pc.name}" for pc in paths if not pc.ok]
     if as_json:
         echo_json({"folder": str(folder), **res.as_dict(), "fault_paths": [p.as_dict() for p in paths],

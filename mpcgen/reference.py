@@ -52,12 +52,14 @@ Fault paths
 -----------
 :func:`fault_paths` runs the paths random inputs never reach, each against the
 reference with the same tolerance and equal statuses, and checks that every C
-input is finite and inside the reference's amplitude bounds: ``overflow``
-(normal samples, two overflowing measurements of alternating signs, 1e307 in
-double and 1e38 in float, then normal samples: ``NAME_ERR_NUMERIC``, the reset
-and the operating input, then the recovery; an input the C still computes at
-those two samples is checked for safety only, the two round such absurd scales
-differently); ``iteration_cap`` (QP
+input is finite and inside the reference's amplitude bounds: ``glitch`` (in
+closed loop on the design plant, as :func:`compare`, so that integrating and
+unstable plants stay bounded: two measurements of +-1e307 in double, +-1e38 in
+float, of alternating signs, then NaN and Inf two samples each, the plants
+untouched: the glitch rule of :mod:`mpcgen.control.base`, ``NAME_ERR_INPUT`` with
+the last valid input and nothing carried changed, then the continuation from the
+last good state; a C that resets, applies another input or corrupts its state
+there differs from the reference); ``iteration_cap`` (QP
 controllers: the library rebuilt with ``-DNAME_QP_MAX_ITER=1`` and the
 reference's solver capped at 1; for the bound-row method a cap on PDAS solves plus dual
 iterations, the same in both: the fallback clamp); ``flipped_bounds`` (QP
@@ -222,7 +224,7 @@ class _Plant:
         return not (np.all(np.isfinite(self.x)) and np.all(np.abs(y) <= y_limit))
 
 
-def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step=None, reset=None):
+def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step=None, reset=None, glitch=None):
     """The Python reference in closed loop on the design plant (what :func:`compare` runs and the QEMU
     runner replays); with ``step`` and ``reset``, a second implementation on its own copy of the plant.
 
@@ -240,6 +242,9 @@ def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step
     reset : callable, optional
         Resets the other implementation (with the reference and both plants, when the reference's
         plant leaves ``LoopInputs.y_limit``).
+    glitch : dict, optional
+        ``{sample: measurement}``: what both implementations measure at those samples instead of
+        their plants (a sensor glitch; the plants are not changed).
 
     Returns
     -------
@@ -262,6 +267,9 @@ def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step
         m_o = plants[1].measure()
         if precision == "float":
             m_py, m_o, r = (v.astype(np.float32).astype(float) for v in (m_py, m_o, r))
+        if glitch is not None and k in glitch:
+            m_py = np.broadcast_to(np.asarray(glitch[k], dtype=float), m_py.shape).copy()
+            m_o = m_py.copy()
         u_py = np.atleast_1d(np.asarray(controller.step(m_py, r.reshape(N + 1, ny)), dtype=float))
         out["meas"].append(m_py)
         out["u_py"].append(u_py)
@@ -420,10 +428,10 @@ class PathCheck:
     Attributes
     ----------
     name : str
-        ``overflow``, ``iteration_cap`` or ``flipped_bounds``.
+        ``glitch``, ``iteration_cap`` or ``flipped_bounds``.
     samples : int
     hits : int
-        Samples that took the path (the C's status 5, 2, or the setter's 4).
+        Samples that took the path (the C's status 1 at a glitch sample, 2, or the setter's 4).
     max_rel_error : float
     worst_sample : int
     status_mismatches : int
@@ -448,7 +456,7 @@ class PathCheck:
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in self.__dict__.items()}
 
 
-def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
+def _run_path(name, c, ref, inputs, tol, hit_status, detail=""):
     from .control.base import c_status
 
     precision = c.precision
@@ -480,8 +488,6 @@ def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
         if not np.all(np.isfinite(u_c)) or (cons is not None and not np.allclose(cons.clip_input(u_c), u_c,
                                                                                    rtol=0, atol=1e-6)):
             unsafe += 1
-        if k in loose and c.status != 5:
-            u_py = u_c      # an input computed at an absurd scale: the two round differently (safety only)
         U_py.append(u_py)
         U_c.append(u_c)
     U_py, U_c = np.array(U_py), np.array(U_c)
@@ -500,7 +506,51 @@ def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
     return PathCheck(name, len(inputs), int(hits), worst, k, int(st_mis), int(unsafe), ok, detail)
 
 
-def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
+def _glitch_path(c, controller, samples, seed, tol, sysd):
+    """The ``glitch`` path: the closed loop of :func:`compare` with a two-sample +-huge, NaN and Inf glitch."""
+    precision = c.precision
+    samples = max(int(samples), 12)
+    big = 1e307 if precision == "double" else 1e38
+    sign = np.where(np.arange(c.nmeas) % 2 == 0, 1.0, -1.0)
+    k0, k1 = samples // 3, (2 * samples) // 3
+    glitch = {k0: big * sign, k0 + 1: -big * sign, k1: np.full(c.nmeas, np.nan), k1 + 1: np.full(c.nmeas, np.inf)}
+    ref = _prepared_reference(controller, precision)
+    c.reset()
+    qp = c.nz is not None
+
+    def c_step(meas, r):
+        return c.step(meas, r), c.status, (c.qp_iterations if qp else None)
+
+    run = closed_loop_run(ref, sysd if sysd is not None else controller.sys, samples, c.N, seed, precision, step=c_step, reset=c.reset,
+                          glitch=glitch)
+    U_py, U_c = np.array(run["u_py"]), np.array(run["u_other"])
+    st_bad = [k for k, (a, b) in enumerate(zip(run["status_other"], run["status_py"])) if a != b]
+    cons = controller_constraints(ref)
+    unsafe = sum(1 for u in U_c if not np.all(np.isfinite(u)) or (
+        cons is not None and not np.allclose(cons.clip_input(u), u, rtol=0, atol=1e-6)))
+    finite = np.isfinite(U_py)
+    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
+    with np.errstate(invalid="ignore"):
+        rel = np.abs(U_c - U_py) / scale
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    k = int(np.unravel_index(int(np.argmax(rel)), rel.shape)[0]) if rel.size else 0
+    worst = float(np.max(rel)) if rel.size else 0.0
+    hits = sum(1 for j in glitch if run["status_other"][j] == 1)
+    it_bad = [k for k, (a, b) in enumerate(zip(run["its_other"], run["its_py"]))
+              if qp and precision == "double" and a != b]
+    ok = bool(worst <= tol and not st_bad and not it_bad and unsafe == 0 and hits == len(glitch))
+    detail = (f"closed loop on the design plant, measurement {big:g} x (+1, -1, ...) at samples {k0} and {k0 + 1} "
+              f"(the sign flipped at the second), NaN at {k1}, Inf at {k1 + 1}")
+    if st_bad:
+        detail += f"; statuses differ at samples {st_bad[:SHOWN]}"
+    if it_bad:
+        detail += f"; QP iterations differ at samples {it_bad[:SHOWN]}"
+    if hits != len(glitch):
+        detail += f"; the C took ERR_INPUT at {hits} of the {len(glitch)} glitch samples"
+    return PathCheck("glitch", samples, int(hits), worst, k, len(st_bad), int(unsafe), ok, detail)
+
+
+def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc", sysd=None):
     """Run the generated folder's fault paths against the Python reference (see the module).
 
     Parameters
@@ -511,6 +561,13 @@ def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
         The Python controller it was generated from (copied, not changed).
     samples : int
         Normal samples of each path.
+    seed : int
+    tol : float, optional
+        Relative tolerance; :func:`tolerance` of the folder by default.
+    cc : str
+        The C compiler (the iteration cap path builds the library again).
+    sysd : DiscreteLTI, optional
+        The design plant of the glitch path's closed loop (``controller.sys`` by default).
 
     Returns
     -------
@@ -522,10 +579,10 @@ def fault_paths(folder, controller, samples=60, seed=0, tol=None, cc="cc"):
 
     folder = Path(folder)
     with CController(folder) as c:          # its build folder is removed at the end
-        return _fault_paths(folder, c, controller, samples, seed, tol, cc)
+        return _fault_paths(folder, c, controller, samples, seed, tol, cc, sysd)
 
 
-def _fault_paths(folder, c, controller, samples, seed, tol, cc):
+def _fault_paths(folder, c, controller, samples, seed, tol, cc, sysd):
     import tempfile
 
     from .compiled import CController, build_library
@@ -540,14 +597,7 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc):
     def normal(k):
         return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
 
-    # overflow: normal samples, two overflowing measurements, normal samples (the recovery)
-    big = 1e307 if precision == "double" else 1e38
-    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-    inputs = normal(samples // 2) + [(big * sign, np.zeros(nr))] * 2 + normal(samples // 2)
-    c.reset()
-    out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5,
-                         f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}",
-                         loose={samples // 2, samples // 2 + 1}))
+    out.append(_glitch_path(c, controller, samples, seed, tol, sysd))
     if c.nz is not None:
         with tempfile.TemporaryDirectory(prefix="mpcgen-verify-") as tmp:
             lib = build_library(folder, out_dir=tmp, cc=cc, extra_flags=[f"-D{c.prefix.upper()}_QP_MAX_ITER=1"])
