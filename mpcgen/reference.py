@@ -64,7 +64,10 @@ controllers: the library rebuilt with ``-DNAME_QP_MAX_ITER=1`` and the
 reference's solver capped at 1; for the bound-row method a cap on PDAS solves plus dual
 iterations, the same in both: the fallback clamp); ``flipped_bounds`` (QP
 controllers with amplitude bounds: ``NAME_set_u_bounds`` with the bounds
-swapped must return ``NAME_ERR_BOUNDS`` and change nothing).  A float C can
+swapped must return ``NAME_ERR_BOUNDS`` and change nothing).  The self-tuning GPC, which keeps its
+overflow rule, has ``overflow`` instead of ``glitch``: open loop (its compensator is stable), two
+overflowing measurements between random ones, ``NAME_ERR_NUMERIC``, the reset and the operating input,
+then the recovery; an input the C still computes at those two samples is checked for safety only.  A float C can
 overflow inside a sum where the double reference stays within the float range;
 where the C reports ``NAME_ERR_NUMERIC`` and the reference does not, the
 reference is reset there (the C must then be a reset reference: the operating
@@ -428,7 +431,7 @@ class PathCheck:
     Attributes
     ----------
     name : str
-        ``glitch``, ``iteration_cap`` or ``flipped_bounds``.
+        ``glitch`` (``overflow`` for the self-tuning GPC), ``iteration_cap`` or ``flipped_bounds``.
     samples : int
     hits : int
         Samples that took the path (the C's status 1 at a glitch sample, 2, or the setter's 4).
@@ -456,7 +459,7 @@ class PathCheck:
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in self.__dict__.items()}
 
 
-def _run_path(name, c, ref, inputs, tol, hit_status, detail=""):
+def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
     from .control.base import c_status
 
     precision = c.precision
@@ -488,6 +491,8 @@ def _run_path(name, c, ref, inputs, tol, hit_status, detail=""):
         if not np.all(np.isfinite(u_c)) or (cons is not None and not np.allclose(cons.clip_input(u_c), u_c,
                                                                                    rtol=0, atol=1e-6)):
             unsafe += 1
+        if k in loose and c.status != 5:
+            u_py = u_c      # an input computed at an absurd scale: the two round differently (safety only)
         U_py.append(u_py)
         U_c.append(u_c)
     U_py, U_c = np.array(U_py), np.array(U_c)
@@ -597,7 +602,18 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc, sysd):
     def normal(k):
         return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
 
-    out.append(_glitch_path(c, controller, samples, seed, tol, sysd))
+    if getattr(controller, "kind", None) == "stc":
+        # the self-tuning GPC keeps its overflow rule (ERR_NUMERIC, the reset, the operating input): open loop,
+        # two overflowing measurements between normal samples (its compensator is stable)
+        big = 1e307 if precision == "double" else 1e38
+        sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+        inputs = normal(samples // 2) + [(big * sign, np.zeros(nr))] * 2 + normal(samples // 2)
+        c.reset()
+        out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5,
+                             f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}",
+                             loose={samples // 2, samples // 2 + 1}))
+    else:
+        out.append(_glitch_path(c, controller, samples, seed, tol, sysd))
     if c.nz is not None:
         with tempfile.TemporaryDirectory(prefix="mpcgen-verify-") as tmp:
             lib = build_library(folder, out_dir=tmp, cc=cc, extra_flags=[f"-D{c.prefix.upper()}_QP_MAX_ITER=1"])

@@ -160,7 +160,7 @@ def test_verify_with_the_fault_paths_passes(folders):
     res = subprocess.run([sys.executable, "-m", "mpcgen", "verify", str(folder)], capture_output=True, text=True,
                          cwd=ROOT, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
-    for path in ("overflow", "iteration_cap", "flipped_bounds"):
+    for path in ("glitch", "iteration_cap", "flipped_bounds"):
         line = next(ln for ln in res.stdout.splitlines() if f"fault path {path}:" in ln)
         assert line.endswith(": passed"), line
     assert res.stdout.splitlines()[-1] == f"verify {folder}: ok"

@@ -1,6 +1,8 @@
 """Numeric faults in the generated C (issue 16, items 5, 6, 8 and 12), each against its Python reference.
 
-Every controller kind checks its input and the state it carries forward: an overflow returns
+Every controller kind but the self-tuning GPC rejects a measurement or set point that is NaN, Inf or
+beyond NAME_INPUT_LIMIT (a glitch): NAME_ERR_INPUT (1), the last valid input, nothing carried changed
+(issue 22).  It checks the input and the state it carries forward: an overflow all the same returns
 NAME_ERR_NUMERIC (5), resets everything (NAME_reset(ws, NULL)) and applies the operating input
 (u = 0, clamped into the amplitude bounds); the next valid sample starts from there.  The QP solver
 reports MPCGEN_QP_NUMERIC when a "solved" answer is not usable.  ``mpcgen verify`` runs these
@@ -61,11 +63,6 @@ def _run(c, ref, seq, compare=True):
     return out_c, out_py
 
 
-def _fresh_first_output(folders, name, prec, meas):
-    c = CController(folders[name, prec])
-    return c.step(np.broadcast_to(np.asarray(meas, dtype=float), (c.nmeas,)).copy(), np.zeros(c.nr))
-
-
 def _assert_equal(out_c, out_py, prec):
     tol = 1e-12 if prec == "double" else 1e-4
     for k, ((st_c, u_c), (st_py, u_py)) in enumerate(zip(out_c, out_py)):
@@ -73,50 +70,66 @@ def _assert_equal(out_c, out_py, prec):
         assert np.allclose(u_c, u_py, rtol=tol, atol=tol), f"sample {k}: C {u_c}, Python {u_py}"
 
 
-@pytest.mark.parametrize("prec, big", [("float", 1e38), ("double", 1e307)])
-def test_ogpc_overflow_is_err_numeric_then_recovers(folders, prec, big):
-    """Before: status 0 with u = -inf, then status 0 with u = NaN forever.  Now: ERR_NUMERIC with u = 0,
-    and the next valid sample is a fresh controller's."""
-    c, ref = _pair(folders, "tank_ogpc", prec)
-    out_c, out_py = _run(c, ref, [0.1, big, big, 0.1, 0.1])
-    _assert_equal(out_c, out_py, prec)
-    statuses = [s for s, _ in out_c]
-    assert 5 in statuses and all(np.all(np.isfinite(u)) for _, u in out_c)
-    assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
-    assert statuses[3] == 0 and np.array_equal(out_c[3][1], _fresh_first_output(folders, "tank_ogpc", prec, 0.1))
-    assert ref.last_info.get("status") != "numeric" and out_py[2][1].tolist() == [0.0]
-    ref.reset()
-    ref.step(big, np.zeros((ref.horizon + 1, 1)))
-    ref.step(big, np.zeros((ref.horizon + 1, 1)))
-    assert ref.last_info["status"] == "numeric" and ref.last_info["overflow"]
+GLITCH_PROBLEMS = [n for n in PROBLEMS if n != "first_order_stc"]
 
 
-@pytest.mark.parametrize("name", ["maglev_pd_step", "msd_lqr"])
+@pytest.mark.parametrize("what", ["huge", "nan", "inf"])
 @pytest.mark.parametrize("prec", PRECISIONS)
-def test_state_feedback_overflow_is_err_numeric(folders, name, prec):
-    """Before: status 0 with +-inf near the float maximum.  Now: ERR_NUMERIC with u = 0, then the law."""
-    big = 3.4e38 if prec == "float" else 1.7e308
-    c, ref = _pair(folders, name, prec)
-    n = c.nmeas
+@pytest.mark.parametrize("name", GLITCH_PROBLEMS)
+def test_a_glitch_is_rejected_and_the_controller_continues_from_its_last_good_state(folders, name, prec, what):
+    """Before: two samples of 1e307 reset the controller (ERR_NUMERIC, u = 0, a fresh start), or, on the
+    offset-free MPC of a 2x2 column, latched ERR_NUMERIC with the inputs at the bounds.  Now (the glitch
+    rule): ERR_INPUT with the last valid input, nothing carried changed: after the glitch C and Python
+    return exactly what they return when the glitch samples are left out."""
+    big = 1e307 if prec == "double" else 1e38
+    value = {"huge": big, "nan": np.nan, "inf": np.inf}[what]
+    rng = np.random.default_rng(3)
+    c0, _ = _pair(folders, name, prec)
+    n = c0.nmeas
     sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-    out_c, out_py = _run(c, ref, [big * sign, 0.01])
+    normal = [0.1 * rng.standard_normal(n) for _ in range(8)]
+    seq = normal[:4] + [value * sign, -value * sign] + normal[4:]
+    out_c, out_py = _run(*_pair(folders, name, prec), seq)
     _assert_equal(out_c, out_py, prec)
-    assert out_c[0][0] == 5 and np.all(out_c[0][1] == 0.0)
-    assert out_c[1][0] == 0 and np.array_equal(out_c[1][1], _fresh_first_output(folders, name, prec, 0.01))
+    plain_c, _ = _run(c0, None, normal, compare=False)
+    assert [s for s, _ in out_c[4:6]] == [1, 1]
+    assert all(np.array_equal(u, out_c[3][1]) for _, u in out_c[4:6])          # the last valid input, held
+    kept = out_c[:4] + out_c[6:]
+    assert [s for s, _ in kept] == [s for s, _ in plain_c]
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(kept, plain_c))  # bit for bit: the state was kept
 
 
 @pytest.mark.parametrize("prec", PRECISIONS)
-def test_constrained_ogpc_overflow_does_not_latch(folders, prec):
-    """Before: sigma = inf after two samples x = (3e307, -3e307), then ERR_NUMERIC with u = 0.8 until a
-    reset.  Now: ERR_NUMERIC with the reset and u = 0 (inside [0, 0.8]); OK again by the second valid sample."""
-    big = 3e307 if prec == "double" else 3e38
-    c, ref = _pair(folders, "tank_ogpc_constrained", prec)
-    seq = [[big, -big]] * 2 + [[0.1, 0.1]] * 20
-    out_c, out_py = _run(c, ref, seq)
-    _assert_equal(out_c, out_py, prec)
-    assert out_c[0][0] == 5
-    assert all(0.0 <= u[0] <= 0.8 for _, u in out_c)
-    assert all(s == 0 for s, _ in out_c[3:])
+def test_a_set_point_beyond_the_limit_is_rejected_too(folders, prec):
+    """r(t) = 2^503 (double) / 2^55 (float) on the optimal GPC: ERR_INPUT, the last input, the state kept."""
+    c, ref = _pair(folders, "tank_ogpc", prec)
+    huge = 2.0 ** (503 if prec == "double" else 55)
+    r = np.zeros(c.nr)
+    c.step(np.array([0.1]), r)
+    ref.step(np.array([0.1]), r.reshape(c.N + 1, c.ny))
+    u_c = c.step(np.array([0.1]), np.full(c.nr, huge))
+    u_py = ref.step(np.array([0.1]), np.full((c.N + 1, c.ny), huge))
+    assert c.status == c_status(ref) == 1 and np.allclose(u_c, u_py, rtol=1e-6, atol=0)
+
+
+@pytest.mark.parametrize("prec", PRECISIONS)
+def test_an_overflow_inside_the_law_still_resets_as_python_does(tmp_path, prec):
+    """The second line of defence: the LQR of msd_lqr with its gain times 1e30 (float) or 1e290 (double):
+    x = 1e10 (1e20) is within the input limit, u = -K x is not finite: ERR_NUMERIC, u = 0, then the law."""
+    from mpcgen.codegen import generate
+
+    ctrl = _controller("msd_lqr")
+    ctrl.K = ctrl.K * (1e30 if prec == "float" else 1e290)
+    folder = generate(ctrl, out=tmp_path / "sf", precision=prec, name="sf")
+    c = CController(folder)
+    ref = ctrl.reference_copy()
+    if prec == "float":
+        ref.numeric_limit = FLOAT_LIMIT
+    x = np.array([1e10, 1e10]) if prec == "float" else np.array([1e20, 1e20])
+    out_c, out_py = _run(c, ref, [x, np.array([1e-40, 0.0])])
+    assert [s for s, _ in out_c] == [s for s, _ in out_py] == [5, 0]
+    assert np.all(out_c[0][1] == 0.0) and np.all(out_py[0][1] == 0.0)
+    assert np.allclose(out_c[1][1], out_py[1][1], rtol=1e-6)
 
 
 @pytest.mark.parametrize("prec", PRECISIONS)
@@ -133,25 +146,6 @@ def test_self_tuning_overflow_does_not_hold_a_huge_input(folders, prec):
     else:     # in double nothing overflows (u = 4.5e17 is the law's): the C is its reference, sample for sample
         c, ref = _pair(folders, "first_order_stc", prec)
         _assert_equal(*_run(c, ref, [0.1, 1e20] + [0.1] * 20), prec)
-
-
-@pytest.mark.parametrize("prec", PRECISIONS)
-@pytest.mark.parametrize("name", ["tank_clarke", "tank_clarke_constrained"])
-def test_clarke_overflow_does_not_latch(folders, name, prec):
-    """Before (float): at y = 1e37 the huge input was held with status 5.  Now: reset, u = 0 (clamped),
-    and the first valid sample is a fresh controller's."""
-    big = 1e37 if prec == "float" else 1e307
-    c, ref = _pair(folders, name, prec)
-    out_c, out_py = _run(c, ref, [0.1, big, big, 0.1, 0.1])
-    assert 5 in [s for s, _ in out_c]
-    assert all(np.all(np.isfinite(u)) and abs(u[0]) <= 3.0 for s, u in out_c if s == 5)
-    last = max(k for k, (s, _) in enumerate(out_c) if s == 5)
-    if name == "tank_clarke":                 # no amplitude bounds: the operating input itself
-        assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
-    assert out_c[last + 1][0] == 0
-    assert np.array_equal(out_c[last + 1][1], _fresh_first_output(folders, name, prec, 0.1))
-    if prec == "double":
-        _assert_equal(out_c, out_py, prec)
 
 
 @pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"])
@@ -200,12 +194,12 @@ def test_solver_config_takes_the_acceptance_tolerance_from_python(folders):
 def test_fault_paths_equal_python(folders, name, prec):
     """What verify runs: overflow (and, for a QP, the iteration cap and flipped setters) against Python."""
     paths = fault_paths(folders[name, prec], _controller(name), samples=40)
-    assert {p.name for p in paths} >= {"overflow"}
+    assert {p.name for p in paths} >= ({"overflow"} if name == "first_order_stc" else {"glitch"})
     for p in paths:
         assert p.ok, p
         assert p.hits > 0, p
     if name in ("tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"):
-        assert {p.name for p in paths} == {"overflow", "iteration_cap", "flipped_bounds"}
+        assert {p.name for p in paths} == {"glitch", "iteration_cap", "flipped_bounds"}
 
 
 def test_a_build_with_an_edited_fallback_clamp_fails_verify(folders, tmp_path):

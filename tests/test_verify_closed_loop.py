@@ -100,9 +100,11 @@ def test_a_correct_c_of_an_unstable_controller_passes_in_closed_loop(plants, kin
     assert not _open_loop_error(folder, path) <= 1.0            # the old drive fails a correct C
     r = run_mpcgen("verify", folder, "--problem", path, "--json")
     out = json.loads(r.stdout)
-    # the random samples pass; the overflow fault path still drives these controllers open loop (its
-    # status mismatches after the reset are a separate finding, left for the fault paths)
-    assert "random samples" not in out["failed_checks"], r.stdout
+    # the random samples and every fault path pass, the glitch path in closed loop too (it used to drive
+    # these controllers open loop, where they diverge)
+    assert out["failed_checks"] == [], r.stdout
+    glitch = next(p for p in out["fault_paths"] if p["name"] == "glitch")
+    assert glitch["ok"] and glitch["hits"] == 4 and glitch["max_rel_error"] < 1e-13, glitch
     # the zero's undershoot takes the plant beyond ten times the set points' range now and then: both reset
     assert out["ok"] and out["max_rel_error"] < 1e-13 and out["resets"] < 50
     assert out["iteration_mismatch_samples"] == [] and out["status_mismatch_samples"] == []
@@ -125,6 +127,24 @@ def test_a_wrong_gain_still_fails_in_closed_loop(plants, kind, tmp_path):
     assert r.returncode == 1, r.stdout + r.stderr
     assert "MISMATCH" in r.stdout.splitlines()[0]
     assert r.stdout.splitlines()[-1].startswith(f"verify {bad}: FAILED (") and "random samples" in r.stdout
+
+
+@pytest.mark.parametrize("kind", sorted(PLANTS))
+def test_a_c_that_resets_at_a_glitch_fails_the_glitch_path(plants, kind, tmp_path):
+    """A copy whose NAME_step resets the controller on a rejected measurement (the old overflow handling)
+    instead of keeping its state: the random samples pass, the closed-loop glitch path fails, exit 1."""
+    path, folder = plants[kind]
+    bad = tmp_path / "gen"
+    shutil.copytree(folder, bad)
+    src = bad / "src" / f"{kind}.c"
+    text = src.read_text()
+    marker = f"        {kind}_safe_output(ws, u);\n        ws->qp_iter = 0;"
+    assert text.count(marker) == 1
+    src.write_text(text.replace(marker, f"        {kind}_reset(ws, 0);\n" + marker))
+    r = run_mpcgen("verify", bad, "--problem", path, "--samples", "300", "--json")
+    assert r.returncode == 1, r.stdout + r.stderr
+    out = json.loads(r.stdout)
+    assert out["failed_checks"] == ["fault path glitch"], out["failed_checks"]
 
 
 def test_the_differing_samples_are_named(monkeypatch):
