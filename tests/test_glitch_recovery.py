@@ -205,3 +205,23 @@ def test_a_glitch_is_rejected_and_both_return_to_the_fresh_loop(cases, plant, ki
     for which, U in (("py", U_py), ("c", U_c)):
         n_back = recovery(U, runs[which, "fresh"][0], T0 + 1, REL[prec])
         assert n_back <= RECOVERY, f"{which}: {n_back} samples"
+
+
+#: Builds whose loop does not come back within the run after a glitch in the transient (README).
+NOT_BACK = {("unstable", "mpc", "double"), ("unstable", "mpc", "float"), ("column", "mpc_offset_free_column", "double")}
+
+
+@pytest.mark.parametrize("prec", ["double", "float"])
+@pytest.mark.parametrize("plant, kind", CASES)
+def test_a_glitch_in_the_transient_comes_back_at_the_loops_pace(cases, plant, kind, prec):
+    """The README's figures: glitch at sample 3, back within 122 samples but in the three NOT_BACK builds."""
+    path, folder = cases[plant, kind, prec]
+    big = 1e307 if prec == "double" else 1e38
+    sign = np.where(np.arange(CController(folder).nmeas) % 2 == 0, 1.0, -1.0)
+    runs, tol = _runs(path, folder, prec, {3: big * sign, 4: -big * sign})
+    assert runs["c", "glitch"][1] == runs["py", "glitch"][1]
+    backs = [recovery(runs[w, "glitch"][0], runs[w, "fresh"][0], 4, REL[prec]) for w in ("py", "c")]
+    if (plant, kind, prec) in NOT_BACK:
+        assert min(backs) >= T - 10, backs
+    else:
+        assert max(backs) <= 122, backs
