@@ -432,12 +432,13 @@ class ControllerIR:
 
 # ---------------------------------------------------------------------------- shared builders
 
-def common_statuses():
-    """OK and ERR_INPUT, the statuses of every controller."""
+def common_statuses(glitch=True):
+    """OK and ERR_INPUT, the statuses of every controller (``glitch``: it applies the glitch rule, a value
+    beyond ``NAME_INPUT_LIMIT`` is rejected too; every kind but the self-tuning GPC)."""
+    beyond = " or beyond NAME_INPUT_LIMIT (a glitch)" if glitch else ""
     return (Status(name="OK", value=0, doc="the input was computed"),
-            Status(name="ERR_INPUT", value=1, doc="NaN or Inf in the measurement or set points (or, but for the "
-                                                  "self-tuning GPC, beyond NAME_INPUT_LIMIT): the last valid "
-                                                  "input is returned, the state is not updated"))
+            Status(name="ERR_INPUT", value=1, doc=f"NaN or Inf in the measurement or set points{beyond}: the last "
+                                                  "valid input is returned, the state is not updated"))
 
 
 #: The statuses a QP controller adds (the values are those of the README's table).

@@ -197,7 +197,7 @@ def _poly_ir(kind, comment, c, N, arrays, fields, settings, sizes=(), uses_sqrt=
     sysd = _sys(c)
     return ControllerIR(kind=kind, comment=comment, dims=Dimensions(nx=sysd.nx, nu=1, ny=1, N=N, nmeas=1),
                         measures="output", model=model_context(sysd), arrays=arrays, workspace=tuple(fields),
-                        statuses=common_statuses() + (POLY_STATUS,), sizes=tuple(sizes), settings=settings,
+                        statuses=common_statuses(glitch=kind != "stc") + (POLY_STATUS,), sizes=tuple(sizes), settings=settings,
                         uses_sqrt=uses_sqrt)
 
 
