@@ -12,6 +12,11 @@ typedef double cstr_ogpc_real;
 
 #define CSTR_OGPC_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-CSTR_OGPC_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: CSTR_OGPC_ERR_INPUT, the last valid input, nothing carried changes. */
+#define CSTR_OGPC_INPUT_LIMIT ((cstr_ogpc_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

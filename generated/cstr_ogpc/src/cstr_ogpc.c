@@ -53,6 +53,18 @@ static int cstr_ogpc_all_finite(const cstr_ogpc_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-CSTR_OGPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int cstr_ogpc_acceptable(const cstr_ogpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= CSTR_OGPC_INPUT_LIMIT && v[i] >= -CSTR_OGPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static cstr_ogpc_real cstr_ogpc_clamp(cstr_ogpc_real v, cstr_ogpc_real lo, cstr_ogpc_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -218,8 +230,12 @@ cstr_ogpc_status cstr_ogpc_step(cstr_ogpc_workspace *ws, const cstr_ogpc_real *m
     cstr_ogpc_real acc;
     cstr_ogpc_status st;
 
-    if (!cstr_ogpc_all_finite(meas, CSTR_OGPC_NMEAS) || !cstr_ogpc_all_finite(r, CSTR_OGPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-CSTR_OGPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!cstr_ogpc_acceptable(meas, CSTR_OGPC_NMEAS) || !cstr_ogpc_acceptable(r, CSTR_OGPC_NR)) {
         cstr_ogpc_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = CSTR_OGPC_ERR_INPUT;
         return CSTR_OGPC_ERR_INPUT;
     }

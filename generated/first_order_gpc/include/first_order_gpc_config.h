@@ -12,6 +12,11 @@ typedef double first_order_gpc_real;
 
 #define FIRST_ORDER_GPC_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-FIRST_ORDER_GPC_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: FIRST_ORDER_GPC_ERR_INPUT, the last valid input, nothing carried changes. */
+#define FIRST_ORDER_GPC_INPUT_LIMIT ((first_order_gpc_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

@@ -26,6 +26,18 @@ static int first_order_gpc_all_finite(const first_order_gpc_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-FIRST_ORDER_GPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int first_order_gpc_acceptable(const first_order_gpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= FIRST_ORDER_GPC_INPUT_LIMIT && v[i] >= -FIRST_ORDER_GPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* a[0] b[0] + a[1] b[1] + ... in that order */
 static first_order_gpc_real first_order_gpc_dot(const first_order_gpc_real *a, const first_order_gpc_real *b, int n)
 {
@@ -92,7 +104,9 @@ first_order_gpc_status first_order_gpc_step(first_order_gpc_workspace *ws, const
     first_order_gpc_workspace nw;   /* the next state: committed only when the new input is finite */
     first_order_gpc_real un;
 
-    if (!first_order_gpc_all_finite(meas, FIRST_ORDER_GPC_NMEAS) || !first_order_gpc_all_finite(r, FIRST_ORDER_GPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-FIRST_ORDER_GPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!first_order_gpc_acceptable(meas, FIRST_ORDER_GPC_NMEAS) || !first_order_gpc_acceptable(r, FIRST_ORDER_GPC_NR)) {
         u[0] = ws->u_last[0];
         ws->status = FIRST_ORDER_GPC_ERR_INPUT;
         return FIRST_ORDER_GPC_ERR_INPUT;

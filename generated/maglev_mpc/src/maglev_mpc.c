@@ -45,6 +45,18 @@ static int maglev_mpc_all_finite(const maglev_mpc_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-MAGLEV_MPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int maglev_mpc_acceptable(const maglev_mpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= MAGLEV_MPC_INPUT_LIMIT && v[i] >= -MAGLEV_MPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static maglev_mpc_real maglev_mpc_clamp(maglev_mpc_real v, maglev_mpc_real lo, maglev_mpc_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -165,8 +177,12 @@ maglev_mpc_status maglev_mpc_step(maglev_mpc_workspace *ws, const maglev_mpc_rea
     int i;
     maglev_mpc_status st;
 
-    if (!maglev_mpc_all_finite(meas, MAGLEV_MPC_NMEAS) || !maglev_mpc_all_finite(r, MAGLEV_MPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-MAGLEV_MPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!maglev_mpc_acceptable(meas, MAGLEV_MPC_NMEAS) || !maglev_mpc_acceptable(r, MAGLEV_MPC_NR)) {
         maglev_mpc_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = MAGLEV_MPC_ERR_INPUT;
         return MAGLEV_MPC_ERR_INPUT;
     }

@@ -12,6 +12,11 @@ typedef double maglev_mpc_certified_real;
 
 #define MAGLEV_MPC_CERTIFIED_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-MAGLEV_MPC_CERTIFIED_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: MAGLEV_MPC_CERTIFIED_ERR_INPUT, the last valid input, nothing carried changes. */
+#define MAGLEV_MPC_CERTIFIED_INPUT_LIMIT ((maglev_mpc_certified_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

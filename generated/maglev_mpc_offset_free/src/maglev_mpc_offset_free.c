@@ -60,6 +60,18 @@ static int maglev_mpc_offset_free_all_finite(const maglev_mpc_offset_free_real *
     return 1;
 }
 
+/* 1 if every value is finite and within +-MAGLEV_MPC_OFFSET_FREE_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int maglev_mpc_offset_free_acceptable(const maglev_mpc_offset_free_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= MAGLEV_MPC_OFFSET_FREE_INPUT_LIMIT && v[i] >= -MAGLEV_MPC_OFFSET_FREE_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static maglev_mpc_offset_free_real maglev_mpc_offset_free_clamp(maglev_mpc_offset_free_real v, maglev_mpc_offset_free_real lo, maglev_mpc_offset_free_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -210,8 +222,12 @@ maglev_mpc_offset_free_status maglev_mpc_offset_free_step(maglev_mpc_offset_free
     maglev_mpc_offset_free_real tgt[MAGLEV_MPC_OFFSET_FREE_NX + MAGLEV_MPC_OFFSET_FREE_NU];   /* [x_s; u_s] */
     maglev_mpc_offset_free_real acc2;
 
-    if (!maglev_mpc_offset_free_all_finite(meas, MAGLEV_MPC_OFFSET_FREE_NMEAS) || !maglev_mpc_offset_free_all_finite(r, MAGLEV_MPC_OFFSET_FREE_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-MAGLEV_MPC_OFFSET_FREE_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!maglev_mpc_offset_free_acceptable(meas, MAGLEV_MPC_OFFSET_FREE_NMEAS) || !maglev_mpc_offset_free_acceptable(r, MAGLEV_MPC_OFFSET_FREE_NR)) {
         maglev_mpc_offset_free_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = MAGLEV_MPC_OFFSET_FREE_ERR_INPUT;
         return MAGLEV_MPC_OFFSET_FREE_ERR_INPUT;
     }

@@ -12,6 +12,11 @@ typedef double maglev_pd_step_real;
 
 #define MAGLEV_PD_STEP_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-MAGLEV_PD_STEP_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: MAGLEV_PD_STEP_ERR_INPUT, the last valid input, nothing carried changes. */
+#define MAGLEV_PD_STEP_INPUT_LIMIT ((maglev_pd_step_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

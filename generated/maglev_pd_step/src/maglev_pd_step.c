@@ -17,6 +17,18 @@ static int maglev_pd_step_all_finite(const maglev_pd_step_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-MAGLEV_PD_STEP_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int maglev_pd_step_acceptable(const maglev_pd_step_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= MAGLEV_PD_STEP_INPUT_LIMIT && v[i] >= -MAGLEV_PD_STEP_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 size_t maglev_pd_step_workspace_size(void)
 {
     return sizeof(maglev_pd_step_workspace);
@@ -43,7 +55,9 @@ maglev_pd_step_status maglev_pd_step_step(maglev_pd_step_workspace *ws, const ma
     int i, j;
     maglev_pd_step_real acc;
 
-    if (!maglev_pd_step_all_finite(meas, MAGLEV_PD_STEP_NMEAS) || !maglev_pd_step_all_finite(r, MAGLEV_PD_STEP_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-MAGLEV_PD_STEP_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!maglev_pd_step_acceptable(meas, MAGLEV_PD_STEP_NMEAS) || !maglev_pd_step_acceptable(r, MAGLEV_PD_STEP_NR)) {
         for (i = 0; i < MAGLEV_PD_STEP_NU; ++i) {
             u[i] = ws->u_last[i];
         }

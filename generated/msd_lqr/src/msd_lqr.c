@@ -17,6 +17,18 @@ static int msd_lqr_all_finite(const msd_lqr_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-MSD_LQR_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int msd_lqr_acceptable(const msd_lqr_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= MSD_LQR_INPUT_LIMIT && v[i] >= -MSD_LQR_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 size_t msd_lqr_workspace_size(void)
 {
     return sizeof(msd_lqr_workspace);
@@ -43,7 +55,9 @@ msd_lqr_status msd_lqr_step(msd_lqr_workspace *ws, const msd_lqr_real *meas, con
     int i, j;
     msd_lqr_real acc;
 
-    if (!msd_lqr_all_finite(meas, MSD_LQR_NMEAS) || !msd_lqr_all_finite(r, MSD_LQR_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-MSD_LQR_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!msd_lqr_acceptable(meas, MSD_LQR_NMEAS) || !msd_lqr_acceptable(r, MSD_LQR_NR)) {
         for (i = 0; i < MSD_LQR_NU; ++i) {
             u[i] = ws->u_last[i];
         }

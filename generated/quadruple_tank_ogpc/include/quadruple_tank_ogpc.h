@@ -46,8 +46,8 @@ extern "C" {
 
 typedef enum {
     QUADRUPLE_TANK_OGPC_OK = 0,             /* the input was computed */
-    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
-     * updated */
+    /* NaN or Inf in the measurement or set points or beyond NAME_INPUT_LIMIT (a glitch): the last valid
+     * input is returned, the state is not updated */
     QUADRUPLE_TANK_OGPC_ERR_INPUT = 1,
     QUADRUPLE_TANK_OGPC_ERR_QP_MAX_ITER = 2, /* iteration cap reached: the unconstrained minimiser, clamped */
     /* the bounds admit no solution: the unconstrained minimiser, clamped */

@@ -53,6 +53,18 @@ static int quadruple_tank_ogpc_all_finite(const quadruple_tank_ogpc_real *v, int
     return 1;
 }
 
+/* 1 if every value is finite and within +-QUADRUPLE_TANK_OGPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int quadruple_tank_ogpc_acceptable(const quadruple_tank_ogpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= QUADRUPLE_TANK_OGPC_INPUT_LIMIT && v[i] >= -QUADRUPLE_TANK_OGPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static quadruple_tank_ogpc_real quadruple_tank_ogpc_clamp(quadruple_tank_ogpc_real v, quadruple_tank_ogpc_real lo, quadruple_tank_ogpc_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -218,8 +230,12 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_step(quadruple_tank_ogpc_workspac
     quadruple_tank_ogpc_real acc;
     quadruple_tank_ogpc_status st;
 
-    if (!quadruple_tank_ogpc_all_finite(meas, QUADRUPLE_TANK_OGPC_NMEAS) || !quadruple_tank_ogpc_all_finite(r, QUADRUPLE_TANK_OGPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-QUADRUPLE_TANK_OGPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!quadruple_tank_ogpc_acceptable(meas, QUADRUPLE_TANK_OGPC_NMEAS) || !quadruple_tank_ogpc_acceptable(r, QUADRUPLE_TANK_OGPC_NR)) {
         quadruple_tank_ogpc_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = QUADRUPLE_TANK_OGPC_ERR_INPUT;
         return QUADRUPLE_TANK_OGPC_ERR_INPUT;
     }

@@ -30,6 +30,18 @@ static int tank_clarke_all_finite(const tank_clarke_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-TANK_CLARKE_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int tank_clarke_acceptable(const tank_clarke_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= TANK_CLARKE_INPUT_LIMIT && v[i] >= -TANK_CLARKE_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* a[0] b[0] + a[1] b[1] + ... in that order */
 static tank_clarke_real tank_clarke_dot(const tank_clarke_real *a, const tank_clarke_real *b, int n)
 {
@@ -98,7 +110,9 @@ tank_clarke_status tank_clarke_step(tank_clarke_workspace *ws, const tank_clarke
     tank_clarke_real un;
     tank_clarke_real du;
 
-    if (!tank_clarke_all_finite(meas, TANK_CLARKE_NMEAS) || !tank_clarke_all_finite(r, TANK_CLARKE_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-TANK_CLARKE_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!tank_clarke_acceptable(meas, TANK_CLARKE_NMEAS) || !tank_clarke_acceptable(r, TANK_CLARKE_NR)) {
         u[0] = ws->u_last[0];
         ws->status = TANK_CLARKE_ERR_INPUT;
         return TANK_CLARKE_ERR_INPUT;

@@ -46,8 +46,8 @@ extern "C" {
 
 typedef enum {
     TANK_CLARKE_CONSTRAINED_OK = 0,         /* the input was computed */
-    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
-     * updated */
+    /* NaN or Inf in the measurement or set points or beyond NAME_INPUT_LIMIT (a glitch): the last valid
+     * input is returned, the state is not updated */
     TANK_CLARKE_CONSTRAINED_ERR_INPUT = 1,
     /* iteration cap reached: the unconstrained minimiser, clamped */
     TANK_CLARKE_CONSTRAINED_ERR_QP_MAX_ITER = 2,

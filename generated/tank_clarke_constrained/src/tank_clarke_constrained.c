@@ -48,6 +48,18 @@ static int tank_clarke_constrained_all_finite(const tank_clarke_constrained_real
     return 1;
 }
 
+/* 1 if every value is finite and within +-TANK_CLARKE_CONSTRAINED_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int tank_clarke_constrained_acceptable(const tank_clarke_constrained_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= TANK_CLARKE_CONSTRAINED_INPUT_LIMIT && v[i] >= -TANK_CLARKE_CONSTRAINED_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static tank_clarke_constrained_real tank_clarke_constrained_clamp(tank_clarke_constrained_real v, tank_clarke_constrained_real lo, tank_clarke_constrained_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -201,8 +213,12 @@ tank_clarke_constrained_status tank_clarke_constrained_step(tank_clarke_constrai
     tank_clarke_constrained_real un, du;
     tank_clarke_constrained_status st;
 
-    if (!tank_clarke_constrained_all_finite(meas, TANK_CLARKE_CONSTRAINED_NMEAS) || !tank_clarke_constrained_all_finite(r, TANK_CLARKE_CONSTRAINED_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-TANK_CLARKE_CONSTRAINED_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!tank_clarke_constrained_acceptable(meas, TANK_CLARKE_CONSTRAINED_NMEAS) || !tank_clarke_constrained_acceptable(r, TANK_CLARKE_CONSTRAINED_NR)) {
         tank_clarke_constrained_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = TANK_CLARKE_CONSTRAINED_ERR_INPUT;
         return TANK_CLARKE_CONSTRAINED_ERR_INPUT;
     }

@@ -22,6 +22,18 @@ static int tank_ogpc_all_finite(const tank_ogpc_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-TANK_OGPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int tank_ogpc_acceptable(const tank_ogpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= TANK_OGPC_INPUT_LIMIT && v[i] >= -TANK_OGPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 size_t tank_ogpc_workspace_size(void)
 {
     return sizeof(tank_ogpc_workspace);
@@ -62,7 +74,9 @@ tank_ogpc_status tank_ogpc_step(tank_ogpc_workspace *ws, const tank_ogpc_real *m
     tank_ogpc_real y[TANK_OGPC_NY];
     tank_ogpc_real acc;
 
-    if (!tank_ogpc_all_finite(meas, TANK_OGPC_NMEAS) || !tank_ogpc_all_finite(r, TANK_OGPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-TANK_OGPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!tank_ogpc_acceptable(meas, TANK_OGPC_NMEAS) || !tank_ogpc_acceptable(r, TANK_OGPC_NR)) {
         for (i = 0; i < TANK_OGPC_NU; ++i) {
             u[i] = ws->u_last[i];
         }

@@ -52,6 +52,18 @@ static int tank_ogpc_constrained_all_finite(const tank_ogpc_constrained_real *v,
     return 1;
 }
 
+/* 1 if every value is finite and within +-TANK_OGPC_CONSTRAINED_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int tank_ogpc_constrained_acceptable(const tank_ogpc_constrained_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= TANK_OGPC_CONSTRAINED_INPUT_LIMIT && v[i] >= -TANK_OGPC_CONSTRAINED_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static tank_ogpc_constrained_real tank_ogpc_constrained_clamp(tank_ogpc_constrained_real v, tank_ogpc_constrained_real lo, tank_ogpc_constrained_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -205,8 +217,12 @@ tank_ogpc_constrained_status tank_ogpc_constrained_step(tank_ogpc_constrained_wo
     tank_ogpc_constrained_real acc;
     tank_ogpc_constrained_status st;
 
-    if (!tank_ogpc_constrained_all_finite(meas, TANK_OGPC_CONSTRAINED_NMEAS) || !tank_ogpc_constrained_all_finite(r, TANK_OGPC_CONSTRAINED_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-TANK_OGPC_CONSTRAINED_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!tank_ogpc_constrained_acceptable(meas, TANK_OGPC_CONSTRAINED_NMEAS) || !tank_ogpc_constrained_acceptable(r, TANK_OGPC_CONSTRAINED_NR)) {
         tank_ogpc_constrained_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = TANK_OGPC_CONSTRAINED_ERR_INPUT;
         return TANK_OGPC_CONSTRAINED_ERR_INPUT;
     }
