@@ -483,10 +483,8 @@ def test_generate_and_verify_a_mimo_clarke_problem(tmp_path):
     assert paths["iteration_cap"] and paths["flipped_bounds"], out
 
 
-@pytest.mark.xfail(strict=True, reason="open: after two measurements of 1e307 the C QP returns status 5 with its "
-                                       "fallback input and no reset where the Python reference detects the overflow "
-                                       "and resets; the two then differ for 3 samples")
-def test_the_overflow_fault_path_of_the_bounded_mimo_clarke_gpc(tmp_path):
-    """The overflow fault path of the bounded Wood-Berry GPC (the sensor-glitch recovery of issue 22)."""
+def test_the_glitch_fault_path_of_the_bounded_mimo_clarke_gpc(tmp_path):
+    """The glitch fault path of the bounded Wood-Berry GPC (the sensor-glitch rule of issue 22): C and Python
+    reject the glitch alike and continue from their last good state."""
     code, out = _verify(tmp_path, BOUNDS)
     assert code == 0 and out["failed_checks"] == [], out
