@@ -12,6 +12,11 @@ typedef double wood_berry_clarke_real;
 
 #define WOOD_BERRY_CLARKE_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-WOOD_BERRY_CLARKE_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: WOOD_BERRY_CLARKE_ERR_INPUT, the last valid input, nothing carried changes. */
+#define WOOD_BERRY_CLARKE_INPUT_LIMIT ((wood_berry_clarke_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

@@ -31,6 +31,18 @@ static int wood_berry_clarke_all_finite(const wood_berry_clarke_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-WOOD_BERRY_CLARKE_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int wood_berry_clarke_acceptable(const wood_berry_clarke_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= WOOD_BERRY_CLARKE_INPUT_LIMIT && v[i] >= -WOOD_BERRY_CLARKE_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 /* a[0] b[0] + a[1] b[1] + ... in that order */
 static wood_berry_clarke_real wood_berry_clarke_dot(const wood_berry_clarke_real *a, const wood_berry_clarke_real *b, int n)
 {
@@ -106,7 +118,9 @@ wood_berry_clarke_status wood_berry_clarke_step(wood_berry_clarke_workspace *ws,
     wood_berry_clarke_real du[WOOD_BERRY_CLARKE_NU];
     int i;
 
-    if (!wood_berry_clarke_all_finite(meas, WOOD_BERRY_CLARKE_NMEAS) || !wood_berry_clarke_all_finite(r, WOOD_BERRY_CLARKE_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-WOOD_BERRY_CLARKE_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!wood_berry_clarke_acceptable(meas, WOOD_BERRY_CLARKE_NMEAS) || !wood_berry_clarke_acceptable(r, WOOD_BERRY_CLARKE_NR)) {
         for (i = 0; i < WOOD_BERRY_CLARKE_NU; ++i) {
             u[i] = ws->u_last[i];
         }
