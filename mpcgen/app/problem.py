@@ -181,12 +181,16 @@ class STCController(StrongController):
 
     The horizons, lam and alpha as for ``strong``; ``nominal`` scales the true
     (model) parameters to give the initial estimate (0.8 in the paper).
+    ``outlier_threshold`` (k > 1, 8) and ``outlier_scale`` (s_min > 0, 0.1, units of y) set the
+    estimator's outlier test (:mod:`mpcgen.control.rls`).
     """
 
     type: Literal["stc"]
     nominal: PositiveFinite = 0.8
     Gamma0: PositiveFinite = 10.0
     forgetting: Annotated[float, Field(gt=0, le=1)] = 1.0
+    outlier_threshold: Annotated[float, Field(gt=1, allow_inf_nan=False)] = 8.0
+    outlier_scale: PositiveFinite = 0.1
 
 
 class LQRController(_Strict):
@@ -660,7 +664,8 @@ def _stc(c, ctx):
     B = B[delay - 1:]
     A0 = np.concatenate([[1.0], c.nominal * A[1:]])
     ctrl = SelfTuningGPC(A0, c.nominal * B, c.N1, c.N2, c.Nu, c.lam, c.alpha, Gamma0=c.Gamma0,
-                         forgetting=c.forgetting, delay=delay)
+                         forgetting=c.forgetting, delay=delay, outlier_threshold=c.outlier_threshold,
+                         outlier_scale=c.outlier_scale)
     ctrl.sys = ctx.sysd
     return ctrl
 

@@ -164,6 +164,7 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "p": prefix, "P": prefix.upper(), "version": __version__, "real": real,
         "zero": c_number(0.0, real), "one": c_number(1.0, real), "num": lambda v: c_number(v, real),
         "sqrt": "sqrtf" if real == "float" else "sqrt",
+        "real_max": c_number(np.finfo(np.float32 if real == "float" else np.float64).max, real),
         "arrays": arrays, "size_macros": macros, "workspace": workspace_decls(ir, prefix, macros),
         "data_bytes": data_bytes, "ws_bytes": workspace_bytes(ir, real), "sources": sources,
         "has_solver": has_solver, "uses_sqrt": has_solver or ir.uses_sqrt,

@@ -118,6 +118,12 @@ class STCSettings:
         Degrees of Â and B̂, the delay k_m (eq 59).
     N1, N2, Nu : int
     lam, alpha, forgetting : float
+    outlier_threshold, outlier_scale : float
+        k and s_min of the robust RLS update (:mod:`mpcgen.control.rls`).
+    scale_memory : float
+        λ_s, the forgetting of the error scale (``estimator.scale_memory``, :data:`mpcgen.control.rls.SCALE_MEMORY`).
+    trace_cap : float
+        Γ is reset to Γ(0) beyond this trace (``estimator.covariance_cap`` × trace Γ(0)).
     pairwise : bool
         Whether the held input's column of G sums more than one coefficient (numpy's pairwise sum, N2 > Nu).
     """
@@ -133,6 +139,10 @@ class STCSettings:
     lam: float
     alpha: float
     forgetting: float
+    outlier_threshold: float
+    outlier_scale: float
+    scale_memory: float
+    trace_cap: float
     pairwise: bool
 
 
@@ -362,12 +372,20 @@ def stc_ir(c):
         _real("law_S", sz.NSE, ""),
         _real("law_T", sz.NTE, ""),
         WorkspaceField(name="u_last", ctype="real", count=1, doc="last valid input", count_macro="NU"),
+        WorkspaceField(name="scale", ctype="real", doc="s(t), the running scale of the normalised prediction errors (the outlier test)"),
         WorkspaceField(name="design_failures", ctype="int",
                        doc="samples whose estimate gave no valid design (the law was kept)"),
+        WorkspaceField(name="outliers", ctype="int",
+                       doc="samples taken as outliers (theta, Gamma kept; the law saw the prediction)"),
+        WorkspaceField(name="covariance_resets", ctype="int", doc="times Gamma was reset to Gamma(0)"),
         WorkspaceField(name="feedback", ctype="int", doc="0: the feedback path is cut (the law sees 0, the identifier y)"),
         WorkspaceField(name="status", ctype="status", doc="status of the last step")]
     settings = STCSettings(law=law, sizes=sz, n=int(c.n), m=int(c.m), delay=int(c.delay), N1=N1, N2=N2, Nu=Nu,
-                           lam=float(c.lam), alpha=float(c.alpha), forgetting=float(est.forgetting), pairwise=N2 > Nu)
+                           lam=float(c.lam), alpha=float(c.alpha), forgetting=float(est.forgetting),
+                           outlier_threshold=float(est.outlier_threshold), outlier_scale=float(est.outlier_scale),
+                           scale_memory=float(est.scale_memory),
+                           trace_cap=float(est.covariance_cap * np.trace(est.Gamma0)),
+                           pairwise=N2 > Nu)
     sizes = (SizeMacro(name="NTHETA", value=sz.NTH, json="ntheta",
                        doc="estimated parameters theta = [a_1 ... a_n, b_0 ... b_m] (Yanou et al., eq 58)"),)
-    return _poly_ir("stc", comment, c, 0, _law_arrays(values, docs), fields, settings, sizes, uses_sqrt=Nu > 1)
+    return _poly_ir("stc", comment, c, 0, _law_arrays(values, docs), fields, settings, sizes, uses_sqrt=True)

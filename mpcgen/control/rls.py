@@ -26,6 +26,42 @@ An optional forgetting factor ρ in (0, 1] (not in the paper; ρ = 1 gives
 eqs 55-56 exactly) replaces the 1 in both denominators by ρ and divides the
 updated Γ by ρ, so that old data are discounted by ρ per sample.
 
+Robust update (not in the paper)
+--------------------------------
+Eqs 55-57 take every measurement at face value: one outlier y(t) = 1e10
+moves θ̂ by Γψε/(1 + ψᵀΓψ) and, through the regressor of the following
+samples, loses the estimate (and the self-tuning loop built on it) for good.
+With an outlier threshold k (``outlier_threshold``) each update first tests
+the a-priori error against a running scale of the normalised errors::
+
+    ε(t)   = y(t) - θ̂ᵀ(t-1) ψ(t)                        (eq 57)
+    d(t)   = ρ + ψᵀ(t) Γ(t-1) ψ(t)                       (the denominator of eqs 55-56)
+    τ(t)   = k max(s(t-1), s_min) √d(t)
+    ε_c(t) = ε(t) if |ε(t)| <= τ(t), else sign(ε(t)) τ(t)  (the sample is an outlier)
+    s(t)   = λ_s s(t-1) + (1 - λ_s) |ε_c(t)| / √d(t),      s(0) = s_min, λ_s = 0.95
+
+and eqs 55-56 use ε_c(t).  ε/√d is the innovation normalised by its standard
+deviation under the RLS model (the variance of ε is σ² d when Γ is the
+parameters' covariance over σ²), so s is the mean absolute normalised error of
+the last ~20 samples (0.8 σ for Gaussian noise: k = 8 is about 6.4 σ) and
+s_min (``outlier_scale``, in the units of y) is the smallest scale that counts
+as noise.  The measurement the update used, y_c = y (kept bit for bit when it
+is not an outlier) or θ̂ᵀψ + ε_c, is :attr:`RecursiveLeastSquares.cleaned`:
+the self-tuning controller stores it as y(t) in its past, so that an outlier
+enters neither the next regressors nor its law.  A real change of the plant
+or a load is not locked out: each clipped sample multiplies s by up to
+λ_s + (1 - λ_s) k (1.35 for k = 8), so a lasting offset is taken after a
+number of samples that grows with the logarithm of its size, and meanwhile
+y_c moves towards it by τ per sample.
+
+The covariance is bounded: Γ(t-1) is reset to Γ(0) when ψᵀΓψ is negative or
+not finite (Γ lost positive definiteness, and d could vanish), and Γ(t) is
+reset to Γ(0) when a diagonal entry is not positive, an entry is not finite,
+or its trace exceeds :data:`COVARIANCE_CAP` times that of Γ(0) (the wind-up of
+a forgetting factor without excitation); :attr:`RecursiveLeastSquares.covariance_resets`
+counts them.  With ρ = 1 and a nominal loop neither happens.  d >= ρ > 0 at
+every division.
+
 Under the equation-error model A y = z^-km B u + ξ with white ξ the
 estimates are consistent; if the noise is added to the measured output
 instead (y_m = y + ξ) the regression error A ξ is coloured and correlated
@@ -42,7 +78,17 @@ import numpy as np
 from ..errors import DimensionError, GPCDesignError
 from ..normalize import as_vector
 
-__all__ = ["RecursiveLeastSquares", "recursive_least_squares", "arx_regressor"]
+__all__ = ["RecursiveLeastSquares", "recursive_least_squares", "arx_regressor", "SCALE_MEMORY", "COVARIANCE_CAP",
+           "DEFAULT_OUTLIER_THRESHOLD", "DEFAULT_OUTLIER_SCALE"]
+
+#: λ_s, the forgetting factor of the running scale of the normalised errors (about 20 samples).
+SCALE_MEMORY = 0.95
+#: Γ is reset to Γ(0) when its trace exceeds this multiple of the trace of Γ(0).
+COVARIANCE_CAP = 1e3
+#: The outlier threshold k of the self-tuning GPC (in running scales of the normalised error).
+DEFAULT_OUTLIER_THRESHOLD = 8.0
+#: The smallest scale s_min of the normalised error that counts as noise (units of y).
+DEFAULT_OUTLIER_SCALE = 0.1
 
 
 def _forgetting(value):
@@ -52,6 +98,16 @@ def _forgetting(value):
     if not math.isfinite(value) or not 0.0 < value <= 1.0:
         raise GPCDesignError(f"forgetting must be a number in (0, 1], got {value!r}")
     return value
+
+
+def _outlier_settings(threshold, scale):
+    if threshold is None:
+        return None, None
+    for name, value, low in (("outlier_threshold", threshold, 1.0), ("outlier_scale", scale, 0.0)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(float(value)) or not float(value) > low:
+            raise GPCDesignError(f"{name} must be a finite number > {low:g}, got {value!r}")
+    return float(threshold), float(scale)
 
 
 def _gamma0(value, n):
@@ -127,7 +183,7 @@ def _order(value, name, minimum):
 
 
 class RecursiveLeastSquares:
-    """The RLS estimator of Yanou et al., eqs 55-57, with an optional forgetting factor.
+    """The RLS estimator of Yanou et al., eqs 55-57, with an optional forgetting factor and robust update.
 
     Parameters
     ----------
@@ -139,6 +195,11 @@ class RecursiveLeastSquares:
         or a symmetric positive definite matrix.
     forgetting : float, optional
         Forgetting factor ρ in (0, 1]; 1 (default) is eqs 55-56.
+    outlier_threshold : float or None, optional
+        k > 1 of the robust update (see the module); None (default): every
+        sample is taken (eqs 55-57 as printed).
+    outlier_scale : float, optional
+        s_min > 0 of the robust update, in the units of y (0.1).
 
     Attributes
     ----------
@@ -150,21 +211,37 @@ class RecursiveLeastSquares:
         The last prediction error ε(t) (eq 57); NaN before the first update.
     n_updates : int
         How many updates have been made.
+    cleaned : float
+        The measurement the last update used: y(t), or θ̂ᵀψ + ε_c for an outlier (NaN before the first).
+    scale : float
+        The running scale s(t) of the normalised errors (s_min after :meth:`reset`).
+    outliers : int
+        How many samples were clipped as outliers.
+    covariance_resets : int
+        How many times Γ was reset to Γ(0) (see the module).
 
     Raises
     ------
     DimensionError
         theta0 not a finite 1-D array, Gamma0 of the wrong shape.
     GPCDesignError
-        Gamma0 not positive definite, forgetting outside (0, 1].
+        Gamma0 not positive definite, forgetting outside (0, 1], outlier_threshold not > 1,
+        outlier_scale not > 0.
     """
 
-    def __init__(self, theta0, Gamma0=10.0, forgetting=1.0):
+    #: λ_s of the error scale (:data:`SCALE_MEMORY`).
+    scale_memory = SCALE_MEMORY
+    #: The trace multiple beyond which Γ is reset (:data:`COVARIANCE_CAP`).
+    covariance_cap = COVARIANCE_CAP
+
+    def __init__(self, theta0, Gamma0=10.0, forgetting=1.0, outlier_threshold=None,
+                 outlier_scale=DEFAULT_OUTLIER_SCALE):
         self.theta0 = as_vector(theta0, "theta0")
         if self.theta0.size == 0:
             raise DimensionError("theta0 must have at least one entry, got an empty array")
         self.Gamma0 = _gamma0(Gamma0, self.theta0.size)
         self.forgetting = _forgetting(forgetting)
+        self.outlier_threshold, self.outlier_scale = _outlier_settings(outlier_threshold, outlier_scale)
         self.reset()
 
     @property
@@ -177,14 +254,18 @@ class RecursiveLeastSquares:
         self.theta = self.theta0.copy()
         self.Gamma = self.Gamma0.copy()
         self.epsilon = math.nan
+        self.cleaned = math.nan
         self.n_updates = 0
+        self.scale = self.outlier_scale if self.outlier_threshold is not None else math.nan
+        self.outliers = 0
+        self.covariance_resets = 0
 
     def predict(self, psi):
         """The one-step prediction θ̂ᵀ(t-1) ψ(t) of y(t)."""
         return float(self.theta @ as_vector(psi, "psi", self.n_params))
 
     def update(self, psi, y):
-        """One step of eqs 55-57 with the regressor ψ(t) and the measurement y(t).
+        """One step of eqs 55-57 with the regressor ψ(t) and the measurement y(t), robust if asked (see the module).
 
         Parameters
         ----------
@@ -203,14 +284,37 @@ class RecursiveLeastSquares:
         if not math.isfinite(y):
             raise DimensionError(f"y must be a finite number, got {y!r}")
         rho = self.forgetting
-        eps = y - self.theta @ psi                      # eq 57
+        yhat = float(self.theta @ psi)
+        eps = y - yhat                                  # eq 57
         Gpsi = self.Gamma @ psi
-        denom = rho + psi @ Gpsi                        # 1 + ψᵀΓψ for ρ = 1
-        self.theta = self.theta + Gpsi * (eps / denom)  # eq 55
-        G = (self.Gamma - np.outer(Gpsi, Gpsi) / denom) / rho   # eq 56
-        self.Gamma = 0.5 * (G + G.T)                    # keep it symmetric against rounding
+        q = float(psi @ Gpsi)
+        if not q >= 0.0 or not math.isfinite(q):        # Γ lost positive definiteness along ψ
+            self.Gamma = self.Gamma0.copy()
+            self.covariance_resets += 1
+            Gpsi = self.Gamma @ psi
+            q = float(psi @ Gpsi)
+        denom = rho + q                                 # 1 + ψᵀΓψ for ρ = 1; >= ρ > 0
         self.epsilon = float(eps)
         self.n_updates += 1
+        if self.outlier_threshold is not None:
+            root = math.sqrt(denom)
+            bound = self.outlier_threshold * max(self.scale, self.outlier_scale)
+            if abs(eps) > bound * root:                 # an outlier: θ̂ and Γ are kept, y_c = θ̂ᵀψ
+                lam_s = self.scale_memory
+                self.scale = lam_s * self.scale + (1.0 - lam_s) * bound
+                self.cleaned = yhat
+                self.outliers += 1
+                return self.theta.copy()
+            self.scale = self.scale_memory * self.scale + (1.0 - self.scale_memory) * (abs(eps) / root)
+        self.theta = self.theta + Gpsi * (eps / denom)  # eq 55
+        G = (self.Gamma - np.outer(Gpsi, Gpsi) / denom) / rho   # eq 56
+        G = 0.5 * (G + G.T)                             # keep it symmetric against rounding
+        if (not np.all(np.isfinite(G)) or np.min(np.diag(G)) <= 0.0
+                or float(np.trace(G)) > float(self.covariance_cap * np.trace(self.Gamma0))):
+            G = self.Gamma0.copy()
+            self.covariance_resets += 1
+        self.Gamma = G
+        self.cleaned = y
         return self.theta.copy()
 
     def __repr__(self):
@@ -218,6 +322,8 @@ class RecursiveLeastSquares:
                 f"updates={self.n_updates})")
 
 
-def recursive_least_squares(theta0, Gamma0=10.0, forgetting=1.0):
+def recursive_least_squares(theta0, Gamma0=10.0, forgetting=1.0, outlier_threshold=None,
+                            outlier_scale=DEFAULT_OUTLIER_SCALE):
     """Make a :class:`RecursiveLeastSquares` (the lowercase factory)."""
-    return RecursiveLeastSquares(theta0, Gamma0=Gamma0, forgetting=forgetting)
+    return RecursiveLeastSquares(theta0, Gamma0=Gamma0, forgetting=forgetting, outlier_threshold=outlier_threshold,
+                                 outlier_scale=outlier_scale)

@@ -137,7 +137,7 @@ from .base import Controller, complex_list
 from .clarke import ClarkeGPC
 from .polynomials import (ControllerPolynomials, apply_law, exact_quotient, is_stable, polyadd, polyval, push,
                           roots, shift, trim)
-from .rls import RecursiveLeastSquares, arx_regressor
+from .rls import DEFAULT_OUTLIER_SCALE, DEFAULT_OUTLIER_THRESHOLD, RecursiveLeastSquares, arx_regressor
 
 __all__ = [
     "RationalFunction",
@@ -546,6 +546,13 @@ class SelfTuningGPC(Controller):
         Forgetting factor in (0, 1] (1: eqs 55-56).
     delay : int, optional
         k_m of eq 59: the plant is A y(t) = B u(t - delay) (1 in the paper).
+    outlier_threshold : float, optional
+        k > 1 of the estimator's robust update (:mod:`mpcgen.control.rls`, 8 by default): an
+        a-priori error beyond k running scales is clipped, and the controller stores the cleaned
+        measurement θ̂ᵀψ + ε_c as y(t) for the identifier and the law.
+    outlier_scale : float, optional
+        s_min > 0, the smallest scale of the normalised prediction error that counts as noise, in
+        the units of y (0.1 by default).
 
     Attributes
     ----------
@@ -553,7 +560,8 @@ class SelfTuningGPC(Controller):
     law : StronglyStableGPC
         The law designed from the latest estimate that gave a valid design.
     adapt : bool
-        Whether :meth:`step` updates the estimate (set to False to freeze it).
+        Whether :meth:`step` updates the estimate (set to False to freeze it; the measurement is then
+        used as it is, without the outlier test).
     design_failures : int
         Samples at which the estimate gave no valid design (B̂(1) = 0,
         Â(1) = 0, unstable T_cl...); the previous law was kept.
@@ -574,7 +582,8 @@ class SelfTuningGPC(Controller):
     measures = "output"
     horizon = 0
 
-    def __init__(self, A0, B0, N1=1, N2=1, Nu=1, lam=10.0, alpha=1.0, Gamma0=10.0, forgetting=1.0, delay=1):
+    def __init__(self, A0, B0, N1=1, N2=1, Nu=1, lam=10.0, alpha=1.0, Gamma0=10.0, forgetting=1.0, delay=1,
+                 outlier_threshold=DEFAULT_OUTLIER_THRESHOLD, outlier_scale=DEFAULT_OUTLIER_SCALE):
         if isinstance(delay, (bool, np.bool_)) or not isinstance(delay, (int, np.integer)) or delay < 1:
             raise GPCDesignError(f"delay must be an integer >= 1, got {delay!r}")
         self.delay = int(delay)
@@ -592,7 +601,11 @@ class SelfTuningGPC(Controller):
         self.n = A0.size - 1
         self.m = B0.size - 1
         theta0 = np.concatenate([A0[1:], B0])
-        self.estimator = RecursiveLeastSquares(theta0, Gamma0=Gamma0, forgetting=forgetting)
+        if outlier_threshold is None:
+            raise GPCDesignError("outlier_threshold must be a finite number > 1, got None (the self-tuning GPC "
+                                 "always tests its samples; a large threshold takes nearly every one)")
+        self.estimator = RecursiveLeastSquares(theta0, Gamma0=Gamma0, forgetting=forgetting,
+                                               outlier_threshold=outlier_threshold, outlier_scale=outlier_scale)
         self._law0 = law
         self.adapt = True
         self.reset()
@@ -671,6 +684,7 @@ class SelfTuningGPC(Controller):
             # ψ(t) = [-y(t-1) ... -y(t-n), u(t-km) ... u(t-km-m)] from the stored past
             psi = arx_regressor(self._y, self._u, self.n, self.m, self.delay)
             self.estimator.update(psi, y)
+            y = self.estimator.cleaned      # y(t), or θ̂ᵀψ + ε_c for an outlier (rls module)
             self._redesign()
         push(self._y, y)
         push(self._ylaw, y if feedback else 0.0)
@@ -682,8 +696,9 @@ class SelfTuningGPC(Controller):
         return self.checked(np.array([u]))
 
     def numeric_state(self):
-        """The estimate θ̂ and Γ, and the histories of u, y (both) and w."""
-        return [self.estimator.theta, self.estimator.Gamma, self._u, self._y, self._ylaw, self._w]
+        """The estimate θ̂, Γ and the error scale s, and the histories of u, y (both) and w."""
+        est = self.estimator
+        return [est.theta, est.Gamma, np.array([est.scale]), self._u, self._y, self._ylaw, self._w]
 
 
     def gains(self):
