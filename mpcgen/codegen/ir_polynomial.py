@@ -377,6 +377,7 @@ def stc_ir(c):
                        doc="samples whose estimate gave no valid design (the law was kept)"),
         WorkspaceField(name="outliers", ctype="int",
                        doc="samples taken as outliers (theta, Gamma kept; the law saw the prediction)"),
+        WorkspaceField(name="outlier_run", ctype="int", doc="outliers in a row up to the last sample"),
         WorkspaceField(name="covariance_resets", ctype="int", doc="times Gamma was reset to Gamma(0)"),
         WorkspaceField(name="feedback", ctype="int", doc="0: the feedback path is cut (the law sees 0, the identifier y)"),
         WorkspaceField(name="status", ctype="status", doc="status of the last step")]

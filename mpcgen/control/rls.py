@@ -34,25 +34,29 @@ samples, loses the estimate (and the self-tuning loop built on it) for good.
 With an outlier threshold k (``outlier_threshold``) each update first tests
 the a-priori error against a running scale of the normalised errors::
 
-    ε(t)   = y(t) - θ̂ᵀ(t-1) ψ(t)                        (eq 57)
-    d(t)   = ρ + ψᵀ(t) Γ(t-1) ψ(t)                       (the denominator of eqs 55-56)
-    τ(t)   = k max(s(t-1), s_min) √d(t)
-    ε_c(t) = ε(t) if |ε(t)| <= τ(t), else sign(ε(t)) τ(t)  (the sample is an outlier)
-    s(t)   = λ_s s(t-1) + (1 - λ_s) |ε_c(t)| / √d(t),      s(0) = s_min, λ_s = 0.95
+    ε(t) = y(t) - θ̂ᵀ(t-1) ψ(t)                (eq 57)
+    d(t) = ρ + ψᵀ(t) Γ(t-1) ψ(t)               (the denominator of eqs 55-56)
+    b(t) = k max(s(t-1), s_min)
+    y(t) is an outlier when |ε(t)| > b(t) √d(t)
 
-and eqs 55-56 use ε_c(t).  ε/√d is the innovation normalised by its standard
-deviation under the RLS model (the variance of ε is σ² d when Γ is the
-parameters' covariance over σ²), so s is the mean absolute normalised error of
-the last ~20 samples (0.8 σ for Gaussian noise: k = 8 is about 6.4 σ) and
-s_min (``outlier_scale``, in the units of y) is the smallest scale that counts
-as noise.  The measurement the update used, y_c = y (kept bit for bit when it
-is not an outlier) or θ̂ᵀψ + ε_c, is :attr:`RecursiveLeastSquares.cleaned`:
-the self-tuning controller stores it as y(t) in its past, so that an outlier
-enters neither the next regressors nor its law.  A real change of the plant
-or a load is not locked out: each clipped sample multiplies s by up to
-λ_s + (1 - λ_s) k (1.35 for k = 8), so a lasting offset is taken after a
-number of samples that grows with the logarithm of its size, and meanwhile
-y_c moves towards it by τ per sample.
+A sample that is not an outlier updates θ̂ and Γ by eqs 55-56 and the scale
+s(t) = λ_s s(t-1) + (1 - λ_s) |ε(t)|/√d(t) (s(0) = s_min, λ_s = 0.95).  An
+outlier is not used: θ̂ and Γ stay, and the measurement the controller keeps
+is the prediction y_c(t) = θ̂ᵀ(t-1) ψ(t) (:attr:`RecursiveLeastSquares.cleaned`,
+y(t) itself, bit for bit, otherwise): the self-tuning controller stores y_c
+as y(t) in its past, so that an outlier enters neither the next regressors
+nor its law.  ε/√d is the innovation normalised by its standard deviation
+under the RLS model (the variance of ε is σ² d when Γ is the parameters'
+covariance over σ²), so s is the mean absolute normalised error of the last
+~20 samples (0.8 σ for Gaussian noise: k = 8 is about 6.4 σ) and s_min
+(``outlier_scale``, in the units of y) is the smallest scale that counts as
+noise.  A real change of the plant or a load is not locked out: from the
+second outlier in a row on, s(t) = λ_s s(t-1) + (1 - λ_s) b(t), which
+multiplies the bound by 1.35 (k = 8) per sample, so a lasting offset D is
+taken after about 2 + ln(D / (k s_min)) / ln 1.35 samples (18 for D = 100
+with the defaults), during which the law sees the model's prediction; an
+isolated outlier leaves s as it was (hostile input that alternates cannot
+raise the bound).
 
 The covariance is bounded: Γ(t-1) is reset to Γ(0) when ψᵀΓψ is negative or
 not finite (Γ lost positive definiteness, and d could vanish), and Γ(t) is
@@ -212,11 +216,13 @@ class RecursiveLeastSquares:
     n_updates : int
         How many updates have been made.
     cleaned : float
-        The measurement the last update used: y(t), or θ̂ᵀψ + ε_c for an outlier (NaN before the first).
+        The measurement the last update kept: y(t), or the prediction θ̂ᵀψ for an outlier (NaN before the first).
     scale : float
         The running scale s(t) of the normalised errors (s_min after :meth:`reset`).
     outliers : int
-        How many samples were clipped as outliers.
+        How many samples were taken as outliers.
+    outlier_run : int
+        How many samples in a row, up to the last one, were outliers.
     covariance_resets : int
         How many times Γ was reset to Γ(0) (see the module).
 
@@ -258,6 +264,7 @@ class RecursiveLeastSquares:
         self.n_updates = 0
         self.scale = self.outlier_scale if self.outlier_threshold is not None else math.nan
         self.outliers = 0
+        self.outlier_run = 0
         self.covariance_resets = 0
 
     def predict(self, psi):
@@ -300,11 +307,14 @@ class RecursiveLeastSquares:
             root = math.sqrt(denom)
             bound = self.outlier_threshold * max(self.scale, self.outlier_scale)
             if abs(eps) > bound * root:                 # an outlier: θ̂ and Γ are kept, y_c = θ̂ᵀψ
-                lam_s = self.scale_memory
-                self.scale = lam_s * self.scale + (1.0 - lam_s) * bound
+                if self.outlier_run:                    # the second in a row or later: the scale grows
+                    lam_s = self.scale_memory
+                    self.scale = lam_s * self.scale + (1.0 - lam_s) * bound
+                self.outlier_run += 1
                 self.cleaned = yhat
                 self.outliers += 1
                 return self.theta.copy()
+            self.outlier_run = 0
             self.scale = self.scale_memory * self.scale + (1.0 - self.scale_memory) * (abs(eps) / root)
         self.theta = self.theta + Gpsi * (eps / denom)  # eq 55
         G = (self.Gamma - np.outer(Gpsi, Gpsi) / denom) / rho   # eq 56

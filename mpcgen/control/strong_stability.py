@@ -547,9 +547,9 @@ class SelfTuningGPC(Controller):
     delay : int, optional
         k_m of eq 59: the plant is A y(t) = B u(t - delay) (1 in the paper).
     outlier_threshold : float, optional
-        k > 1 of the estimator's robust update (:mod:`mpcgen.control.rls`, 8 by default): an
-        a-priori error beyond k running scales is clipped, and the controller stores the cleaned
-        measurement θ̂ᵀψ + ε_c as y(t) for the identifier and the law.
+        k > 1 of the estimator's robust update (:mod:`mpcgen.control.rls`, 8 by default): a sample
+        whose a-priori error exceeds k running scales is not used, and the controller stores the
+        prediction θ̂ᵀψ as y(t) for the identifier and the law.
     outlier_scale : float, optional
         s_min > 0, the smallest scale of the normalised prediction error that counts as noise, in
         the units of y (0.1 by default).
@@ -684,7 +684,7 @@ class SelfTuningGPC(Controller):
             # ψ(t) = [-y(t-1) ... -y(t-n), u(t-km) ... u(t-km-m)] from the stored past
             psi = arx_regressor(self._y, self._u, self.n, self.m, self.delay)
             self.estimator.update(psi, y)
-            y = self.estimator.cleaned      # y(t), or θ̂ᵀψ + ε_c for an outlier (rls module)
+            y = self.estimator.cleaned      # y(t), or the prediction θ̂ᵀψ for an outlier (rls module)
             self._redesign()
         push(self._y, y)
         push(self._ylaw, y if feedback else 0.0)
