@@ -52,11 +52,12 @@ covariance over σ²), so s is the mean absolute normalised error of the last
 (``outlier_scale``, in the units of y) is the smallest scale that counts as
 noise.  A real change of the plant or a load is not locked out: from the
 second outlier in a row on, s(t) = λ_s s(t-1) + (1 - λ_s) b(t), which
-multiplies the bound by 1.35 (k = 8) per sample, so a lasting offset D is
-taken after about 2 + ln(D / (k s_min)) / ln 1.35 samples (18 for D = 100
-with the defaults), during which the law sees the model's prediction; an
-isolated outlier leaves s as it was (hostile input that alternates cannot
-raise the bound).
+multiplies the bound by 1.35 (k = 8) per sample once s >= s_min, so a
+lasting offset D is taken after a number of samples that grows as
+ln D / ln 1.35 (21 for D = 100 with the defaults, from a noise-free
+estimate whose s is below s_min), during which the law sees the model's
+prediction; an isolated outlier leaves s as it was (hostile input that
+alternates cannot raise the bound).
 
 The covariance is bounded: Γ(t-1) is reset to Γ(0) when ψᵀΓψ is negative or
 not finite (Γ lost positive definiteness, and d could vanish), and Γ(t) is
