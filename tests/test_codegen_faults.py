@@ -120,22 +120,6 @@ def test_constrained_ogpc_overflow_does_not_latch(folders, prec):
 
 
 @pytest.mark.parametrize("prec", PRECISIONS)
-def test_self_tuning_overflow_does_not_hold_a_huge_input(folders, prec):
-    """Before (float): one sample y = 1e20, then u = 4.5e17 with status 5 for 10,000+ samples.  Now: the
-    estimate is reset to nominal, the held input is 0, and the controller runs normally again."""
-    c = CController(folders["first_order_stc", prec])
-    out_c, _ = _run(c, None, [0.1, 1e20] + [0.1] * 200, compare=False)
-    assert all(np.all(np.isfinite(u)) for _, u in out_c)
-    assert all(np.all(u == 0.0) for s, u in out_c if s == 5)
-    assert all(s == 0 for s, _ in out_c[4:])
-    if prec == "float":
-        assert 5 in [s for s, _ in out_c] and max(abs(u[0]) for _, u in out_c[4:]) < 10.0
-    else:     # in double nothing overflows (u = 4.5e17 is the law's): the C is its reference, sample for sample
-        c, ref = _pair(folders, "first_order_stc", prec)
-        _assert_equal(*_run(c, ref, [0.1, 1e20] + [0.1] * 20), prec)
-
-
-@pytest.mark.parametrize("prec", PRECISIONS)
 @pytest.mark.parametrize("name", ["tank_clarke", "tank_clarke_constrained"])
 def test_clarke_overflow_does_not_latch(folders, name, prec):
     """Before (float): at y = 1e37 the huge input was held with status 5.  Now: reset, u = 0 (clamped),

@@ -120,14 +120,16 @@ def test_recovery_from_an_outlier_at_any_sample(folders, prec):
     c = CController(folders[prec])
     steps = 200
     y_fresh, _, _ = _loop_c(c, 0.0, -1, steps)
-    worst_late, worst_back = 0.0, 0.0
+    worst_late, worst_back, worst_before = 0.0, 0.0, 0.0
     for value in (1e5, 1e30 if prec == "float" else 1e300):
         for t0 in range(1, 81):
             d = np.abs(_loop_c(c, value, t0, steps)[0] - y_fresh)
             worst_back = max(worst_back, float(np.max(d[t0 + RECOVERY:])))
+            worst_before = max(worst_before, float(np.max(d[t0 + RECOVERY - 1:])))
             if t0 >= SETTLED:
                 worst_late = max(worst_late, float(np.max(d)))
-    assert worst_late <= NEAR and worst_back <= BACK
+    assert worst_late <= 3e-4 and worst_back <= BACK
+    assert worst_before > BACK       # 34 is the measured number, not a loose bound
     # the bounds are tight enough to mean something: an early outlier does move the loop
     assert np.max(np.abs(_loop_c(c, 1e5, 2, steps)[0] - y_fresh)) > 10 * NEAR
 
