@@ -54,7 +54,9 @@ Fault paths
 reference with the same tolerance and equal statuses, and checks that every C
 input is finite and inside the reference's amplitude bounds: ``overflow``
 (normal samples, two overflowing measurements of alternating signs, 1e307 in
-double and 1e38 in float, then normal samples: ``NAME_ERR_NUMERIC``, the reset
+double and 1e38 in float, or for the self-tuning GPC, which takes those as
+outliers, set points of plus and minus the precision's largest value, then normal
+samples: ``NAME_ERR_NUMERIC``, the reset
 and the operating input, then the recovery; an input the C still computes at
 those two samples is checked for safety only, the two round such absurd scales
 differently); ``iteration_cap`` (QP
@@ -540,13 +542,22 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc):
     def normal(k):
         return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
 
-    # overflow: normal samples, two overflowing measurements, normal samples (the recovery)
-    big = 1e307 if precision == "double" else 1e38
-    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-    inputs = normal(samples // 2) + [(big * sign, np.zeros(nr))] * 2 + normal(samples // 2)
+    # overflow: normal samples, two overflowing measurements, normal samples (the recovery); the
+    # self-tuning GPC takes a huge measurement as an outlier (mpcgen.control.rls), so its overflow
+    # comes from the set point, the largest finite value of the precision
+    if getattr(controller, "kind", None) == "stc":
+        big = float(np.finfo(np.float64 if precision == "double" else np.float32).max)
+        wild = [(0.3 * rng.standard_normal(n), big * np.where(np.arange(nr) % 2 == 0, 1.0, -1.0) * s)
+                for s in (1.0, -1.0)]
+        what = f"set point {big:g} at sample {samples // 2}, -{big:g} at {samples // 2 + 1}"
+    else:
+        big = 1e307 if precision == "double" else 1e38
+        sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+        wild = [(big * sign, np.zeros(nr))] * 2
+        what = f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}"
+    inputs = normal(samples // 2) + wild + normal(samples // 2)
     c.reset()
-    out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5,
-                         f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}",
+    out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5, what,
                          loose={samples // 2, samples // 2 + 1}))
     if c.nz is not None:
         with tempfile.TemporaryDirectory(prefix="mpcgen-verify-") as tmp:
