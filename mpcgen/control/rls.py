@@ -65,7 +65,9 @@ reset to Γ(0) when a diagonal entry is not positive, an entry is not finite,
 or its trace exceeds :data:`COVARIANCE_CAP` times that of Γ(0) (the wind-up of
 a forgetting factor without excitation); :attr:`RecursiveLeastSquares.covariance_resets`
 counts them.  With ρ = 1 and a nominal loop neither happens.  d >= ρ > 0 at
-every division.
+every division.  A regressor whose ψᵀΓψ overflows (after set points near the
+largest finite value) leaves θ̂ not finite, and the controller's overflow
+check resets everything (:mod:`mpcgen.control.base`, status ``"numeric"``).
 
 Under the equation-error model A y = z^-km B u + ξ with white ξ the
 estimates are consistent; if the noise is added to the measured output
