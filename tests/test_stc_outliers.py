@@ -100,8 +100,11 @@ def test_one_outlier_c_equals_python_and_the_loop_stays_the_fresh_one(folders, c
     if prec == "float":
         ref.numeric_limit = FLOAT_LIMIT
     y_c, u_c, st_c = _loop_c(c, _as_precision(value, prec), t0, steps)
+    theta_c = c.theta
     y_py, u_py, st_py = _loop_py(ref, value, t0, steps, prec)
     y_fresh, _, _ = _loop_c(c, 0.0, -1, steps)
+    np.testing.assert_allclose(theta_c, c.theta, atol=1e-4)     # the adaptation goes on as if nothing happened
+    np.testing.assert_allclose(theta_c, ref.theta, atol=1e-5)
     assert st_c == st_py
     refused = not math.isfinite(_as_precision(value, prec))
     assert st_c[t0] == (1 if refused else 0) and all(s == 0 for k, s in enumerate(st_c) if k != t0)
