@@ -35,6 +35,9 @@ set_target_properties(first_order_stc PROPERTIES C_STANDARD 99 C_STANDARD_REQUIR
 target_include_directories(first_order_stc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE src)
 target_compile_options(first_order_stc PRIVATE ${_first_order_stc_warnings})
+if(MPCGEN_LINK_LIBM)
+  target_link_libraries(first_order_stc PUBLIC m)
+endif()
 install(TARGETS first_order_stc ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 

@@ -15,7 +15,7 @@ libfirst_order_stc.a: $(OBJ)
 	$(AR) rcs $@ $(OBJ)
 
 example/first_order_stc_demo: example/main.c libfirst_order_stc.a
-	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ example/main.c libfirst_order_stc.a
+	$(CC) $(CPPFLAGS) $(CFLAGS) -o $@ example/main.c libfirst_order_stc.a -lm
 
 run: example/first_order_stc_demo
 	./example/first_order_stc_demo

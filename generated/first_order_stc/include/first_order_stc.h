@@ -56,8 +56,14 @@ typedef struct {
     first_order_stc_real law_S[3];
     first_order_stc_real law_T[4];
     first_order_stc_real u_last[FIRST_ORDER_STC_NU]; /* last valid input */
+    /* s(t), the running scale of the normalised prediction errors (the outlier test) */
+    first_order_stc_real scale;
     /* samples whose estimate gave no valid design (the law was kept) */
     int design_failures;
+    /* samples taken as outliers (theta, Gamma kept; the law saw the prediction) */
+    int outliers;
+    int outlier_run;                            /* outliers in a row up to the last sample */
+    int covariance_resets;                      /* times Gamma was reset to Gamma(0) */
     /* 0: the feedback path is cut (the law sees 0, the identifier y) */
     int feedback;
     first_order_stc_status status;              /* status of the last step */
@@ -82,7 +88,8 @@ first_order_stc_status first_order_stc_step(first_order_stc_workspace *ws, const
 void first_order_stc_theta(const first_order_stc_workspace *ws, first_order_stc_real *theta);
 
 /* on = 0 cuts the feedback path (Yanou et al., Fig. 3): the law sees 0 instead of y while the
- * identifier keeps the measured y; on = 1 (after init and reset) closes it again. */
+ * identifier keeps the measured y; on = 1 (after init and reset) closes it again.  The reset after
+ * an overflow (FIRST_ORDER_STC_ERR_NUMERIC) keeps the path as it was. */
 void first_order_stc_set_feedback(first_order_stc_workspace *ws, int on);
 
 #ifdef __cplusplus
