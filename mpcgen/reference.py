@@ -59,7 +59,10 @@ float, of alternating signs, then NaN and Inf two samples each, the plants
 untouched: the glitch rule of :mod:`mpcgen.control.base`, ``NAME_ERR_INPUT`` with
 the last valid input and nothing carried changed, then the continuation from the
 last good state; a C that resets, applies another input or corrupts its state
-there differs from the reference); ``iteration_cap`` (QP
+there differs from the reference; the self-tuning GPC, which keeps its overflow
+rule and takes huge measurements as outliers, gets ``overflow`` instead: set points
+of plus and minus the precision's largest value between normal samples, open loop,
+``NAME_ERR_NUMERIC``, the reset and the operating input); ``iteration_cap`` (QP
 controllers: the library rebuilt with ``-DNAME_QP_MAX_ITER=1`` and the
 reference's solver capped at 1; for the bound-row method a cap on PDAS solves plus dual
 iterations, the same in both: the fallback clamp); ``flipped_bounds`` (QP
@@ -603,14 +606,16 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc, sysd):
         return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
 
     if getattr(controller, "kind", None) == "stc":
-        # the self-tuning GPC keeps its overflow rule (ERR_NUMERIC, the reset, the operating input): open loop,
-        # two overflowing measurements between normal samples (its compensator is stable)
-        big = 1e307 if precision == "double" else 1e38
-        sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-        inputs = normal(samples // 2) + [(big * sign, np.zeros(nr))] * 2 + normal(samples // 2)
+        # the self-tuning GPC keeps its overflow rule (ERR_NUMERIC, the reset, the operating input) and takes a
+        # huge measurement as an outlier (mpcgen.control.rls): open loop, its overflow comes from the set point,
+        # the largest finite value of the precision, between normal samples (its compensator is stable)
+        big = float(np.finfo(np.float64 if precision == "double" else np.float32).max)
+        wild = [(0.3 * rng.standard_normal(n), big * np.where(np.arange(nr) % 2 == 0, 1.0, -1.0) * s)
+                for s in (1.0, -1.0)]
+        what = f"set point {big:g} at sample {samples // 2}, -{big:g} at {samples // 2 + 1}"
+        inputs = normal(samples // 2) + wild + normal(samples // 2)
         c.reset()
-        out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5,
-                             f"measurement {big:g} x (+1, -1, ...) at samples {samples // 2} and {samples // 2 + 1}",
+        out.append(_run_path("overflow", c, _prepared_reference(controller, precision), inputs, tol, 5, what,
                              loose={samples // 2, samples // 2 + 1}))
     else:
         out.append(_glitch_path(c, controller, samples, seed, tol, sysd))
