@@ -224,6 +224,7 @@ class CController:
         sizes = meta["sizes"]
         self.nx, self.nu, self.ny, self.N = sizes["nx"], sizes["nu"], sizes["ny"], sizes["N"]
         self.nr, self.nmeas = sizes["nr"], sizes["nmeas"]
+        self.nt = sizes.get("nt", self.ny)          # set points per step: the tracked outputs
         self.measures = meta["measures"]
         self.horizon = self.N
         size = self._symbol(f"{p}_workspace_size")
@@ -337,7 +338,7 @@ class CController:
         elif not feedback:
             meas = np.zeros(self.nmeas)
         r = np.asarray(r_future, dtype=float)
-        if r.size == 1 or (r.ndim == 1 and r.size == self.ny):
+        if r.size == 1 or (r.ndim == 1 and r.size == self.nt):
             r = np.tile(r.reshape(-1), self.N + 1)
         m_arr, m_ptr = self._buf(meas, self.nmeas, "measurement")
         r_arr, r_ptr = self._buf(r.reshape(-1)[: self.nr], self.nr, "r_future")

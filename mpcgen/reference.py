@@ -132,12 +132,14 @@ class LoopInputs:
 
     Attributes
     ----------
-    r : ndarray, shape (samples, (N + 1) ny)
-        The set-point windows r(t) ... r(t + N): piecewise-constant levels held 10 to 40 samples.
+    r : ndarray, shape (samples, (N + 1) nt)
+        The set-point windows r(t) ... r(t + N) of the tracked outputs (every output unless the
+        controller tracks fewer): piecewise-constant levels held 10 to 40 samples.
     w : ndarray, shape (samples, nu)
         The input disturbance of the design plant: piecewise-constant loads and white noise.
     y_limit : ndarray, shape (ny,)
-        Outputs beyond it (or non-finite) reset both loops: plant, controller and the C together.
+        Outputs beyond it (or non-finite) reset both loops: plant, controller and the C together (a
+        measured-only output: ten times its bounds' range, unlimited without both bounds).
     measures_state : bool
         Whether the controller measures the plant's state (else its outputs ``C x``).
     """
@@ -171,14 +173,18 @@ def loop_inputs(controller, sysd, samples, N, rng, measures_state=None):
     -------
     LoopInputs
     """
-    nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
+    nx, nu = sysd.nx, sysd.nu
+    tracked = getattr(controller, "tracked", None)
+    rows = list(range(sysd.ny)) if tracked is None else list(tracked)
+    ny = len(rows)                                    # the set points: the tracked outputs
     cons = controller_constraints(controller)
     u_mid, u_half, _, _ = _span(getattr(cons, "u_min", None), getattr(cons, "u_max", None), nu)
-    y_mid, y_half, y_lo, y_hi = _span(getattr(cons, "y_min", None), getattr(cons, "y_max", None), ny)
+    y_mid, y_half, y_lo, y_hi = (v[rows] for v in _span(getattr(cons, "y_min", None), getattr(cons, "y_max", None),
+                                                        sysd.ny))
     M = np.eye(nx) - np.asarray(sysd.A, dtype=float)
     G = None
     if np.linalg.cond(M) < 1e8:
-        G = np.asarray(sysd.C, dtype=float) @ np.linalg.solve(M, np.asarray(sysd.B, dtype=float))
+        G = np.asarray(sysd.C, dtype=float)[rows] @ np.linalg.solve(M, np.asarray(sysd.B, dtype=float))
     r_mid, r_half = np.zeros(ny), np.ones(ny)
     if G is not None and np.all(np.isfinite(u_half)):
         r_mid, r_half = G @ u_mid, REACH * np.abs(G) @ u_half
@@ -200,7 +206,12 @@ def loop_inputs(controller, sysd, samples, N, rng, measures_state=None):
     r = np.array([levels[t:t + N + 1].reshape(-1) for t in range(samples)])
     if measures_state is None:
         measures_state = getattr(controller, "measures", "output") == "state"
-    return LoopInputs(r, w, LOST * (np.abs(r_mid) + r_half), bool(measures_state))
+    y_limit = np.full(sysd.ny, np.inf)               # a measured-only output: its bounds' range, if any
+    _, all_half, all_lo, all_hi = _span(getattr(cons, "y_min", None), getattr(cons, "y_max", None), sysd.ny)
+    both_all = np.isfinite(all_lo) & np.isfinite(all_hi)
+    y_limit[both_all] = LOST * (np.maximum(np.abs(all_lo), np.abs(all_hi)))[both_all]
+    y_limit[rows] = LOST * (np.abs(r_mid) + r_half)
+    return LoopInputs(r, w, y_limit, bool(measures_state))
 
 
 class _Plant:
@@ -252,7 +263,7 @@ def closed_loop_run(controller, sysd, samples, N, seed, precision="double", step
 
     rng = np.random.default_rng(seed)
     inp = loop_inputs(controller, sysd, samples, N, rng)
-    ny = sysd.ny
+    ny = inp.r.shape[1] // (N + 1)
     plants = [_Plant(sysd, inp.measures_state), _Plant(sysd, inp.measures_state)]
     out = {k: [] for k in ("meas", "u_py", "u_other", "status_py", "status_other", "its_py", "its_other")}
     out["inputs"], out["resets"] = inp, []
@@ -452,7 +463,7 @@ def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
     from .control.base import c_status
 
     precision = c.precision
-    N, ny = c.N, c.ny
+    N, ny = c.N, c.nt
     U_py, U_c, st_mis, unsafe, hits, synced = [], [], 0, 0, 0, 0
     for k, (meas, r) in enumerate(inputs):
         if precision == "float":

@@ -88,7 +88,18 @@ class DiscretizationSection(_Strict):
     prewarp: Optional[PositiveFinite] = None
 
 
-class OGPCController(_Strict):
+class _TrackedController(_Strict):
+    """The field every ``[controller]`` has: ``track``, the outputs with set points (every output by default;
+    the others are measured only).  Supported by ``mpc`` and ``lqr``; the other types refuse a subset."""
+
+    track: Optional[List[str]] = None
+
+
+#: The controller types that accept tracked outputs fewer than every output (``[controller] track``).
+TRACKING_TYPES = ("mpc", "lqr")
+
+
+class OGPCController(_TrackedController):
     """``type = "ogpc"``: the optimal GPC of Kobayashi et al. 1999."""
 
     type: Literal["ogpc"]
@@ -105,7 +116,7 @@ class OGPCController(_Strict):
 Weight = Union[NonNegFinite, List[NonNegFinite], List[List[Finite]]]
 
 
-class MPCController(_Strict):
+class MPCController(_TrackedController):
     """``type = "mpc"``: linear MPC with quadratic state/input/rate weights and a terminal weight.
 
     ``observer = "kalman"`` makes it offset-free output feedback: a steady-state Kalman filter on the
@@ -145,7 +156,7 @@ class MPCController(_Strict):
         return self
 
 
-class ClarkeController(_Strict):
+class ClarkeController(_TrackedController):
     """``type = "clarke"``: Clarke's GPC (Kobayashi et al. 1999 section 3.1, Yanou et al. section 4.1)."""
 
     type: Literal["clarke"]
@@ -165,7 +176,7 @@ class ClarkeController(_Strict):
         return self
 
 
-class StrongController(_Strict):
+class StrongController(_TrackedController):
     """``type = "strong"``: the strongly stable GPC of Yanou et al. (eq 52) with parameter alpha."""
 
     type: Literal["strong"]
@@ -189,7 +200,7 @@ class STCController(StrongController):
     forgetting: Annotated[float, Field(gt=0, le=1)] = 1.0
 
 
-class LQRController(_Strict):
+class LQRController(_TrackedController):
     """``type = "lqr"``: discrete LQR state feedback (python-control's ``dlqr``) with set-point
     feed-forward u = Tu r + K (Tx r - x) for square plants (Tx, Tu of Kobayashi et al. 1999 eq 18)."""
 
@@ -199,7 +210,7 @@ class LQRController(_Strict):
     Qy: Optional[Weight] = None
 
 
-class PDController(_Strict):
+class PDController(_TrackedController):
     """``type = "pd"``: static state feedback u = -K x (the PD laws of Hasegawa et al. 2004, Tables 1-2).
 
     ``gains`` maps state names to gains; ``gain_sets`` names alternatives and
@@ -670,7 +681,7 @@ def _lqr(c, ctx):
 
     # no continuous_model: the discrete LQR gain K does not close a loop with the continuous A, B
     return lqr(ctx.sysd, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
-               None if c.Qy is None else np.asarray(c.Qy, dtype=float))
+               None if c.Qy is None else np.asarray(c.Qy, dtype=float), track=c.track)
 
 
 def _mpc(c, ctx):
@@ -685,7 +696,7 @@ def _mpc(c, ctx):
                P=c.P if isinstance(c.P, str) else np.asarray(c.P, dtype=float),
                Qy=None if c.Qy is None else np.asarray(c.Qy, dtype=float),
                constraints=ctx.constraints, Nu=c.Nu, solver=ctx.backend, blocks=c.blocks, estimator=est,
-               y_scale=c.y_scale, u_scale=c.u_scale)
+               y_scale=c.y_scale, u_scale=c.u_scale, track=c.track)
 
 
 def _pd(c, ctx):
@@ -780,6 +791,7 @@ def build(problem, path=None):
                            "or choose one of those)")
     check_size(c, sysd.nx, sysd.nu, sysd.ny, problem.constraints, SizeLimits(**problem.limits.model_dump()),
                None if problem.simulation is None else problem.simulation.steps, where)
+    _check_track(c, sysd, where, model.name)
     ctx = DesignContext(sysd, cons, problem.solver.backend, where, model.name, linear)
     try:
         ctrl = CONTROLLER_BUILDERS[c.type](c, ctx)
@@ -794,6 +806,24 @@ def build(problem, path=None):
                            "QP and would ignore [solver]; remove [solver] (or add [constraints] to a controller "
                            f"with a QP form: {', '.join(CONSTRAINED_TYPES)})")
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
+
+
+def _check_track(c, sysd, where, model_name):
+    """``[controller] track``: known output names, each once, and a subset only where supported."""
+    if c.track is None:
+        return
+    names = list(sysd.output_names)
+    for i, name in enumerate(c.track):
+        if name not in names:
+            hint = difflib.get_close_matches(name, names, n=1)
+            raise ProblemError(f"{where}: controller.track[{i}]: {name!r} is not an output of {model_name}; expected "
+                               f"some of {', '.join(names)}" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if name in c.track[:i]:
+            raise ProblemError(f"{where}: controller.track[{i}]: {name!r} is named twice")
+    if c.type not in TRACKING_TYPES and sorted(c.track) != sorted(names):
+        raise ProblemError(f"{where}: controller.track: the {c.type!r} controller tracks every output "
+                           f"({', '.join(names)}); tracked outputs fewer than the measured ones are supported by "
+                           f"{', '.join(TRACKING_TYPES)}")
 
 
 def solver_ignored(problem, ctrl):

@@ -60,8 +60,9 @@ AGGREGATES = {
 }
 
 
-def _channel_signal(spec, T, Ts, names, where, kind):
-    """A set point or disturbance of ``[simulation]`` as (T, n): one signal for all channels or one per name."""
+def _channel_signal(spec, T, Ts, names, where, kind, untracked=()):
+    """A set point or disturbance of ``[simulation]`` as (T, n): one signal for all channels or one per name
+    (``untracked``: the outputs without set points, named in the error)."""
     n = len(names)
     if spec is None:
         return None
@@ -70,6 +71,9 @@ def _channel_signal(spec, T, Ts, names, where, kind):
     out = np.zeros((T, n))
     for name, sub in spec.items():
         if name not in names:
+            if kind == "an output" and name in untracked:
+                raise ProblemError(f"{where}.{name}: {name!r} is measured only (not in controller.track), so it "
+                                   f"has no set point; the tracked outputs are {', '.join(names)}")
             raise ProblemError(f"{where}.{name}: not {kind} of the plant; expected one of {', '.join(names)}")
         out[:, names.index(name)] = signal_from_spec(sub, T, Ts, 1, f"{where}.{name}")[0][:, 0]
     return out
@@ -115,7 +119,9 @@ def scenario_signals(built, steps=None):
     H = ctrl.horizon
     nw = plant.nw
     outputs, inputs = list(plant.output_names), list(plant.input_names)
-    r = _channel_signal(sim.setpoint, T + H + 1, Ts, outputs, f"{where}: simulation.setpoint", "an output")
+    tracked = list(ctrl.tracked_names) if ctrl.sys is not None else outputs
+    r = _channel_signal(sim.setpoint, T + H + 1, Ts, tracked, f"{where}: simulation.setpoint", "an output",
+                        [n for n in outputs if n not in tracked])
     du = _channel_signal(sim.input_disturbance, T, Ts, inputs, f"{where}: simulation.input_disturbance", "an input")
     dy = _channel_signal(sim.output_disturbance, T, Ts, outputs, f"{where}: simulation.output_disturbance",
                          "an output")

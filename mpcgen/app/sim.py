@@ -163,7 +163,8 @@ class SimResult:
     t : ndarray, shape (T,)
         Time, in ``time_unit``.
     y, u, x, r, w : ndarray
-        Outputs, inputs, states, set points and disturbances.
+        Outputs, inputs, states, set points and disturbances (``r`` per output: an output the
+        controller does not track holds its operating value there).
     names : dict
         Names of the columns of y, u, x, w.
     units : dict
@@ -254,10 +255,12 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
     steps : int
         Number of samples.
     r : scalar, array_like or callable, optional
-        Set point r(k), a deviation from the operating output (as in problem
+        Set point r(k) of the tracked outputs (``controller.nt`` columns: every output unless the
+        controller was given ``track``), a deviation from the operating output (as in problem
         files; 0, the operating output, when omitted); sequences are extended
         with their last value so the controller can look ``horizon`` samples
-        ahead.  ``SimResult.r`` holds it in the plant's variables.
+        ahead.  ``SimResult.r`` holds it in the plant's variables, one column per output (a
+        measured-only output has no set point: its column holds the operating output).
     x0 : array_like, optional
         Initial state, a deviation from the operating point's state (as a
         problem file's ``x0``; the operating point when omitted).
@@ -291,22 +294,30 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
     T = int(steps)
     H = int(controller.horizon)
     ny, nu, nx, nw = plant.ny, plant.nu, plant.nx, plant.nw
-    if r is None:
-        rr = np.tile(plant.y_op, (T + H + 1, 1))
-    else:                                                           # r is a deviation: rr the absolute set point
+    tracked = getattr(controller, "tracked", None)
+    cols = list(range(ny)) if tracked is None else list(tracked)
+    nt = len(cols)                                                  # set points: the tracked outputs
+    rr = np.tile(plant.y_op, (T + H + 1, 1))                        # measured-only outputs: their operating value
+    if r is not None:                                               # r is a deviation: rr the absolute set point
         if callable(r):
             r = [r(k) for k in range(T + H + 1)]
         arr = np.asarray(r, dtype=float)
-        if arr.ndim == 0 or (arr.ndim == 1 and ny > 1 and arr.size == ny):
-            arr = np.tile(arr.reshape(1, ny), (T + H + 1, 1))       # constant set point
+        if nt == 0:
+            if arr.size and not np.all(arr == 0):
+                raise DimensionError("r: the controller tracks no output (track = []), so a set point would be "
+                                     "ignored")
+            arr = np.zeros((1, 0))
+        elif arr.ndim == 0 or (arr.ndim == 1 and nt > 1 and arr.size == nt):
+            arr = np.tile(arr.reshape(1, nt), (T + H + 1, 1))       # constant set point
         elif arr.ndim == 1:
             arr = arr.reshape(-1, 1)
-        if arr.ndim != 2 or arr.shape[1] != ny:
-            raise DimensionError(f"r must be a constant or rows of {ny} set points, got shape {np.shape(r)}")
+        if arr.ndim != 2 or arr.shape[1] != nt:
+            what = "" if nt == ny else f" (the tracked outputs {', '.join(plant.output_names[i] for i in cols)})"
+            raise DimensionError(f"r must be a constant or rows of {nt} set points{what}, got shape {np.shape(r)}")
         if not np.all(np.isfinite(arr)):
             raise DimensionError("r contains NaN or Inf")
         pad = max(0, T + H + 1 - arr.shape[0])
-        rr = np.vstack([arr, np.tile(arr[-1:], (pad, 1))]) + plant.y_op     # hold the last set point
+        rr[:, cols] = np.vstack([arr, np.tile(arr[-1:], (pad, 1))])[:T + H + 1] + plant.y_op[cols]
     W = as_rows(w, T, nw, "w")
     Du = as_rows(input_disturbance, T, nu, "input_disturbance")
     Dy = as_rows(output_disturbance, T, ny, "output_disturbance")
@@ -327,7 +338,7 @@ def simulate(plant, controller, steps, r=None, x0=None, w=None, input_disturbanc
             y = y + noise_std * rng.standard_normal(ny)
         cut = feedback_cut is not None and k >= feedback_cut
         meas = x - plant.x_op if controller.measures == "state" else y - plant.y_op
-        rk = rr[k:k + H + 1] - plant.y_op
+        rk = (rr[k:k + H + 1] - plant.y_op)[:, cols]
         du = controller.step(meas, rk, feedback=not cut)
         info = getattr(controller, "last_info", None)
         if isinstance(info, dict) and info.get("solved") is False:

@@ -34,7 +34,7 @@ from .qp_data import (
 
 __all__ = ["c_number", "c_bound", "c_array_body", "render", "render_qemu", "write_folder", "check_prefix",
            "size_macros", "workspace_decls", "workspace_bytes", "solver_files", "solver_sources",
-           "uses_dual_solver"]
+           "uses_dual_solver", "tracked_macro", "tracked_names"]
 
 _TEMPLATES = Path(__file__).parent / "templates"
 
@@ -113,9 +113,21 @@ _COMMON_SIZES = (("NX", "nx", "plant states"), ("NU", "nu", "inputs"), ("NY", "n
 
 
 def size_macros(ir, prefix):
-    """The public dimension macros of a controller (:class:`~mpcgen.codegen.ir.SizeMacro`), common ones first."""
+    """The public dimension macros of a controller (:class:`~mpcgen.codegen.ir.SizeMacro`), common ones first.
+
+    ``NT`` (the tracked outputs, the set points per step) only when it differs from ``NY``; then ``NR``
+    counts NT per step."""
     common = [SizeMacro(name=n, value=getattr(ir.dims, a), doc=d.replace("NAME", prefix)) for n, a, d in _COMMON_SIZES]
+    if ir.dims.ntracked != ir.dims.ny:
+        common.insert(3, SizeMacro(name="NT", value=ir.dims.ntracked,
+                                   doc="tracked outputs: set points per step (every output is measured)"))
+        common[5] = SizeMacro(name="NR", value=ir.dims.nr, doc="set points per step: r(t), ..., r(t+N), NT each")
     return common + list(ir.sizes)
+
+
+def tracked_macro(ir, prefix):
+    """The macro of the set points per step: ``NAME_NT`` when some outputs are measured only, else ``NAME_NY``."""
+    return f"{prefix.upper()}_{'NT' if ir.dims.ntracked != ir.dims.ny else 'NY'}"
 
 
 def workspace_decls(ir, prefix, macros):
@@ -177,6 +189,8 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
         "plant_C": c_array_body(model.C, real),
         "meas_names": ", ".join(model.state_names if ir.measures == "state" else model.output_names),
         "out_names": ", ".join(model.output_names), "in_names": ", ".join(model.input_names),
+        "NT": tracked_macro(ir, prefix), "tracked_names": ", ".join(tracked_names(ir)),
+        "measured_only": ", ".join(n for n in model.output_names if n not in tracked_names(ir)),
         "u_op": ", ".join(format(v, ".10g") for v in model.u_op),
     }
     ctx["op"] = _operating_point(model, real)
@@ -194,6 +208,11 @@ def render(ir, prefix, real, problem_comment, description, problem_file, options
     if has_solver:
         files.update(solver_files(real, method, dual=uses_dual_solver(ir)))
     return files
+
+
+def tracked_names(ir):
+    """The names of the outputs with set points (every output unless the controller tracks fewer)."""
+    return tuple(ir.model.output_names) if ir.tracked is None else tuple(ir.model.output_names[i] for i in ir.tracked)
 
 
 def uses_dual_solver(ir):

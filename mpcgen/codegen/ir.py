@@ -61,6 +61,8 @@ class Dimensions:
         The law reads R(t+d) = [r(t+d) ... r(t+N)] (the delay of the optimal GPC; 0 otherwise).
     nmeas : int
         Length of the measurement (nx for a state, ny for an output).
+    nt : int or None
+        Tracked outputs: set points per step (:mod:`mpcgen.control.tracking`); ny when None.
     """
 
     nx: int
@@ -69,21 +71,27 @@ class Dimensions:
     N: int
     d: int = 0
     nmeas: int
+    nt: int | None = None
+
+    @property
+    def ntracked(self):
+        """Set points per step: the tracked outputs (every output unless told)."""
+        return self.ny if self.nt is None else self.nt
 
     @property
     def nr(self):
         """Set points per call: r(t) ... r(t+N)."""
-        return (self.N + 1) * self.ny
+        return (self.N + 1) * self.ntracked
 
     @property
     def nrr(self):
         """Length of R(t+d)."""
-        return (self.N - self.d + 1) * self.ny
+        return (self.N - self.d + 1) * self.ntracked
 
     @property
     def roff(self):
         """Offset of R(t+d) in r."""
-        return self.d * self.ny
+        return self.d * self.ntracked
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -398,6 +406,8 @@ class ControllerIR:
         The kind's settings (:class:`OGPCSettings`, :class:`ClarkeQPSettings`, ...).
     uses_sqrt : bool
         Whether the controller's own code calls sqrt (the QP solver does, in its own source).
+    tracked : tuple of int or None
+        The tracked outputs (the set points' channels) when fewer than every output; None: every output.
     """
 
     kind: str
@@ -412,6 +422,7 @@ class ControllerIR:
     qp: QPData | None = None
     settings: object = None
     uses_sqrt: bool = False
+    tracked: tuple | None = None
 
     def __post_init__(self):
         names = [a.name for a in self.arrays]
@@ -426,6 +437,8 @@ class ControllerIR:
         """The sizes recorded in ``NAME.json`` (what :class:`mpcgen.compiled.CController` reads)."""
         d = self.dims
         out = {"nx": d.nx, "nu": d.nu, "ny": d.ny, "N": d.N, "nr": d.nr, "nmeas": d.nmeas}
+        if d.ntracked != d.ny:
+            out["nt"] = d.ntracked
         out.update({s.json: s.value for s in self.sizes if s.json})
         return out
 
@@ -569,7 +582,7 @@ def has_prev_field(settings):
 
 def sized_fields(fields, dims):
     """Fill the counts of the fields sized by a dimension macro."""
-    values = {"NX": dims.nx, "NU": dims.nu, "NY": dims.ny, "NR": dims.nr, "NMEAS": dims.nmeas}
+    values = {"NX": dims.nx, "NU": dims.nu, "NY": dims.ny, "NT": dims.ntracked, "NR": dims.nr, "NMEAS": dims.nmeas}
     return tuple(f if f.count is not None or f.count_macro is None else WorkspaceField(name=f.name, ctype=f.ctype, count=values[f.count_macro],
                                                               doc=f.doc, count_macro=f.count_macro)
                  for f in fields)
@@ -598,11 +611,16 @@ def state_feedback_ir(c):
     if c.sys is None:
         raise CodegenError("static feedback needs its design model for code generation (StaticFeedback(..., sys=))")
     sysd = c.sys
-    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=0, nmeas=sysd.nx)
-    Kr = np.zeros((sysd.nu, sysd.ny)) if c.Kr is None else c.Kr
-    arrays = (ConstArray(name="Kr", values=Kr, doc="set-point gain Kr on r(t)" + (" (none: zero)" if c.Kr is None else "")),
+    if c.nt == 0:
+        raise CodegenError("code generation needs at least one tracked output (track = [] has no set point, and C "
+                           "has no empty r array)")
+    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=0, nmeas=sysd.nx, nt=c.nt)
+    Kr = np.zeros((sysd.nu, c.nt)) if c.Kr is None else c.Kr
+    what = " (none: zero)" if c.Kr is None else ("" if c.tracked is None else
+                                                   f" (the tracked outputs {', '.join(c.tracked_names)})")
+    arrays = (ConstArray(name="Kr", values=Kr, doc="set-point gain Kr on r(t)" + what),
               ConstArray(name="K", values=c.K, doc="state feedback gain K"))
     fields = [real_field("u_last", None, "last valid input", "NU"), status_field()]
     return ControllerIR(kind="state_feedback", comment="static state feedback u = Kr r(t) - K x", dims=dims,
                         measures="state", model=model_context(sysd), arrays=arrays, workspace=sized_fields(fields, dims),
-                        statuses=common_statuses() + (NUMERIC_STATUS,))
+                        statuses=common_statuses() + (NUMERIC_STATUS,), tracked=c.tracked)

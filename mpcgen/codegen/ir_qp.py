@@ -199,13 +199,14 @@ def _qp_sizes(q):
     return tuple(out)
 
 
-def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), settings=None, ints=(), sizes=()):
+def _qp_ir(kind, comment, dims, measures, sysd, q, arrays=(), fields=(), settings=None, ints=(), sizes=(),
+           tracked=None):
     all_fields = _qp_fields_head(q) + list(fields) + _qp_fields_tail(q, ints)
     return ControllerIR(kind=kind, comment=comment, dims=dims, measures=measures, model=model_context(sysd),
                         arrays=tuple(arrays) + tuple(qp_arrays(q)) + tuple(_y_bound_arrays(q, dims.ny)),
                         workspace=sized_fields(all_fields, dims),
                         statuses=common_statuses() + QP_STATUSES, sizes=_qp_sizes(q) + tuple(sizes), qp=q,
-                        settings=settings)
+                        settings=settings, tracked=tracked)
 
 
 def _method(c):
@@ -377,6 +378,9 @@ def mpc_ir(c):
     """IR of linear MPC (:class:`~mpcgen.control.mpc.MPC`): state feedback, or offset-free output feedback with
     the steady-state Kalman filter of the augmented model and the steady-state target every sample."""
     sysd = c.sys
+    if c.nt == 0:
+        raise CodegenError("code generation needs at least one tracked output (track = [] has no set point, and C "
+                           "has no empty r array)")
     q = qp_ir_data(c.qp, sysd.nu, sysd.ny, _hot(c), _method(c))
     cons = c.constraints
     parts = [f"linear MPC (dense QP, DARE terminal weight), N = {c.N}, "
@@ -387,9 +391,9 @@ def mpc_ir(c):
         parts.append(f"{'soft' if cons.soft else 'hard'} {what} bounds{win}")
     x_arrays, x_settings = _x_bound_parts(q, sysd.nx)
     if c.estimator is None:
-        dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx)
+        dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.nx, nt=c.nt)
         return _qp_ir("mpc", ", ".join(parts + ["state feedback"]), dims, "state", sysd, q, x_arrays,
-                      settings=MPCSettings(**x_settings))
+                      settings=MPCSettings(**x_settings), tracked=c.tracked)
     seg = q.segments
     if not (seg["d"].offset == seg["x"].size and seg["us"].offset == seg["xs"].offset + seg["xs"].size):
         raise CodegenError("internal: the MPC template writes [x^; d^] and [x_s; u_s] as contiguous parts of p")
@@ -397,8 +401,9 @@ def mpc_ir(c):
     arrays = x_arrays + arrays
     parts.append(f"offset-free: steady-state Kalman filter, {c.disturbance.kind} disturbance model, steady-state "
                  f"target{' (a QP under the input bounds)' if settings.target_qp else ''}")
-    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.ny)
-    return _qp_ir("mpc", ", ".join(parts), dims, "output", sysd, q, arrays, fields, settings, ints, sizes=sizes)
+    dims = Dimensions(nx=sysd.nx, nu=sysd.nu, ny=sysd.ny, N=c.N, nmeas=sysd.ny, nt=c.nt)
+    return _qp_ir("mpc", ", ".join(parts), dims, "output", sysd, q, arrays, fields, settings, ints, sizes=sizes,
+                  tracked=c.tracked)
 
 
 def clarke_qp_ir(c):

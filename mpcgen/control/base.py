@@ -13,8 +13,9 @@ A controller works in deviations from the operating point of its design model
     the QP's warm start).
 ``step(meas, r_future, feedback=True)``
     u(t) as an array of ``nu``.  ``r_future`` is that window as an array of
-    ``horizon + 1`` rows of ``ny`` (a scalar or one vector is a constant set
-    point; for ``ny = 1`` a 1-D array is the column).  ``feedback=False`` cuts
+    ``horizon + 1`` rows of ``nt`` (the tracked outputs, :attr:`Controller.nt`: every
+    output unless the controller was given ``track``; a scalar or one vector is a
+    constant set point; for ``nt = 1`` a 1-D array is the column).  ``feedback=False`` cuts
     the feedback path for this sample (Yanou et al., Figs 5-7): the law sees a
     zero measurement; a self-tuning controller's identifier still sees the
     plant.
@@ -122,6 +123,8 @@ class Controller:
     measures = "state"
     horizon = 0
     sys = None
+    #: The indices of the tracked outputs (:mod:`mpcgen.control.tracking`); None: every output.
+    tracked = None
     #: Beyond this magnitude a value is an overflow (see the module): unlimited (double); a float
     #: reference has :data:`FLOAT_LIMIT`.
     numeric_limit = float("inf")
@@ -134,8 +137,21 @@ class Controller:
 
     @property
     def ny(self):
-        """Number of outputs (set points per sample)."""
+        """Number of outputs of the design model (all measured)."""
         return self.sys.ny if self.sys is not None else 1
+
+    @property
+    def nt(self):
+        """Number of tracked outputs: the set points per sample (:attr:`tracked`; every output by default)."""
+        return self.ny if self.tracked is None else len(self.tracked)
+
+    @property
+    def tracked_names(self):
+        """The names of the tracked outputs (those with set points), in the model's order."""
+        if self.sys is None:
+            return ("y",) * self.nt
+        names = list(self.sys.output_names)
+        return tuple(names if self.tracked is None else [names[i] for i in self.tracked])
 
     @property
     def nx(self):
@@ -218,15 +234,21 @@ class Controller:
         return m
 
     def window(self, r_future):
-        """r(t) ... r(t + horizon) as a finite ``(horizon + 1, ny)`` array (see the module).
+        """r(t) ... r(t + horizon) as a finite ``(horizon + 1, nt)`` array (see the module).
 
         Raises
         ------
         DimensionError
-            Too few rows, the wrong number of columns, or NaN/Inf.
+            Too few rows, the wrong number of columns, or NaN/Inf; a nonzero set point for a
+            controller that tracks no output (it could not act on it).
         """
-        ny, rows = self.ny, self.horizon + 1
+        ny, rows = self.nt, self.horizon + 1
         r = np.asarray(r_future, dtype=float)
+        if ny == 0:
+            if r.size and not np.all(r == 0):
+                raise DimensionError(f"r_future: this controller tracks no output (track = []), so a set point "
+                                     f"would be ignored; got {np.asarray(r_future).tolist()}")
+            return np.zeros((rows, 0))
         if r.ndim == 0 or (r.ndim == 1 and r.size == ny and (ny > 1 or r.size < rows)):
             r = np.tile(r.reshape(1, ny), (rows, 1))
         elif r.ndim == 1 and ny == 1:

@@ -18,15 +18,23 @@ model, X - 1 x_s = Φ (x_0 - x_s) + Γ (U - 1 u_s) whatever d is, so
 Two ways to run it:
 
 * **state feedback** (default): the state is measured, the target is
-  x_s = Tx r, u_s = Tu r (Kobayashi et al. 1999 eq 18, square plants; r = 0
-  regulates any plant), folded into F, and p = [x; r; u(t-1)];
+  x_s = Tx r, u_s = Tu r (Kobayashi et al. 1999 eq 18 on the tracked outputs,
+  :func:`mpcgen.control.tracking.tracked_gains`; ``track=[]`` regulates any
+  plant to the operating point), folded into F, and p = [x; r; u(t-1)];
 * **offset-free output feedback** (``estimator=``): a steady-state Kalman
   filter estimates the state and a constant input or output disturbance d̂
   from the measured outputs (:mod:`mpcgen.control.estimation`), the target
   (x_s, u_s) is computed every sample from r and d̂ (:mod:`mpcgen.control.target`:
   in closed form, or as a small QP when the input bounds make it infeasible),
   and p = [x̂; d̂; x_s; u_s; u(t-1)].  With a constant disturbance and the
-  target reachable, the outputs settle on the set points exactly.
+  target reachable, the tracked outputs settle on the set points exactly.
+
+Tracked and measured outputs (``track=``, :mod:`mpcgen.control.tracking`): every
+output is measured (the Kalman filter uses them all), only the tracked ones
+have set points: r(t) has one entry per tracked output and the target holds
+those, C_t x_s + Cd_t d̂ = r (C_t, Cd_t: their rows), at most nu of them.  Q and
+Qy weigh every state and output about the target's steady state (an untracked
+output's target value is the one the steady state gives it, not a set point).
 
 Per-channel tuning: Q per state, ``Qy`` per output (added as CᵀQyC), R and S
 per input, each a scalar, per-channel values or a matrix; ``y_scale`` and
@@ -45,7 +53,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..choices import DEFAULT_QP_BACKEND, MAX_SOFT_WEIGHT
-from ..errors import QPDefinitionError
+from ..errors import LTIError, QPDefinitionError
 from ..normalize import as_vector, as_weight
 from ..plant.lti import as_discrete_lti
 from ..qp.dense import DenseQP, ParameterLayout, Segment
@@ -58,8 +66,8 @@ from ..qp.rows import (
 )
 from .base import Controller, QPControllerMixin, complex_list
 from .estimation import DisturbanceModel, KalmanFilter
-from .ogpc import steady_state_gains
 from .target import SteadyStateTarget
+from .tracking import check_setpoint_influence, tracked_gains, tracked_indices
 
 __all__ = ["MPC", "MPCEstimator"]
 
@@ -125,6 +133,9 @@ class MPC(QPControllerMixin, Controller):
         Offset-free output feedback (Kalman filter with a disturbance model); state feedback without.
     y_scale, u_scale : array_like, optional
         Per-output and per-input scales: the weights Qy, R, S apply to y / y_scale and u / u_scale.
+    track : sequence of str, optional
+        The tracked outputs (names): those with set points, at most nu; every output by default
+        (refused with more outputs than inputs: name the tracked ones, or ``[]`` for a regulator).
 
     Attributes
     ----------
@@ -144,7 +155,8 @@ class MPC(QPControllerMixin, Controller):
     kind = "mpc"
 
     def __init__(self, sysd, N, Q=None, R=1.0, S=None, P="dare", Qy=None, constraints=None, Nu=None,
-                 solver=DEFAULT_QP_BACKEND, *, blocks=None, estimator=None, y_scale=None, u_scale=None):
+                 solver=DEFAULT_QP_BACKEND, *, blocks=None, estimator=None, y_scale=None, u_scale=None,
+                 track=None):
         sysd = as_discrete_lti(sysd, "MPC", error=QPDefinitionError)
         if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
             raise QPDefinitionError(f"N must be a positive integer, got {N!r}")
@@ -185,23 +197,31 @@ class MPC(QPControllerMixin, Controller):
         c = (constraints or Constraints()).normalised(nu, ny, nx)
         self.constraints = c
         self.estimator = estimator
-        if estimator is None:
-            self.disturbance = self.kalman = self.target = None
-            self.tracking = nu == ny
-            if self.tracking:
-                self.Tx, self.Tu = steady_state_gains(sysd)
+        tracked = tracked_indices(sysd, track, "MPC")
+        self.tracked = None if len(tracked) == ny else tracked
+        try:
+            if estimator is None:
+                self.disturbance = self.kalman = self.target = None
+                self.Tx, self.Tu = tracked_gains(sysd, tracked, "MPC")
             else:
-                self.Tx, self.Tu = np.zeros((nx, ny)), np.zeros((nu, ny))
-        else:
-            self.disturbance, self.kalman = estimator.build(sysd)
-            self.target = SteadyStateTarget(sysd, self.disturbance, c.u_min, c.u_max,
-                                            Qs=np.diag(1 / sy ** 2))
-            self.tracking = True
+                if not tracked:
+                    raise LTIError("MPC: an offset-free MPC (observer) needs at least one tracked output; "
+                                   "track = [] is a regulator: use state feedback")
+                self.disturbance, self.kalman = estimator.build(sysd)
+                self.target = SteadyStateTarget(sysd, self.disturbance, c.u_min, c.u_max,
+                                                Qs=np.diag(1 / sy[list(tracked)] ** 2), tracked=tracked)
+                check_setpoint_influence(self.target.Tr, sysd, tracked, "MPC")
+        except LTIError as exc:
+            raise QPDefinitionError(str(exc)) from None
         if c.soft_weight == "auto":
             c.soft_weight = self._exact_penalty_weight(c)
         self.qp = self._condense(c)
         self.solver_name = solver
         self.reset()
+
+    @property
+    def _tracked_all(self):
+        return tuple(range(self.sys.ny)) if self.tracked is None else self.tracked
 
     @property
     def measures(self):
@@ -234,7 +254,7 @@ class MPC(QPControllerMixin, Controller):
         x = Segment("x", tuple(f"x[{n}]" for n in sysd.state_names))
         up = Segment("u_prev", tuple(f"u(t-1)[{n}]" for n in sysd.input_names))
         if self.estimator is None:
-            return ParameterLayout((x, Segment("r0", tuple(f"r[{n}]" for n in sysd.output_names)), up))
+            return ParameterLayout((x, Segment("r0", tuple(f"r[{n}]" for n in self.tracked_names)), up))
         return ParameterLayout((x, Segment("d", tuple(self.disturbance.names)),
                                 Segment("xs", tuple(f"x_s[{n}]" for n in sysd.state_names)),
                                 Segment("us", tuple(f"u_s[{n}]" for n in sysd.input_names)), up))
@@ -268,6 +288,8 @@ class MPC(QPControllerMixin, Controller):
         F_us = -M.T @ (Gam.T @ Qbar @ Gam + Rbar) @ ones            # u_s
         if self.estimator is None:
             F[:nV, layout.slice("r0")] = F_xs @ self.Tx + F_us @ self.Tu
+            if self.nt:
+                check_setpoint_influence(F[:nV, layout.slice("r0")], self.sys, self._tracked_all, "MPC")
         else:
             F[:nV, layout.slice("xs")] = F_xs
             F[:nV, layout.slice("us")] = F_us

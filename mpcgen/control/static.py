@@ -1,8 +1,8 @@
 """Static feedback: u = Kr r(t) - K x (the PD laws of Hasegawa et al. 2004, Tables 1-2, and the LQR).
 
 :class:`StaticFeedback` is the law; :func:`lqr` designs it with python-control's
-``dlqr`` and, for square plants, the set-point feed-forward
-u = Tu r + K (Tx r - x) of Kobayashi et al. 1999 eq 18.
+``dlqr`` and the set-point feed-forward u = Tu r + K (Tx r - x) of Kobayashi et
+al. 1999 eq 18 on the tracked outputs (:mod:`mpcgen.control.tracking`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ class StaticFeedback(Controller):
     ----------
     K : array_like, shape (nu, nx) or (nu, ny)
     Kr : array_like, optional
-        Set-point gain (nu, ny), zeros by default.
+        Set-point gain (nu, nt), one column per tracked output.  Without it the law has no set
+        point: :meth:`step` refuses a nonzero one (it would be ignored).
     measures : {"state", "output"}
     sys : DiscreteLTI, optional
         The design model (names, the closed-loop poles of :meth:`gains`, the demo of the generated C).
@@ -42,9 +43,12 @@ class StaticFeedback(Controller):
     kind = "state_feedback"
     horizon = 0
 
-    def __init__(self, K, Kr=None, measures="state", sys=None):
+    def __init__(self, K, Kr=None, measures="state", sys=None, tracked=None):
         self.K = np.atleast_2d(np.asarray(K, dtype=float))
         self.Kr = None if Kr is None else np.atleast_2d(np.asarray(Kr, dtype=float))
+        self.tracked = None if tracked is None else tuple(int(i) for i in tracked)
+        if self.Kr is not None and self.tracked is not None and self.Kr.shape[1] != len(self.tracked):
+            raise DimensionError(f"Kr has {self.Kr.shape[1]} columns for {len(self.tracked)} tracked outputs")
         if measures not in ("state", "output"):
             raise MpcgenError(f"measures must be 'state' or 'output', got {measures!r}")
         if not np.all(np.isfinite(self.K)) or (self.Kr is not None and not np.all(np.isfinite(self.Kr))):
@@ -59,11 +63,11 @@ class StaticFeedback(Controller):
         return self.K.shape[0]
 
     @property
-    def ny(self):
-        """Number of set points (columns of Kr, or the design model's outputs)."""
+    def nt(self):
+        """Number of set points (columns of Kr; without Kr the tracked outputs, every output by default)."""
         if self.Kr is not None:
             return self.Kr.shape[1]
-        return self.sys.ny if self.sys is not None else 1
+        return super().nt
 
     @property
     def nmeas(self):
@@ -78,6 +82,9 @@ class StaticFeedback(Controller):
         u = -self.K @ meas
         if self.Kr is not None:
             u = u + self.Kr @ window[0]
+        elif np.any(window[0] != 0):
+            raise DimensionError(f"this static law has no set-point gain (Kr), so the set point "
+                                 f"{window[0].tolist()} would be ignored; give Kr or a zero set point")
         return u
 
     def closed_loop_matrix(self):
@@ -103,7 +110,7 @@ class StaticFeedback(Controller):
         return state_feedback_ir(self)
 
 
-def lqr(sysd, Q, R, Qy=None):
+def lqr(sysd, Q, R, Qy=None, track=None):
     """Discrete LQR state feedback (python-control's ``dlqr``) with set-point feed-forward.
 
     Parameters
@@ -112,20 +119,29 @@ def lqr(sysd, Q, R, Qy=None):
     Q, R : array_like
         State and input weights (scalar, diagonal or matrix).
     Qy : array_like, optional
-        Output weight, added as CᵀQyC.
+        Output weight, added as CᵀQyC (every output: about the target's steady state).
+    track : sequence of str, optional
+        The tracked outputs (names), at most nu of them; every output by default.
 
     Returns
     -------
     StaticFeedback
-        With ``Kr = Tu + K Tx`` for square plants (u = Tu r + K (Tx r - x)), no
-        feed-forward otherwise.
+        With ``Kr = Tu + K Tx`` (u = Tu r + K (Tx r - x), Kobayashi et al. 1999 eq 18 on the tracked
+        outputs, :func:`mpcgen.control.tracking.tracked_gains`), one column per tracked output.
+
+    Raises
+    ------
+    LTIError
+        More tracked outputs than inputs, no steady state holding them, or a set point that cannot
+        move the input (a zero column of Kr).
     """
     import control as ct
 
     from ..plant.lti import as_discrete_lti
-    from .ogpc import steady_state_gains
+    from .tracking import check_setpoint_influence, tracked_gains, tracked_indices
 
     sysd = as_discrete_lti(sysd, "lqr")
+    tracked = tracked_indices(sysd, track, "lqr")
 
     Qm = as_weight(Q, sysd.nx, "Q")
     if Qy is not None:
@@ -133,7 +149,7 @@ def lqr(sysd, Q, R, Qy=None):
     Rm = as_weight(R, sysd.nu, "R")
     K, _, _ = ct.dlqr(sysd.A, sysd.B, Qm, Rm)
     K = np.asarray(K)
-    if sysd.nu == sysd.ny:
-        Tx, Tu = steady_state_gains(sysd)
-        return StaticFeedback(K, Kr=Tu + K @ Tx, sys=sysd)
-    return StaticFeedback(K, sys=sysd)
+    Tx, Tu = tracked_gains(sysd, tracked, "lqr")
+    Kr = Tu + K @ Tx
+    check_setpoint_influence(Kr, sysd, tracked, "lqr")
+    return StaticFeedback(K, Kr=Kr, sys=sysd, tracked=None if len(tracked) == sysd.ny else tracked)

@@ -51,12 +51,15 @@ class SteadyStateTarget:
     disturbance : DisturbanceModel
     u_min, u_max : ndarray or None
         Input amplitude bounds of the target (the controller's).
-    Qs : ndarray (ny, ny), optional
-        Output weight of the bounded target (identity by default).
+    Qs : ndarray (nt, nt), optional
+        Output weight of the bounded target on the tracked outputs (identity by default).
+    tracked : tuple of int, optional
+        The tracked outputs (:mod:`mpcgen.control.tracking`): only their rows C_t, Cd_t enter the
+        target and r has one entry per tracked output; every output by default.
 
     Attributes
     ----------
-    Tr : ndarray (nx + nu, ny)
+    Tr : ndarray (nx + nu, nt)
     Td : ndarray (nx + nu, nd)
     bounded : bool
         Whether a bound can make the closed form infeasible (then :meth:`__call__` may solve the QP).
@@ -72,13 +75,21 @@ class SteadyStateTarget:
         The status of the last target QP (``None`` while the closed form held).
     """
 
-    def __init__(self, sysd, disturbance, u_min=None, u_max=None, Qs=None):
-        A, B, C = sysd.A, sysd.B, sysd.C
-        nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
+    def __init__(self, sysd, disturbance, u_min=None, u_max=None, Qs=None, tracked=None):
+        A, B = sysd.A, sysd.B
+        nx, nu = sysd.nx, sysd.nu
+        rows = list(range(sysd.ny)) if tracked is None else list(tracked)
+        C, Cd = sysd.C[rows], disturbance.Cd[rows]
+        ny = len(rows)
         self.nx, self.nu = nx, nu
+        if ny > nu:
+            names = ", ".join(sysd.output_names[i] for i in rows)
+            raise LTIError(f"MPC: {ny} tracked outputs ({names}) but {nu} input{'s' if nu != 1 else ''}: no "
+                           f"steady state holds them all on their set points; name at most {nu} with "
+                           "track = [...] (the others stay measured)")
         M = np.block([[A - np.eye(nx), B], [C, np.zeros((ny, nu))]])
         rhs_r = np.vstack([np.zeros((nx, ny)), np.eye(ny)])
-        rhs_d = np.vstack([-disturbance.Bd, -disturbance.Cd])
+        rhs_d = np.vstack([-disturbance.Bd, -Cd])
         if M.shape[0] == M.shape[1] and np.linalg.cond(M) < 1e12:
             self.Tr, self.Td = np.linalg.solve(M, rhs_r), np.linalg.solve(M, rhs_d)
         else:
@@ -114,7 +125,7 @@ class SteadyStateTarget:
                 self.Su, self.Su_d = Z[nx:], Pd[nx:]
             self.ntheta = self.Sx_u.shape[1]
             self.G = C @ self.Sx_u
-            self.Gd = C @ self.Sx_d + disturbance.Cd
+            self.Gd = C @ self.Sx_d + Cd
             Qs = np.eye(ny) if Qs is None else np.asarray(Qs, dtype=float)
             self.Qs = Qs
             Hs = self.G.T @ Qs @ self.G
