@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Annotated, Any, Dict, List, Literal, Optional, Union
 
 import numpy as np
-from pydantic import Field, PrivateAttr, TypeAdapter, field_validator, model_validator
+from pydantic import AfterValidator, Field, PrivateAttr, TypeAdapter, field_validator, model_validator
 
 from ..choices import DEFAULT_QP_BACKEND, soft_weight_problem
 from ..errors import MpcgenError, ProblemError
@@ -250,7 +250,17 @@ Controller = Annotated[Union[tuple(CONTROLLER_SCHEMAS.values())], Field(discrimi
 Bound = Optional[Union[Finite, List[Finite]]]
 
 
-StateBound = Optional[Union[Finite, List[Finite], Dict[str, Finite]]]
+def _not_nan(value):
+    if value != value:
+        raise ValueError("a bound must be a number or +-inf (TOML inf), not nan")
+    return value
+
+
+#: An output or state bound: a number or +-inf (no bound on that channel), never NaN.
+BoundNumber = Annotated[float, Field(allow_inf_nan=True), AfterValidator(_not_nan)]
+
+#: Output and state bounds: one value, one per channel, or a table by output (state) name.
+ChannelBound = Optional[Union[BoundNumber, List[BoundNumber], Dict[str, BoundNumber]]]
 
 
 class ConstraintsSection(_Strict):
@@ -263,10 +273,10 @@ class ConstraintsSection(_Strict):
     u_max: Bound = None
     du_min: Bound = None
     du_max: Bound = None
-    y_min: Bound = None
-    y_max: Bound = None
-    x_min: StateBound = None
-    x_max: StateBound = None
+    y_min: ChannelBound = None
+    y_max: ChannelBound = None
+    x_min: ChannelBound = None
+    x_max: ChannelBound = None
     softening: Literal["soft", "hard"] = "soft"
     soft_weight: Union[PositiveFinite, Literal["auto"]] = 1e4
     window: Optional[List[Annotated[int, Field(ge=1)]]] = None
@@ -771,14 +781,15 @@ def build(problem, path=None):
     cons = None
     if problem.constraints is not None:
         values = problem.constraints.model_dump()
-        for key in ("x_min", "x_max"):          # state bounds by state name
-            if isinstance(values[key], dict):
-                unknown = [n for n in values[key] if n not in sysd.state_names]
+        for key, names, what in (("x_min", sysd.state_names, "a state"), ("x_max", sysd.state_names, "a state"),
+                                 ("y_min", sysd.output_names, "an output"), ("y_max", sysd.output_names, "an output")):
+            if isinstance(values[key], dict):       # bounds by state or output name; the others unbounded
+                unknown = [n for n in values[key] if n not in names]
                 if unknown:
-                    raise ProblemError(f"{where}: constraints.{key}.{unknown[0]}: not a state of {model.name}; "
-                                       f"expected one of {', '.join(sysd.state_names)}")
-                default = -np.inf if key == "x_min" else np.inf
-                values[key] = [values[key].get(n, default) for n in sysd.state_names]
+                    raise ProblemError(f"{where}: constraints.{key}.{unknown[0]}: not {what} of {model.name}; "
+                                       f"expected one of {', '.join(names)}")
+                default = -np.inf if key.endswith("_min") else np.inf
+                values[key] = [values[key].get(n, default) for n in names]
         if problem.controller.type != "mpc" and (values["x_min"] is not None or values["x_max"] is not None):
             raise ProblemError(f"{where}: constraints.x_min/x_max: state bounds are supported by the mpc "
                                f"controller only, not {problem.controller.type!r}")

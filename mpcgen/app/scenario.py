@@ -178,9 +178,14 @@ def run_problem(built, steps=None):
 
 # ------------------------------------------------------------------------------------------ bounds
 
-def _pairs(lo, hi, n, where):
+def _pairs(lo, hi, n, where, names=()):
     from ..normalize import as_channels
 
+    names = list(names)
+    if isinstance(lo, dict):                 # a table by channel name (checked by build): the others unbounded
+        lo = [lo.get(name, -math.inf) for name in names]
+    if isinstance(hi, dict):
+        hi = [hi.get(name, math.inf) for name in names]
     lo = as_channels(lo, n, where + "_min", ProblemError)
     hi = as_channels(hi, n, where + "_max", ProblemError)
 
@@ -219,7 +224,7 @@ def problem_bounds(problem, res):
 
     return {"u": shift(_pairs(c.u_min, c.u_max, nu, where + "u"), u_op),
             "du": _pairs(c.du_min, c.du_max, nu, where + "du"),
-            "y": shift(_pairs(c.y_min, c.y_max, ny, where + "y"), y_op)}
+            "y": shift(_pairs(c.y_min, c.y_max, ny, where + "y", (res.names or {}).get("y", ())), y_op)}
 
 
 # ------------------------------------------------------------------------------------------ metrics

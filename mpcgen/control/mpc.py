@@ -199,20 +199,17 @@ class MPC(QPControllerMixin, Controller):
         self.estimator = estimator
         tracked = tracked_indices(sysd, track, "MPC")
         self.tracked = None if len(tracked) == ny else tracked
-        try:
-            if estimator is None:
-                self.disturbance = self.kalman = self.target = None
-                self.Tx, self.Tu = tracked_gains(sysd, tracked, "MPC")
-            else:
-                if not tracked:
-                    raise LTIError("MPC: an offset-free MPC (observer) needs at least one tracked output; "
-                                   "track = [] is a regulator: use state feedback")
-                self.disturbance, self.kalman = estimator.build(sysd)
-                self.target = SteadyStateTarget(sysd, self.disturbance, c.u_min, c.u_max,
-                                                Qs=np.diag(1 / sy[list(tracked)] ** 2), tracked=tracked)
-                check_setpoint_influence(self.target.Tr, sysd, tracked, "MPC")
-        except LTIError as exc:
-            raise QPDefinitionError(str(exc)) from None
+        if estimator is None:
+            self.disturbance = self.kalman = self.target = None
+            self.Tx, self.Tu = tracked_gains(sysd, tracked, "MPC")
+        else:
+            if not tracked:
+                raise LTIError("MPC: an offset-free MPC (observer) needs at least one tracked output; "
+                               "track = [] is a regulator: use state feedback")
+            self.disturbance, self.kalman = estimator.build(sysd)
+            self.target = SteadyStateTarget(sysd, self.disturbance, c.u_min, c.u_max,
+                                            Qs=np.diag(1 / sy[list(tracked)] ** 2), tracked=tracked)
+            check_setpoint_influence(self.target.Tr, sysd, tracked, "MPC")
         if c.soft_weight == "auto":
             c.soft_weight = self._exact_penalty_weight(c)
         self.qp = self._condense(c)
