@@ -371,8 +371,14 @@ def _floats(text, what):
 @click.option("--r", "r_text", default=None, metavar="R", help="Set point (one value per output, held over the horizon).")
 @click.option("--u-prev", "u_text", default=None, metavar="U", help="Previous input (rate bounds).")
 @click.option("--sigma", "s_text", default=None, metavar="S", help="Integrator state (optimal GPC with xi).")
+@click.option("--d", "d_text", default=None, metavar="D1,...",
+              help="Disturbance estimate d^ (offset-free MPC: one per disturbance state).")
+@click.option("--xs", "xs_text", default=None, metavar="X1,...",
+              help="Steady-state target x_s (offset-free MPC; instead of --r).")
+@click.option("--us", "us_text", default=None, metavar="U1,...",
+              help="Steady-state target u_s (offset-free MPC; instead of --r).")
 @json_option("Print the QP data and solution as JSON.")
-def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
+def qp(problem_path, x_text, r_text, u_text, s_text, d_text, xs_text, us_text, as_json):
     """Print the problem's QP (H, F, constraint rows) and its solution at one parameter.
 
     The QP is min 1/2 z'Hz + (F p + f0)'z subject to L p + l0 <= Ac z <= U p + u0.  The text
@@ -381,7 +387,9 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
     the solution.  --json holds the same (H, F, f0, Ac, L, l0, U, u0 and "rows").
 
     The parameter p is packed from the options by segment (x, the set points R or r0, u(t-1),
-    the integrator state sigma); a segment without its option is zero.
+    the integrator state sigma; for the offset-free MPC the disturbance estimate d and the target
+    x_s, u_s, or --r, from which the controller's steady-state target computes x_s and u_s with d);
+    a segment without its option is zero.
     """
     import numpy as np
 
@@ -396,8 +404,23 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
                           "or use mpc)")
     layout = qp.layout
     values = {}
-    for text, option, names in ((x_text, "--x", ("x",)), (r_text, "--r", ("R", "r0")),
-                                (u_text, "--u-prev", ("u_prev",)), (s_text, "--sigma", ("sigma",))):
+    target = "xs" in layout and getattr(c, "target", None) is not None
+    if target and r_text is not None and (xs_text is not None or us_text is not None):
+        raise MpcgenError("--r with --xs/--us: give the set point (the steady-state target computes x_s and u_s "
+                          "from it and --d) or the target itself, not both")
+    for text, option, names in ((x_text, "--x", ("x",)), (r_text, "--r", ("R", "r0", "target_r")),
+                                (u_text, "--u-prev", ("u_prev",)), (s_text, "--sigma", ("sigma",)),
+                                (d_text, "--d", ("d",)), (xs_text, "--xs", ("xs",)), (us_text, "--us", ("us",))):
+        if option == "--r" and target and text is not None:
+            r = _floats(text, option)
+            nt = c.nt
+            if r.size == 1 and nt > 1:
+                r = np.repeat(r, nt)
+            if r.size != nt:
+                raise MpcgenError(f"--r has {r.size} values, expected {nt} (the tracked outputs "
+                                  f"{', '.join(c.tracked_names)})")
+            values["target_r"] = r
+            continue
         v = _floats(text, option)
         if v is None:
             continue
@@ -413,6 +436,10 @@ def qp(problem_path, x_text, r_text, u_text, s_text, as_json):
             raise MpcgenError(f"{option} has {v.size} values, expected {per}"
                               + (f" ({', '.join(layout.segment(seg).names[:per])})" if per < 12 else ""))
         values[seg] = v
+    r_target = values.pop("target_r", None)
+    if r_target is not None:
+        d = values.get("d", np.zeros(layout.segment("d").size))
+        values["xs"], values["us"] = c.target(r_target, d)
     p = layout.pack(**values)
     z, info = solve_at(qp, c.solver, p)
     _, f, _, _, _ = qp.at(p)
