@@ -249,7 +249,9 @@ class Controller:
                 raise DimensionError(f"r_future: this controller tracks no output (track = []), so a set point "
                                      f"would be ignored; got {np.asarray(r_future).tolist()}")
             return np.zeros((rows, 0))
-        if r.ndim == 0 or (r.ndim == 1 and r.size == ny and (ny > 1 or r.size < rows)):
+        if r.ndim == 0:
+            r = np.full((rows, ny), float(r))
+        elif r.ndim == 1 and r.size == ny and (ny > 1 or r.size < rows):
             r = np.tile(r.reshape(1, ny), (rows, 1))
         elif r.ndim == 1 and ny == 1:
             r = r.reshape(-1, 1)
