@@ -22,9 +22,9 @@ from mpcgen.app.scenario import run_problem
 from mpcgen.app.sim import NonlinearPlant, simulate
 
 SUPPORTED = ["tank_ogpc", "maglev_pd_step", "maglev_pd_random", "msd_lqr", "tank_ogpc_constrained", "maglev_mpc",
-             "quadruple_tank_ogpc", "cstr_ogpc",
+             "quadruple_tank_ogpc", "cstr_ogpc", "cartpole_mpc", "cartpole_lqr",
              "tank_clarke_constrained", "tank_clarke", "first_order_gpc", "first_order_stc"]
-QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained", "quadruple_tank_ogpc", "cstr_ogpc"]
+QP = ["tank_ogpc_constrained", "maglev_mpc", "tank_clarke_constrained", "quadruple_tank_ogpc", "cstr_ogpc", "cartpole_mpc"]
 # maglev_mpc_certified (its generation runs the C 10^5 times) is checked in tests/test_codegen_certify.py
 POLY = ["tank_clarke", "first_order_gpc", "first_order_stc"]
 SELF_TUNING = ["first_order_stc"]

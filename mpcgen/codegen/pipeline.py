@@ -207,11 +207,15 @@ def find_problem_file(folder, meta):
 
 def _problem_record(problem):
     """The problem file as recorded in ``NAME.json``; ``[solver] method`` only when it is not the default
-    ``"dual"`` (the folders of the dual method are those from before the option, byte for byte)."""
+    ``"dual"`` and ``[controller] track`` only when given (the folders without them are those from before
+    the options, byte for byte)."""
     record = json.loads(problem.model_dump_json())
     solver = record.get("solver") or {}
     if solver.get("method") == "dual":
         del solver["method"]
+    controller = record.get("controller") or {}
+    if controller.get("track", ()) is None:
+        del controller["track"]
     return record
 
 
