@@ -204,6 +204,8 @@ def loop_inputs(controller, sysd, samples, N, rng, measures_state=None):
         k += hold
     w = loads + 0.02 * w_scale * rng.standard_normal((samples, nu))
     r = np.array([levels[t:t + N + 1].reshape(-1) for t in range(samples)])
+    if not getattr(controller, "accepts_setpoints", True):   # a law without a set-point gain: zero set points
+        r = np.zeros_like(r)
     if measures_state is None:
         measures_state = getattr(controller, "measures", "output") == "state"
     y_limit = np.full(sysd.ny, np.inf)               # a measured-only output: its bounds' range, if any
@@ -548,8 +550,10 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc):
     n, nr = c.nmeas, c.nr
     out = []
 
+    r_scale = 0.3 if getattr(controller, "accepts_setpoints", True) else 0.0   # a law without set points: r = 0
+
     def normal(k):
-        return [(0.3 * rng.standard_normal(n), 0.3 * rng.standard_normal(nr)) for _ in range(k)]
+        return [(0.3 * rng.standard_normal(n), r_scale * rng.standard_normal(nr)) for _ in range(k)]
 
     # overflow: normal samples, two overflowing measurements, normal samples (the recovery)
     big = 1e307 if precision == "double" else 1e38
@@ -565,7 +569,7 @@ def _fault_paths(folder, c, controller, samples, seed, tol, cc):
             capped = CController(folder, lib=lib)
             ref = _prepared_reference(controller, precision)
             ref.solver.ws.max_iter_default = 1
-            inputs = [(rng.standard_normal(n), rng.standard_normal(nr)) for _ in range(samples)]
+            inputs = [(rng.standard_normal(n), (r_scale / 0.3) * rng.standard_normal(nr)) for _ in range(samples)]
             out.append(_run_path("iteration_cap", capped, ref, inputs, tol, 2,
                                  "library built with -D" + c.prefix.upper() + "_QP_MAX_ITER=1, the reference capped at 1"))
         if "u" in c._setters:

@@ -263,3 +263,20 @@ def test_cartpole_reaches_the_cart_step_with_the_pole_upright_on_the_nonlinear_p
     assert np.max(res.y[:, i_x]) < 0.31                     # little overshoot
     if name == "cartpole_mpc":
         assert np.min(res.u) >= -1.5 - 1e-9 and np.isclose(np.min(res.u), -1.5)   # the force limit is active
+
+
+def test_the_optimal_gpc_on_more_outputs_than_inputs_points_to_track():
+    from mpcgen.control.ogpc import OptimalGPC
+
+    with pytest.raises(LTIError) as exc:
+        OptimalGPC(_tall(), 10, 0.1)
+    assert "\n" not in str(exc.value) and "mpc or lqr with track = [...]" in str(exc.value)
+
+
+def test_a_set_point_for_a_law_without_set_point_gain_is_refused_at_check(tmp_path):
+    text = (ROOT / "problems" / "maglev_pd_step.toml").read_text().replace("../models", str(ROOT / "models"))
+    path = tmp_path / "pd.toml"
+    path.write_text(text + '\nsetpoint = { type = "step", value = 1e-4 }\n' if "[simulation]" in text else text)
+    r = run_mpcgen("check", path)
+    assert r.returncode != 0 and r.stderr.count("\n") == 1
+    assert "simulation.setpoint: the 'pd' controller has no set-point gain" in r.stderr

@@ -119,6 +119,9 @@ def scenario_signals(built, steps=None):
     H = ctrl.horizon
     nw = plant.nw
     outputs, inputs = list(plant.output_names), list(plant.input_names)
+    if sim.setpoint is not None and not getattr(ctrl, "accepts_setpoints", True):
+        raise ProblemError(f"{where}: simulation.setpoint: the {built.problem.controller.type!r} controller has no "
+                           "set-point gain and would ignore the set point; remove it (or use lqr or mpc)")
     tracked = list(ctrl.tracked_names) if ctrl.sys is not None else outputs
     r = _channel_signal(sim.setpoint, T + H + 1, Ts, tracked, f"{where}: simulation.setpoint", "an output",
                         [n for n in outputs if n not in tracked])

@@ -125,6 +125,8 @@ class Controller:
     sys = None
     #: The indices of the tracked outputs (:mod:`mpcgen.control.tracking`); None: every output.
     tracked = None
+    #: Whether the law acts on set points (a static law without a set-point gain refuses a nonzero one).
+    accepts_setpoints = True
     #: Beyond this magnitude a value is an overflow (see the module): unlimited (double); a float
     #: reference has :data:`FLOAT_LIMIT`.
     numeric_limit = float("inf")

@@ -422,8 +422,9 @@ class MPC(QPControllerMixin, Controller):
 
     # ------------------------------------------------------------------ describing
     def gains(self):
-        """N, Nu, the LQR gain of (A, B, Q, R), the terminal weight P, the unconstrained poles and, with the
-        estimator, the Kalman gain, the estimator's poles and the target maps."""
+        """N, Nu, the LQR gain of (A, B, Q, R), the terminal weight P, the unconstrained poles, the tracked
+        outputs (when fewer than every output) and, with the estimator, the Kalman gain, the estimator's
+        poles and the target maps."""
         K = self.lqr_gain()
         out = {"N": self.N, "Nu": self.Nu, "blocks": self.blocks, "K_lqr": K.tolist(), "P": self.P.tolist(),
                "poles_unconstrained": complex_list(np.linalg.eigvals(self.sys.A - self.sys.B @ K))}
@@ -431,6 +432,8 @@ class MPC(QPControllerMixin, Controller):
             out.update({"disturbance": self.disturbance.kind, "kalman_gain": self.kalman.L.tolist(),
                         "estimator_poles": complex_list(self.kalman.closed_loop_poles()),
                         "target_Tr": self.target.Tr.tolist(), "target_Td": self.target.Td.tolist()})
+        if self.tracked is not None:
+            out["tracked"] = list(self.tracked_names)
         if self.constraints.has_output or self.constraints.has_state:
             out["soft_weight"] = float(self.constraints.soft_weight) if self.constraints.soft else None
         return {**out, **self.qp_gains()}

@@ -54,7 +54,9 @@ def steady_state_gains(sysd):
     A, B, C = sysd.A, sysd.B, sysd.C
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if m != p:
-        raise LTIError(f"steady-state gains need as many inputs as outputs, got {m} inputs, {p} outputs")
+        raise LTIError(f"steady-state gains need as many inputs as outputs, got {m} inputs, {p} outputs (the "
+                       "optimal GPC tracks every output; with more outputs than inputs use mpc or lqr with "
+                       "track = [...] naming the tracked ones)")
     M = np.block([[A - np.eye(n), B], [C, np.zeros((p, m))]])
     if np.linalg.cond(M) > 1e12:
         raise LTIError("the plant has a zero at z = 1 (or a pole there that cancels): [[A-I, B], [C, 0]] "

@@ -63,6 +63,11 @@ class StaticFeedback(Controller):
         return self.K.shape[0]
 
     @property
+    def accepts_setpoints(self):
+        """Whether the law has a set-point gain Kr (without it a nonzero set point is refused)."""
+        return self.Kr is not None
+
+    @property
     def nt(self):
         """Number of set points (columns of Kr; without Kr the tracked outputs, every output by default)."""
         if self.Kr is not None:
@@ -94,8 +99,11 @@ class StaticFeedback(Controller):
         return self.sys.A - self.sys.B @ self.K
 
     def gains(self):
-        """K, Kr and the closed-loop poles of A - B K on the design model."""
+        """K, Kr (its columns: the tracked outputs, named when fewer than every output) and the closed-loop
+        poles of A - B K on the design model."""
         out = {"K": self.K.tolist(), "Kr": None if self.Kr is None else self.Kr.tolist()}
+        if self.tracked is not None:
+            out["tracked"] = list(self.tracked_names)
         if self.sys is not None and self.measures == "state":
             out["poles"] = complex_list(np.linalg.eigvals(self.sys.A - self.sys.B @ self.K))
         if self.continuous_model is not None and self.measures == "state":
