@@ -55,6 +55,11 @@ def _controllers(sysd, track):
            "mpc": MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track)}
     out["mpc_offset_free"] = MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track,
                                  estimator=MPCEstimator("input", disturbance_cov=1e-1))
+    # input bounds: the bounded steady-state target (a QP over the steady states; with the cart-pole's
+    # integrator not I - A invertible) on the tracked rows
+    out["mpc_offset_free_bounded"] = MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track,
+                                         constraints=Constraints(u_min=-1.5, u_max=1.5),
+                                         estimator=MPCEstimator("input", disturbance_cov=1e-1))
     return out
 
 
@@ -62,7 +67,8 @@ def _setpoint(sysd, ctrl):
     return 0.3 * np.ones(ctrl.nt)
 
 
-CASES = [(p, k) for p in PLANTS for k in ("lqr", "mpc", "mpc_offset_free")]
+KINDS = ("lqr", "mpc", "mpc_offset_free", "mpc_offset_free_bounded")
+CASES = [(p, k) for p in PLANTS for k in KINDS]
 
 
 @pytest.mark.parametrize("plant,kind", CASES)
@@ -74,7 +80,7 @@ def test_tracked_outputs_reach_their_set_points_and_the_others_their_steady_stat
     assert ctrl.nt == len(rows) and list(ctrl.tracked_names) == [sysd.output_names[i] for i in rows]
     r = _setpoint(sysd, ctrl)
     du = None
-    if kind == "mpc_offset_free":                       # a constant input disturbance: offset-free promised
+    if kind.startswith("mpc_offset_free"):              # a constant input disturbance: offset-free promised
         du = lambda k: 0.05 * np.ones(sysd.nu) * (k >= 100)
     steps = 1500 if plant == "integrating" else 400       # the cart-pole's slow cart mode (Q = 1, R = 0.1)
     res = simulate(LinearPlant(sysd), ctrl, steps, r=r, input_disturbance=du)
@@ -101,12 +107,13 @@ def test_c_equals_python_in_closed_loop(plant, kind, tmp_path):
     make, track = PLANTS[plant]
     sysd = make()
     ctrl = _controllers(sysd, track)[kind]
-    folder = generate(ctrl, tmp_path / "c", name=f"t_{plant}_{kind}")
+    name = f"t_{plant}_{KINDS.index(kind)}"
+    folder = generate(ctrl, tmp_path / "c", name=name)
     c = CController(folder)
     assert c.nt == ctrl.nt and c.nr == (c.N + 1) * ctrl.nt
-    header = (folder / "include" / f"t_{plant}_{kind}.h").read_text()
+    header = (folder / "include" / f"{name}.h").read_text()
     if track is not None:
-        assert f"T_{plant.upper()}_{kind.upper()}_NT 1" in header and "measured only" in header
+        assert f"{name.upper()}_NT 1" in header and "measured only" in header
     cmp = compare(c, ctrl, samples=300)
     assert cmp.ok, cmp
     assert cmp.max_rel_error < 1e-9
