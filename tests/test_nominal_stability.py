@@ -18,7 +18,9 @@ def _problem(tmp_path, a, controller):
     path.write_text(f'name = "p"\n\n[model]\npath = "{MODELS / "first_order.py"}"\nparams = {{ a = {a} }}\n\n'
                     + ("[operating_point]\nat = { x = 0.0 }\n\n" if a == 1.0 else "")   # an integrator
                     + f"[controller]\n{controller}\n\n[simulation]\nsteps = 60\n"
-                    'setpoint = { type = "step", value = 1.0, at = 5 }\n')
+                    # a PD law has no set-point gain (a set point is refused): it starts off the operating point
+                    + ("x0 = { x = 0.1 }\n" if '"pd"' in controller else
+                       'setpoint = { type = "step", value = 1.0, at = 5 }\n'))
     return path
 
 
