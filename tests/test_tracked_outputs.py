@@ -49,18 +49,18 @@ def _cartpole():
 PLANTS = {"square": (_square, None), "tall": (_tall, ["y1"]), "integrating": (_cartpole, ["x_cart"])}
 
 
-def _controllers(sysd, track):
+def _controller(sysd, track, kind):
+    """One controller of each supported kind, built alone (a refusal is that kind's own)."""
     nx = sysd.nx
-    out = {"lqr": lqr(sysd, Q=np.ones(nx), R=0.1, track=track),
-           "mpc": MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track)}
-    out["mpc_offset_free"] = MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track,
-                                 estimator=MPCEstimator("input", disturbance_cov=1e-1))
-    # input bounds: the bounded steady-state target (a QP over the steady states; with the cart-pole's
-    # integrator not I - A invertible) on the tracked rows
-    out["mpc_offset_free_bounded"] = MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track,
-                                         constraints=Constraints(u_min=-1.5, u_max=1.5),
-                                         estimator=MPCEstimator("input", disturbance_cov=1e-1))
-    return out
+    if kind == "lqr":
+        return lqr(sysd, Q=np.ones(nx), R=0.1, track=track)
+    if kind == "mpc":
+        return MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track)
+    # with input bounds: the bounded steady-state target (a QP over the steady states; with the
+    # cart-pole's integrator I - A is not invertible) on the tracked rows
+    cons = Constraints(u_min=-1.5, u_max=1.5) if kind == "mpc_offset_free_bounded" else None
+    return MPC(sysd, 30, Q=np.ones(nx), R=0.1, track=track, constraints=cons,
+               estimator=MPCEstimator("input", disturbance_cov=1e-1))
 
 
 def _setpoint(sysd, ctrl):
@@ -75,7 +75,7 @@ CASES = [(p, k) for p in PLANTS for k in KINDS]
 def test_tracked_outputs_reach_their_set_points_and_the_others_their_steady_state(plant, kind):
     make, track = PLANTS[plant]
     sysd = make()
-    ctrl = _controllers(sysd, track)[kind]
+    ctrl = _controller(sysd, track, kind)
     rows = list(range(sysd.ny)) if track is None else [sysd.output_names.index(n) for n in track]
     assert ctrl.nt == len(rows) and list(ctrl.tracked_names) == [sysd.output_names[i] for i in rows]
     r = _setpoint(sysd, ctrl)
@@ -106,7 +106,7 @@ def test_c_equals_python_in_closed_loop(plant, kind, tmp_path):
 
     make, track = PLANTS[plant]
     sysd = make()
-    ctrl = _controllers(sysd, track)[kind]
+    ctrl = _controller(sysd, track, kind)
     name = f"t_{plant}_{KINDS.index(kind)}"
     folder = generate(ctrl, tmp_path / "c", name=name)
     c = CController(folder)
@@ -120,11 +120,11 @@ def test_c_equals_python_in_closed_loop(plant, kind, tmp_path):
 
 
 @pytest.mark.parametrize("make", [_tall, _cartpole])
-@pytest.mark.parametrize("kind", ["lqr", "mpc", "mpc_offset_free"])
+@pytest.mark.parametrize("kind", KINDS)
 def test_more_outputs_than_inputs_without_track_is_refused_in_one_line(make, kind):
     sysd = make()
     with pytest.raises(MpcgenError) as exc:
-        _controllers(sysd, None)[kind]
+        _controller(sysd, None, kind)
     msg = str(exc.value)
     assert "\n" not in msg and "tracked outputs" in msg and "track = [...]" in msg
 
