@@ -1,0 +1,62 @@
+# CMake build of the generated controller cartpole_mpc (mpcgen 0.1.0).
+#
+# Standalone: cmake -S . -B build && cmake --build build   (the library and the demo)
+# In a firmware: add_subdirectory(path/to/cartpole_mpc) and target_link_libraries(app PRIVATE mpcgen::cartpole_mpc);
+# with a cross toolchain file (e.g. arm-none-eabi-gcc) the demo is left out and warnings are not errors.
+# Options: CARTPOLE_MPC_BUILD_DEMO (on when this folder is the top-level project), MPCGEN_WARNINGS_AS_ERRORS (the
+# same), MPCGEN_LINK_LIBM (on unless MSVC, whose C library has the math functions).
+cmake_minimum_required(VERSION 3.13)
+project(cartpole_mpc C)
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  set(_cartpole_mpc_top ON)
+else()
+  set(_cartpole_mpc_top OFF)
+endif()
+option(CARTPOLE_MPC_BUILD_DEMO "Build the demo executable cartpole_mpc_demo" ${_cartpole_mpc_top})
+option(MPCGEN_WARNINGS_AS_ERRORS "Compile mpcgen's generated C with -Werror" ${_cartpole_mpc_top})
+if(MSVC)
+  option(MPCGEN_LINK_LIBM "Link the math library m" OFF)
+else()
+  option(MPCGEN_LINK_LIBM "Link the math library m" ON)
+endif()
+set(_cartpole_mpc_warnings "")
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_cartpole_mpc_warnings -Wall -Wextra -Wpedantic -Wconversion -Wshadow)
+  if(MPCGEN_WARNINGS_AS_ERRORS)
+    list(APPEND _cartpole_mpc_warnings -Werror)
+  endif()
+endif()
+include(GNUInstallDirs)
+
+# mpcgen's QP solver: one target per precision, created by the first controller that needs it and shared by
+# every other controller of the project (the sources are the same in every folder of one precision)
+if(NOT TARGET mpcgen_qp_double)
+  add_library(mpcgen_qp_double STATIC src/mpcgen_qp.c)
+  set_target_properties(mpcgen_qp_double PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(mpcgen_qp_double PRIVATE ${_cartpole_mpc_warnings})
+  if(MPCGEN_LINK_LIBM)
+    target_link_libraries(mpcgen_qp_double PUBLIC m)
+  endif()
+  install(TARGETS mpcgen_qp_double ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
+
+add_library(cartpole_mpc STATIC src/cartpole_mpc.c src/cartpole_mpc_data.c)
+add_library(mpcgen::cartpole_mpc ALIAS cartpole_mpc)
+set_target_properties(cartpole_mpc PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                      PUBLIC_HEADER "include/cartpole_mpc.h;include/cartpole_mpc_config.h")
+target_include_directories(cartpole_mpc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE src)
+target_compile_options(cartpole_mpc PRIVATE ${_cartpole_mpc_warnings})
+target_link_libraries(cartpole_mpc PUBLIC mpcgen_qp_double)
+if(MPCGEN_LINK_LIBM)
+  target_link_libraries(cartpole_mpc PUBLIC m)
+endif()
+install(TARGETS cartpole_mpc ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+if(CARTPOLE_MPC_BUILD_DEMO)
+  add_executable(cartpole_mpc_demo example/main.c)
+  set_target_properties(cartpole_mpc_demo PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(cartpole_mpc_demo PRIVATE ${_cartpole_mpc_warnings})
+  target_link_libraries(cartpole_mpc_demo PRIVATE cartpole_mpc)
+endif()
