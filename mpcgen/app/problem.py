@@ -43,7 +43,7 @@ from pathlib import Path
 from typing import Annotated, Any, Dict, List, Literal, Optional, Union
 
 import numpy as np
-from pydantic import Field, PrivateAttr, TypeAdapter, field_validator, model_validator
+from pydantic import AfterValidator, Field, PrivateAttr, TypeAdapter, field_validator, model_validator
 
 from ..choices import DEFAULT_QP_BACKEND, soft_weight_problem
 from ..errors import MpcgenError, ProblemError
@@ -88,7 +88,18 @@ class DiscretizationSection(_Strict):
     prewarp: Optional[PositiveFinite] = None
 
 
-class OGPCController(_Strict):
+class _TrackedController(_Strict):
+    """The field every ``[controller]`` has: ``track``, the outputs with set points (every output by default;
+    the others are measured only).  Supported by ``mpc`` and ``lqr``; the other types refuse a subset."""
+
+    track: Optional[List[str]] = None
+
+
+#: The controller types that accept tracked outputs fewer than every output (``[controller] track``).
+TRACKING_TYPES = ("mpc", "lqr")
+
+
+class OGPCController(_TrackedController):
     """``type = "ogpc"``: the optimal GPC of Kobayashi et al. 1999."""
 
     type: Literal["ogpc"]
@@ -105,7 +116,7 @@ class OGPCController(_Strict):
 Weight = Union[NonNegFinite, List[NonNegFinite], List[List[Finite]]]
 
 
-class MPCController(_Strict):
+class MPCController(_TrackedController):
     """``type = "mpc"``: linear MPC with quadratic state/input/rate weights and a terminal weight.
 
     ``observer = "kalman"`` makes it offset-free output feedback: a steady-state Kalman filter on the
@@ -145,7 +156,7 @@ class MPCController(_Strict):
         return self
 
 
-class ClarkeController(_Strict):
+class ClarkeController(_TrackedController):
     """``type = "clarke"``: Clarke's GPC (Kobayashi et al. 1999 section 3.1, Yanou et al. section 4.1), SISO or
     MIMO (the matrix-polynomial GPC, Camacho and Bordons 2007 section 6.1): ``lam`` one number or one per
     input, ``delta`` (the weight of each output's error, 1 by default) one number or one per output."""
@@ -168,7 +179,7 @@ class ClarkeController(_Strict):
         return self
 
 
-class StrongController(_Strict):
+class StrongController(_TrackedController):
     """``type = "strong"``: the strongly stable GPC of Yanou et al. (eq 52) with parameter alpha."""
 
     type: Literal["strong"]
@@ -196,7 +207,7 @@ class STCController(StrongController):
     outlier_scale: PositiveFinite = 0.1
 
 
-class LQRController(_Strict):
+class LQRController(_TrackedController):
     """``type = "lqr"``: discrete LQR state feedback (python-control's ``dlqr``) with set-point
     feed-forward u = Tu r + K (Tx r - x) for square plants (Tx, Tu of Kobayashi et al. 1999 eq 18)."""
 
@@ -206,7 +217,7 @@ class LQRController(_Strict):
     Qy: Optional[Weight] = None
 
 
-class PDController(_Strict):
+class PDController(_TrackedController):
     """``type = "pd"``: static state feedback u = -K x (the PD laws of Hasegawa et al. 2004, Tables 1-2).
 
     ``gains`` maps state names to gains; ``gain_sets`` names alternatives and
@@ -246,7 +257,17 @@ Controller = Annotated[Union[tuple(CONTROLLER_SCHEMAS.values())], Field(discrimi
 Bound = Optional[Union[Finite, List[Finite]]]
 
 
-StateBound = Optional[Union[Finite, List[Finite], Dict[str, Finite]]]
+def _not_nan(value):
+    if value != value:
+        raise ValueError("a bound must be a number or +-inf (TOML inf), not nan")
+    return value
+
+
+#: An output or state bound: a number or +-inf (no bound on that channel), never NaN.
+BoundNumber = Annotated[float, Field(allow_inf_nan=True), AfterValidator(_not_nan)]
+
+#: Output and state bounds: one value, one per channel, or a table by output (state) name.
+ChannelBound = Optional[Union[BoundNumber, List[BoundNumber], Dict[str, BoundNumber]]]
 
 
 class ConstraintsSection(_Strict):
@@ -259,10 +280,10 @@ class ConstraintsSection(_Strict):
     u_max: Bound = None
     du_min: Bound = None
     du_max: Bound = None
-    y_min: Bound = None
-    y_max: Bound = None
-    x_min: StateBound = None
-    x_max: StateBound = None
+    y_min: ChannelBound = None
+    y_max: ChannelBound = None
+    x_min: ChannelBound = None
+    x_max: ChannelBound = None
     softening: Literal["soft", "hard"] = "soft"
     soft_weight: Union[PositiveFinite, Literal["auto"]] = 1e4
     window: Optional[List[Annotated[int, Field(ge=1)]]] = None
@@ -680,7 +701,7 @@ def _lqr(c, ctx):
 
     # no continuous_model: the discrete LQR gain K does not close a loop with the continuous A, B
     return lqr(ctx.sysd, np.asarray(c.Q, dtype=float), np.asarray(c.R, dtype=float),
-               None if c.Qy is None else np.asarray(c.Qy, dtype=float))
+               None if c.Qy is None else np.asarray(c.Qy, dtype=float), track=c.track)
 
 
 def _mpc(c, ctx):
@@ -695,7 +716,7 @@ def _mpc(c, ctx):
                P=c.P if isinstance(c.P, str) else np.asarray(c.P, dtype=float),
                Qy=None if c.Qy is None else np.asarray(c.Qy, dtype=float),
                constraints=ctx.constraints, Nu=c.Nu, solver=ctx.backend, blocks=c.blocks, estimator=est,
-               y_scale=c.y_scale, u_scale=c.u_scale)
+               y_scale=c.y_scale, u_scale=c.u_scale, track=c.track)
 
 
 def _pd(c, ctx):
@@ -772,14 +793,15 @@ def build(problem, path=None):
     cons = None
     if problem.constraints is not None:
         values = problem.constraints.model_dump()
-        for key in ("x_min", "x_max"):          # state bounds by state name
-            if isinstance(values[key], dict):
-                unknown = [n for n in values[key] if n not in sysd.state_names]
+        for key, names, what in (("x_min", sysd.state_names, "a state"), ("x_max", sysd.state_names, "a state"),
+                                 ("y_min", sysd.output_names, "an output"), ("y_max", sysd.output_names, "an output")):
+            if isinstance(values[key], dict):       # bounds by state or output name; the others unbounded
+                unknown = [n for n in values[key] if n not in names]
                 if unknown:
-                    raise ProblemError(f"{where}: constraints.{key}.{unknown[0]}: not a state of {model.name}; "
-                                       f"expected one of {', '.join(sysd.state_names)}")
-                default = -np.inf if key == "x_min" else np.inf
-                values[key] = [values[key].get(n, default) for n in sysd.state_names]
+                    raise ProblemError(f"{where}: constraints.{key}.{unknown[0]}: not {what} of {model.name}; "
+                                       f"expected one of {', '.join(names)}")
+                default = -np.inf if key.endswith("_min") else np.inf
+                values[key] = [values[key].get(n, default) for n in names]
         if problem.controller.type != "mpc" and (values["x_min"] is not None or values["x_max"] is not None):
             raise ProblemError(f"{where}: constraints.x_min/x_max: state bounds are supported by the mpc "
                                f"controller only, not {problem.controller.type!r}")
@@ -792,6 +814,7 @@ def build(problem, path=None):
                            "or choose one of those)")
     check_size(c, sysd.nx, sysd.nu, sysd.ny, problem.constraints, SizeLimits(**problem.limits.model_dump()),
                None if problem.simulation is None else problem.simulation.steps, where)
+    _check_track(c, sysd, where, model.name)
     ctx = DesignContext(sysd, cons, problem.solver.backend, where, model.name, linear)
     try:
         ctrl = CONTROLLER_BUILDERS[c.type](c, ctx)
@@ -806,6 +829,24 @@ def build(problem, path=None):
                            "QP and would ignore [solver]; remove [solver] (or add [constraints] to a controller "
                            f"with a QP form: {', '.join(CONSTRAINED_TYPES)})")
     return BuiltProblem(problem, path, model, op, linear, sysd, ctrl)
+
+
+def _check_track(c, sysd, where, model_name):
+    """``[controller] track``: known output names, each once, and a subset only where supported."""
+    if c.track is None:
+        return
+    names = list(sysd.output_names)
+    for i, name in enumerate(c.track):
+        if name not in names:
+            hint = difflib.get_close_matches(name, names, n=1)
+            raise ProblemError(f"{where}: controller.track[{i}]: {name!r} is not an output of {model_name}; expected "
+                               f"some of {', '.join(names)}" + (f" (did you mean {hint[0]!r}?)" if hint else ""))
+        if name in c.track[:i]:
+            raise ProblemError(f"{where}: controller.track[{i}]: {name!r} is named twice")
+    if c.type not in TRACKING_TYPES and sorted(c.track) != sorted(names):
+        raise ProblemError(f"{where}: controller.track: the {c.type!r} controller tracks every output "
+                           f"({', '.join(names)}); tracked outputs fewer than the measured ones are supported by "
+                           f"{', '.join(TRACKING_TYPES)}")
 
 
 def solver_ignored(problem, ctrl):
