@@ -121,4 +121,5 @@ def test_an_installed_wheel_carries_the_examples_and_runs_them(tmp_path):
              "built('tank_ogpc.toml'); built('maglev_pd_step.toml')\n"
              "print(len(paths), ROOT)\n")
     n, root = run(py, "-c", probe, cwd=work).stdout.split()
-    assert int(n) == 5 + 16 + 3 and Path(root) == Path(where[1])
+    shipped = len(list((ROOT / "problems").glob("*.toml")))      # bench 5, every shipped problem, 3 hard ones
+    assert int(n) == 5 + shipped + 3 and Path(root) == Path(where[1])
