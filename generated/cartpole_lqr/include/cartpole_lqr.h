@@ -36,8 +36,8 @@ extern "C" {
 
 typedef enum {
     CARTPOLE_LQR_OK = 0,                    /* the input was computed */
-    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
-     * updated */
+    /* NaN or Inf in the measurement or set points or beyond NAME_INPUT_LIMIT (a glitch): the last valid
+     * input is returned, the state is not updated */
     CARTPOLE_LQR_ERR_INPUT = 1,
     /* the numbers overflowed (a non-finite input or state): everything is reset, u = 0 (the operating
      * input) */

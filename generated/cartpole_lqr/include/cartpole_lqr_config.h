@@ -12,6 +12,11 @@ typedef double cartpole_lqr_real;
 
 #define CARTPOLE_LQR_PRECISION_DOUBLE 1
 
+/* The glitch rule (every kind but the self-tuning GPC): a measurement or set point beyond
+ * +-CARTPOLE_LQR_INPUT_LIMIT (2^502, 2^-10 of the square root of the double range), NaN or Inf is
+ * rejected: CARTPOLE_LQR_ERR_INPUT, the last valid input, nothing carried changes. */
+#define CARTPOLE_LQR_INPUT_LIMIT ((cartpole_lqr_real)0x1p502)
+
 #ifdef __cplusplus
 }
 #endif

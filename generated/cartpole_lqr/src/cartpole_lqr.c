@@ -17,6 +17,18 @@ static int cartpole_lqr_all_finite(const cartpole_lqr_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-CARTPOLE_LQR_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int cartpole_lqr_acceptable(const cartpole_lqr_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= CARTPOLE_LQR_INPUT_LIMIT && v[i] >= -CARTPOLE_LQR_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 size_t cartpole_lqr_workspace_size(void)
 {
     return sizeof(cartpole_lqr_workspace);
@@ -43,7 +55,9 @@ cartpole_lqr_status cartpole_lqr_step(cartpole_lqr_workspace *ws, const cartpole
     int i, j;
     cartpole_lqr_real acc;
 
-    if (!cartpole_lqr_all_finite(meas, CARTPOLE_LQR_NMEAS) || !cartpole_lqr_all_finite(r, CARTPOLE_LQR_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-CARTPOLE_LQR_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input, nothing carried changes */
+    if (!cartpole_lqr_acceptable(meas, CARTPOLE_LQR_NMEAS) || !cartpole_lqr_acceptable(r, CARTPOLE_LQR_NR)) {
         for (i = 0; i < CARTPOLE_LQR_NU; ++i) {
             u[i] = ws->u_last[i];
         }

@@ -45,8 +45,8 @@ extern "C" {
 
 typedef enum {
     CARTPOLE_MPC_OK = 0,                    /* the input was computed */
-    /* NaN or Inf in the measurement or set points: the last valid input is returned, the state is not
-     * updated */
+    /* NaN or Inf in the measurement or set points or beyond NAME_INPUT_LIMIT (a glitch): the last valid
+     * input is returned, the state is not updated */
     CARTPOLE_MPC_ERR_INPUT = 1,
     CARTPOLE_MPC_ERR_QP_MAX_ITER = 2,       /* iteration cap reached: the unconstrained minimiser, clamped */
     /* the bounds admit no solution: the unconstrained minimiser, clamped */

@@ -45,6 +45,18 @@ static int cartpole_mpc_all_finite(const cartpole_mpc_real *v, int n)
     return 1;
 }
 
+/* 1 if every value is finite and within +-CARTPOLE_MPC_INPUT_LIMIT (the glitch rule; NaN fails both comparisons). */
+static int cartpole_mpc_acceptable(const cartpole_mpc_real *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!(v[i] <= CARTPOLE_MPC_INPUT_LIMIT && v[i] >= -CARTPOLE_MPC_INPUT_LIMIT)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static cartpole_mpc_real cartpole_mpc_clamp(cartpole_mpc_real v, cartpole_mpc_real lo, cartpole_mpc_real hi)
 {
     return v < lo ? lo : (v > hi ? hi : v);
@@ -165,8 +177,12 @@ cartpole_mpc_status cartpole_mpc_step(cartpole_mpc_workspace *ws, const cartpole
     int i;
     cartpole_mpc_status st;
 
-    if (!cartpole_mpc_all_finite(meas, CARTPOLE_MPC_NMEAS) || !cartpole_mpc_all_finite(r, CARTPOLE_MPC_NR)) {
+    /* the glitch rule: a measurement or set point that is NaN, Inf or beyond +-CARTPOLE_MPC_INPUT_LIMIT is
+     * rejected before anything is computed: the last valid input (clamped), nothing carried changes
+     * (no QP is solved: 0 iterations) */
+    if (!cartpole_mpc_acceptable(meas, CARTPOLE_MPC_NMEAS) || !cartpole_mpc_acceptable(r, CARTPOLE_MPC_NR)) {
         cartpole_mpc_safe_output(ws, u);
+        ws->qp_iter = 0;
         ws->status = CARTPOLE_MPC_ERR_INPUT;
         return CARTPOLE_MPC_ERR_INPUT;
     }
