@@ -534,6 +534,8 @@ def ogpc_arrays(g, qp=False):
         values.update({"Et": g.Etilde, "Jt": g.Jtilde, "EBPhi": g.Etilde @ sysd.B @ g.Phi})
         if qp:
             values["EtB"] = g.Etilde @ sysd.B
+            if g.observer is None:      # the state prediction error w(t) = x(t) - A x(t-1) - B u(t-1) of the QP
+                values.update({"A": sysd.A, "B": sysd.B})
     return [ConstArray(name=k, values=v, doc=_OGPC_DOCS[k]) for k, v in values.items()]
 
 

@@ -182,7 +182,9 @@ _SEGMENT_DOCS = {"x": "the state or its estimate x(t)", "R": "the future set poi
                  "u_prev": "the previous input u(t-1)", "sigma": "the integrator state sigma(t)",
                  "yhist": "the past outputs y(t), y(t-1), ...", "vhist": "the past moves du(t-1), du(t-2), ...",
                  "d": "the disturbance estimate d^(t|t)", "xs": "the steady-state target x_s",
-                 "us": "the steady-state target u_s"}
+                 "us": "the steady-state target u_s",
+                 "e": "the Kalman innovation y(t) - C x^(t), the optimal GPC's disturbance estimate",
+                 "w": "the state prediction error x(t) - A x(t-1) - B u(t-1), the optimal GPC's disturbance estimate"}
 
 
 def _qp_sizes(q):

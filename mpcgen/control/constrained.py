@@ -10,7 +10,7 @@ active constraint -H⁻¹f is the closed-form U* and the first move the law
 u = Φ R - F x of eqs 19-24.
 
 The applied input is u(t) = V_0 + J~ σ(t) (the 2-DOF integrator of section
-2.3), so the bounds on the applied inputs become bounds on V shifted by J~ σ.
+2.3), so the bounds on the applied input become bounds on V_0 shifted by J~ σ.
 To keep the integrator acting on model error only, mpcgen feeds back what the
 constraints changed: σ(t+1) = σ(t) + (r - y - h) - E~ (x(t+1) - x(t)) +
 E~ B (u(t) - u_lin(t)), u_lin = Φ R - F x + J~ σ.  Without active constraints
@@ -18,8 +18,36 @@ the correction is zero (the paper's integrator); with active constraints and
 no model error σ stays 0 (derivation: the increment of the paper's σ is
 E~ B (u_lin - u)).
 
+A prediction consistent with the disturbance (issue 22).  The cost above is
+the paper's and stays as it is: without an active row the QP is the
+closed-form law, so a bound that is never reached changes nothing.  Its plan
+V* = -H⁻¹(F p + f0) is not what the loop does under an unmeasured constant
+disturbance, though: the model has no disturbance (σ carries the
+compensation), so at a disturbed steady state (y = r, u = u_s) the plan's
+inputs V*_k + J~ σ and outputs G1 M V* + G2 x drift away from u_s and r, and a
+bound between the two held the loop off its set point.  The rows therefore
+use the same model with a constant disturbance estimate, x(t+1) = A x + B u +
+ŵ, y = C x + v̂: the Kalman innovation e = y - C x^ (ŵ = K e, v̂ = e, eq 37
+with e held) or, with the state measured, w = x(t) - A x(t-1) - B u(t-1)
+(ŵ = w, v̂ = 0).  With it the same cost has the plan V_d* = V* + Z d̂,
+
+    Z = -H_v⁻¹ Mᵀ (G1ᵀ Y_d - Λ 1 U_d),
+
+where Y_d = [C (I + ... + A^(d+i-1)) W + V]_i is the estimate's effect on
+y(t+d+i) and U_d its effect on the steady input of eq 18,
+[[A - I, B]; [C, 0]] [x_s; u_s] = [-ŵ; r - v̂] (:func:`disturbance_prediction`).
+The rows bound the inputs u(t) = V_0 + J~ σ (the applied one) and
+u(t+k) = V_k + (M Z d̂)_k, k >= 1 (the disturbed plan's, shifted by V - V*),
+and the outputs Y = G1 u + G2 x + Y_d d̂ those inputs give.  At a disturbed
+steady state the estimate is exact, V_d* = 1 u_s and Y = 1 r (the cost of
+V_d* is zero), so a bound the steady state keeps is inactive there and the
+integrator reaches the set point; without a disturbance d̂ = 0 and σ = 0 and
+the rows are the paper's (the same solution sample by sample).  Without the
+integrator the law is not offset-free and the rows keep the model alone.
+
 Parameter vector p = [x (nx); R (ny (N-d+1)); u(t-1) (nu, with rate bounds);
-σ (ny, with the integrator)].
+σ (ny, with the integrator); e (ny, with the integrator and the Kalman
+predictor) or w (nx, with the integrator and the state measured)].
 
 Alternatives engineers use instead (textbook of Kosaka 2015, section 3.1
 "anti-windup"): the unconstrained law followed by saturation, with the paper's
@@ -44,7 +72,49 @@ from ..qp.rows import Constraints, constraint_rows, hold_matrix, soft_slack_term
 from .base import Controller, QPControllerMixin
 from .ogpc import OptimalGPC
 
-__all__ = ["ogpc_qp", "ConstrainedOGPC", "SaturatedOGPC"]
+__all__ = ["ogpc_qp", "disturbance_prediction", "ConstrainedOGPC", "SaturatedOGPC"]
+
+
+def disturbance_prediction(g, dist):
+    """What a constant disturbance estimate does to the predicted outputs and to the steady input.
+
+    The estimate of the module docstring: the Kalman innovation e(t) = y(t) - C x^(t)
+    (``dist = "e"``: state disturbance w^ = K e, output disturbance v^ = e) or the one-step
+    state prediction error w(t) = x(t) - A x(t-1) - B u(t-1) (``dist = "w"``: w^ = w, v^ = 0),
+    held constant over the horizon in x(t+1) = A x + B u + w^, y = C x + v^.
+
+    Parameters
+    ----------
+    g : OptimalGPC
+    dist : {"e", "w"}
+
+    Returns
+    -------
+    Yd : ndarray, shape (ny (N-d+1), ny or nx)
+        Predicted outputs y(t+d) ... y(t+N) per unit of the estimate: block i is
+        C (I + A + ... + A^(d+i-1)) W + V (W, V: the maps to w^ and v^).
+    Ud : ndarray, shape (nu, ny or nx)
+        Change of the steady input that holds y = r: [x_s; u_s] = [[A - I, B]; [C, 0]]^-1
+        [-w^; r - v^] (Kobayashi et al. 1999, eq 18, with the disturbance).
+    """
+    sysd = g.sys
+    A, B, C = sysd.A, sysd.B, sysd.C
+    nx, nu, ny = sysd.nx, sysd.nu, sysd.ny
+    if dist == "e":
+        W, V = g.observer.K, np.eye(ny)
+    elif dist == "w":
+        W, V = np.eye(nx), np.zeros((ny, nx))
+    else:
+        raise QPDefinitionError(f"the disturbance estimate must be 'e' (innovation) or 'w' (state error), got {dist!r}")
+    blocks, acc, Ak = [], np.zeros((nx, nx)), np.eye(nx)
+    for j in range(1, g.N + 1):                 # acc = I + A + ... + A^(j-1), the sum for y(t+j)
+        acc = acc + Ak
+        Ak = Ak @ A
+        if j >= g.d:
+            blocks.append(C @ acc @ W + V)
+    Msys = np.block([[A - np.eye(nx), B], [C, np.zeros((ny, nu))]])
+    T = np.linalg.solve(Msys, np.vstack([-W, -V]))
+    return np.vstack(blocks), T[nx:]
 
 
 def ogpc_qp(g, constraints=None, Nu=None):
@@ -87,8 +157,12 @@ def ogpc_qp(g, constraints=None, Nu=None):
                 Segment("R", tuple(f"r(t+{g.d + i})[{n}]" for i in range(L) for n in sysd.output_names), repeat=L)]
     if c.has_rate:
         segments.append(Segment("u_prev", tuple(f"u(t-1)[{n}]" for n in sysd.input_names)))
+    dist = None
     if g.Jtilde is not None:
         segments.append(Segment("sigma", tuple(f"sigma[{n}]" for n in sysd.output_names)))
+        dist = "e" if g.observer is not None else "w"
+        segments.append(Segment(dist, tuple(f"e[{n}]" for n in sysd.output_names) if dist == "e"
+                                else tuple(f"w[{n}]" for n in sysd.state_names)))
     layout = ParameterLayout(tuple(segments))
     npar = layout.size
     i_x, i_R = layout.slice("x"), layout.slice("R")
@@ -108,19 +182,24 @@ def ogpc_qp(g, constraints=None, Nu=None):
         h_ss, f_s, slack_scale = soft_slack_terms(np.max(np.diag(Hv)), c.soft_weight, G1 @ M, ny)
         H[nV:, nV:] = h_ss * np.eye(ns)
         f0[nV:] = f_s
-    shift = np.zeros((nu, npar))        # applied input = V_k + shift p
+    # the predicted applied inputs u(t+k) = V_k + S_k p and outputs Y = G1 M V + Ybase p of the rows (module
+    # docstring, "A prediction consistent with the disturbance"): S_0 = J~ sigma, S_k = Z_k dist for k >= 1
+    S = np.zeros((nu * L, npar))
+    Ybase = np.zeros((ny * L, npar))
+    Ybase[:, i_x] = G2
     if i_sig is not None:
-        shift[:, i_sig] = g.Jtilde
-    Ybase = None
-    if c.has_output:
-        # predicted outputs = G1 M V + G2 x, as in the cost: the integrator's share J~ sigma of the applied
-        # input is there to cancel the disturbance it has integrated, so it does not move the outputs the
-        # law predicts (with G1 1 J~ sigma in the rows, an input disturbance made a bound that the output
-        # never approaches active in the prediction, and the loop settled off its set point)
-        Ybase = np.zeros((ny * L, npar))
-        Ybase[:, i_x] = G2
-    Ac, Lm, l0, Um, u0, kinds, chans = constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift,
-                                                       G1 @ M if c.has_output else None, Ybase, slack_scale)
+        i_dist = layout.slice(dist)
+        Yd, Ud = disturbance_prediction(g, dist)
+        Hv_inv = np.linalg.inv(Hv)
+        Z = -Hv_inv @ M.T @ (G1.T @ Yd - Lam @ ones @ Ud)     # the plan's shift V_d* - V* per unit of dist
+        S[:, i_dist] = M @ Z
+        S[:nu, i_dist] = 0.0
+        S[:nu, i_sig] = g.Jtilde
+        Ybase[:, i_dist] = Yd
+        Ybase += G1 @ S
+    Ac, Lm, l0, Um, u0, kinds, chans = constraint_rows(c, Nu, nu, ny, nz, npar, i_up, S[:nV],
+                                                       G1 @ M if c.has_output else None,
+                                                       Ybase if c.has_output else None, slack_scale)
     # with the 2-DOF integrator the moves are V, the input less the integrator's part: u = V + J~ sigma
     vname = "V" if g.Jtilde is not None else "u"
     z_names = [f"{vname}(t+{k})[{n}]" for k in range(Nu) for n in sysd.input_names] + \
@@ -171,7 +250,7 @@ class _IntegratingLaw(Controller):
         if g.Jtilde is not None and self._prev is not None:
             self.sigma = self.sigma + self._sigma_increment(x)
         u_lin = g.Phi @ R - g.F @ x + (g.Jtilde @ self.sigma if g.Jtilde is not None else 0.0)
-        u, info = self._input(x, R, u_lin)
+        u, info = self._input(x, y, R, u_lin)
         if g.Jtilde is not None:
             self._prev = (x.copy(), y.copy(), r[0].copy(), g.h(r[0], R))
             self._after(u, u_lin)
@@ -230,10 +309,32 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
         super().reset(x0)
         self.forget_warm_start()
 
-    def parameter(self, x, R, sigma):
-        """The QP parameter vector p at a state, future set points and integrator state."""
-        return self.qp_parameter(x=x, R=R, u_prev=self.u_prev if "u_prev" in self.qp.layout else None,
-                                 sigma=sigma if "sigma" in self.qp.layout else None)
+    def parameter(self, x, R, sigma, dist=None):
+        """The QP parameter vector p at a state, future set points, integrator state and disturbance estimate.
+
+        ``dist`` is the innovation e(t) (Kalman predictor) or the state prediction error w(t)
+        (state measured) of :func:`disturbance_prediction`; zero when omitted.
+        """
+        layout = self.qp.layout
+        est = next((n for n in ("e", "w") if n in layout), None)
+        values = {} if est is None or dist is None else {est: dist}
+        return self.qp_parameter(x=x, R=R, u_prev=self.u_prev if "u_prev" in layout else None,
+                                 sigma=sigma if "sigma" in layout else None, **values)
+
+    def disturbance_estimate(self, x, y):
+        """The QP's disturbance estimate at this sample (:func:`disturbance_prediction`), None without it.
+
+        e(t) = y(t) - C x^(t) with the Kalman predictor; w(t) = x(t) - A x(t-1) - B u(t-1) with the
+        state measured (zero at the first sample after a reset).
+        """
+        layout, sysd = self.qp.layout, self.g.sys
+        if "e" in layout:
+            return y - sysd.C @ x
+        if "w" in layout:
+            if self._prev is None:
+                return np.zeros(sysd.nx)
+            return x - sysd.A @ self._prev[0] - sysd.B @ self.u_prev
+        return None
 
     def qp_input(self, z, p):
         """The input this controller applies for the QP answer z at p, before its clamp: V(t) + J~ sigma."""
@@ -242,9 +343,9 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
             u = u + self.g.Jtilde @ np.asarray(p, dtype=float)[self.qp.layout.slice("sigma")]
         return u
 
-    def _input(self, x, R, u_lin):
+    def _input(self, x, y, R, u_lin):
         g = self.g
-        z, info = self.solve_qp(self.parameter(x, R, self.sigma))
+        z, info = self.solve_qp(self.parameter(x, R, self.sigma, self.disturbance_estimate(x, y)))
         u = z[:g.sys.nu] + (g.Jtilde @ self.sigma if g.Jtilde is not None else 0.0)
         if not info["solved"]:     # the best input at hand: rate, then amplitude bounds
             return self.qp.constraints.clip_fallback(u, self.u_prev), info
@@ -308,7 +409,7 @@ class SaturatedOGPC(_IntegratingLaw):
             u = u + self.g.Jtilde @ np.asarray(p, dtype=float)[self.qp.layout.slice("sigma")]
         return u
 
-    def _input(self, x, R, u_lin):
+    def _input(self, x, y, R, u_lin):
         u = self.constraints.clip_input(u_lin)
         return u, {"saturated": bool(np.any(u != u_lin))}
 

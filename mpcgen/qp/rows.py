@@ -247,8 +247,10 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, s
         first ``Nu * nu`` decision variables are the moves V.
     i_up : slice or None
         Where u(t-1) sits in p (rate bounds).
-    shift : ndarray (nu, npar)
-        Applied input = V_k + shift p (the integrator term of the GPC).
+    shift : ndarray (nu, npar) or (Nu nu, npar)
+        Applied input u(t+k) = V_k + shift_k p: one block for every move (the
+        integrator term of the GPC), or one block per move (the constrained
+        optimal GPC's disturbance-consistent prediction).
     GV, Ybase : ndarray, optional
         Predicted outputs = GV V + Ybase p over the bounded prediction steps
         (``ny`` rows per step).  With ``c.soft`` the decision variables after
@@ -269,6 +271,11 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, s
         (input, output or state; for a slack row, the channel of its signal).
     """
     nV = Nu * nu
+    shift = np.asarray(shift, dtype=float)
+    if shift.shape not in ((nu, npar), (nV, npar)):
+        raise QPDefinitionError(f"shift must be {nu} x {npar} or {nV} x {npar}, got shape {shift.shape}")
+    shifts = np.tile(shift, (Nu, 1)) if shift.shape[0] == nu else shift
+    shift_k = [shifts[k * nu:(k + 1) * nu] for k in range(Nu)]
     rows = []  # (a, Lrow, Urow, lo, hi, kind, channel)
     if c.u_min is not None or c.u_max is not None:
         umin = c.u_min if c.u_min is not None else np.full(nu, -np.inf)
@@ -276,7 +283,7 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, s
         for k in range(Nu):
             for j in range(nu):
                 a = np.zeros(nz); a[k * nu + j] = 1.0
-                rows.append((a, -shift[j], -shift[j], umin[j], umax[j], RowKind.AMPLITUDE, j))
+                rows.append((a, -shift_k[k][j], -shift_k[k][j], umin[j], umax[j], RowKind.AMPLITUDE, j))
     if c.has_rate:
         dmin = c.du_min if c.du_min is not None else np.full(nu, -np.inf)
         dmax = c.du_max if c.du_max is not None else np.full(nu, np.inf)
@@ -286,9 +293,10 @@ def constraint_rows(c, Nu, nu, ny, nz, npar, i_up, shift, GV=None, Ybase=None, s
                 Lrow = np.zeros(npar)
                 if k == 0:
                     Lrow[i_up.start + j] = 1.0
-                    Lrow -= shift[j]
+                    Lrow -= shift_k[0][j]
                 else:
                     a[(k - 1) * nu + j] = -1.0
+                    Lrow -= shift_k[k][j] - shift_k[k - 1][j]
                 rows.append((a, Lrow, Lrow.copy(), dmin[j], dmax[j], RowKind.RATE_FIRST if k == 0 else RowKind.RATE,
                              j))
     offset = nV
