@@ -1,14 +1,13 @@
-"""A documented limit of the constrained optimal GPC, and the controller that removes it.
+"""A limit the constrained optimal GPC had, and that its disturbance-consistent prediction removed (issue 22).
 
-Under a constant unmeasured input disturbance, the optimal GPC's prediction (its Kalman
-predictor has no disturbance model; the 2-DOF integrator sigma carries the compensation) expects
-future inputs beyond an input bound that the true steady state does not need (the quadruple tank
-with u_max = +1 V: the prediction asks for v1 = +1.25 V, the steady state needs +0.87 V).  The QP
-then holds the input at the bound and the loop settles off its set point.  Feeding back only the
-law's own saturation instead of the QP's change does not help (it gives a limit cycle of period 8
-samples between 3.46 V and the bound), so mpcgen keeps the model-consistent correction and points
-to the linear MPC with a disturbance model, which reaches the set point exactly (see
-problems/README.md, "[constraints] with the optimal GPC").
+Under a constant unmeasured input disturbance, the optimal GPC's QP used to predict without a
+disturbance model (the 2-DOF integrator sigma carries the compensation), so it expected future
+inputs beyond an input bound that the true steady state does not need (the quadruple tank with
+u_max = +1 V and -0.5 V on pump 1: the prediction asked for v1 = +1.25 V, the steady state needs
++0.87 V); the QP held the input at the bound and the loop settled 0.222 V off on y1.  The rows now
+predict with the Kalman innovation held constant (mpcgen/control/constrained.py), and the loop
+reaches the set point with or without the bound, as the linear MPC with a disturbance model does
+(see problems/README.md, "[constraints] with the optimal GPC").
 """
 
 import numpy as np
@@ -72,9 +71,9 @@ def test_offset_free_mpc_reaches_the_set_point_with_or_without_the_bound(tmp_pat
     assert u[0] == pytest.approx(3.8697, abs=1e-3)      # inside the bound: the steady state does not need it
 
 
-def test_the_constrained_optimal_gpc_settles_off_when_its_prediction_needs_the_bound(tmp_path):
+def test_the_constrained_optimal_gpc_reaches_the_set_point_with_or_without_the_bound(tmp_path):
     far, _ = _final_error(tmp_path, OGPC, 10.0)
     near, u = _final_error(tmp_path, OGPC, 1.0)
     assert far < 1e-5                                  # the bound never binds: offset-free
-    assert near == pytest.approx(0.222, abs=0.005)     # the documented limit (problems/README.md)
-    assert u[0] == pytest.approx(4.0)                  # held at the bound, 3 V + 1 V
+    assert near < 1e-5                                 # was 0.222 (the prediction needed the bound)
+    assert u[0] == pytest.approx(3.8697, abs=1e-3)      # inside the bound: the steady state does not need it
