@@ -214,3 +214,21 @@ def test_random_stable_plants_reach_the_set_point_with_an_active_input_box(seed,
         del PLANTS["random"]
     assert active > 0
     assert np.abs(Y[-1] - r).max() < 1e-6
+
+
+@pytest.mark.parametrize("observer, softening", [(None, "hard"), ("kalman", "soft")])
+def test_the_generated_c_equals_python_in_closed_loop(tmp_path, observer, softening):
+    """(e): the C (strict warnings) and Python in the disturbed closed loop, box, rate and output bounds active."""
+    from mpcgen.codegen import generate
+    from mpcgen.compiled import CController
+
+    cons = Constraints(u_min=[-1.0, -1.5], u_max=[1.4, 1.0], du_min=[-0.4, -0.4], du_max=[0.4, 0.4],
+                       y_max=[1.03, 0.9], softening=softening)
+    py = _design("mimo_2x2", observer, cons)
+    assert ("e" if observer else "w") in py.qp.layout
+    with CController(generate(py, out=tmp_path / "gen", name="dist_qp")) as c:
+        Yc, Uc, _, _ = _loop(c, "mimo_2x2", w=-1.0)
+    Yp, Up, r, active = _loop(py.reference_copy(), "mimo_2x2", w=-1.0)
+    assert active >= 5                                  # the bounds act in the transients
+    assert np.abs(Uc - Up).max() < 1e-11 * max(1.0, np.abs(Up).max())
+    assert np.abs(Yp[-1] - r).max() < 1e-6              # and the loop is offset-free
