@@ -185,7 +185,7 @@ def test_qp_command_json():
     r = _cli("qp", "problems/tank_ogpc_constrained.toml", "--r", "1", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert len(out["H"]) == 30 and len(out["Ac"]) == 30 and len(out["p"]) == 33
+    assert len(out["H"]) == 30 and len(out["Ac"]) == 30 and len(out["p"]) == 35   # x, R, sigma, w
     assert out["status"] == "solved" and out["z"][0] == pytest.approx(0.8)
     assert out["unconstrained"][0] > 0.8           # the pump limit is active at the step
 
@@ -195,13 +195,13 @@ def test_qp_command_prints_h_f_and_the_constraint_rows():
     r = _cli("qp", "problems/tank_ogpc_constrained.toml", "--r", "1")
     assert r.returncode == 0, r.stderr
     text = r.stdout
-    assert "H (30 x 30) =" in text and "F (30 x 33) =" in text and "constraint rows at p (30)" in text
+    assert "H (30 x 30) =" in text and "F (30 x 35) =" in text and "constraint rows at p (30)" in text
     rows = [ln for ln in text.splitlines() if ln.lstrip().split(" ", 1)[0].isdigit() and " <= " in ln]
     assert len(rows) == 30 and "active hi" in rows[0] and "0.8" in rows[0]
     out = json.loads(_cli("qp", "problems/tank_ogpc_constrained.toml", "--r", "1", "--json").stdout)
     assert len(out["rows"]) == 30 and out["rows"][0]["kind"] == "u" and out["rows"][0]["active"] == "hi"
     assert out["rows"][0]["hi"] == pytest.approx(0.8) and out["rows"][0]["value"] == pytest.approx(0.8)
-    h = text[text.index("H (30 x 30) ="):text.index("F (30 x 33) =")]
+    h = text[text.index("H (30 x 30) ="):text.index("F (30 x 35) =")]
     assert f"{out['H'][0][0]:.6g}" in h.splitlines()[2]
 
 
