@@ -232,3 +232,21 @@ def test_the_generated_c_equals_python_in_closed_loop(tmp_path, observer, soften
     assert active >= 5                                  # the bounds act in the transients
     assert np.abs(Uc - Up).max() < 1e-11 * max(1.0, np.abs(Up).max())
     assert np.abs(Yp[-1] - r).max() < 1e-6              # and the loop is offset-free
+
+
+def test_the_shipped_tank_with_the_kalman_predictor_reaches_the_set_point_under_its_pump_limit(tmp_path):
+    """problems/tank_ogpc_constrained.toml with the Kalman predictor and -0.3 V on the pump: the steady input
+    0.789 V lies inside the 0.8 V limit; the model-only rows held the pump at 0.8 V, 0.012 V off at the end."""
+    from conftest import ROOT
+    from mpcgen.app.problem import build, load_problem
+    from mpcgen.app.scenario import run_problem
+
+    text = (ROOT / "problems" / "tank_ogpc_constrained.toml").read_text()
+    text = text.replace('limit_handling = "qp"', 'limit_handling = "qp"\nobserver = "kalman"')
+    text = text.replace("steps = 300", "steps = 800").replace("value = 0.3, at = 200", "value = -0.3, at = 200")
+    text = text.replace('path = "../models', f'path = "{ROOT / "models"}')
+    path = tmp_path / "tank_kalman.toml"
+    path.write_text(text)
+    res = run_problem(build(load_problem(path)))
+    assert abs(res.y[-1, 0] - res.r[-1, 0]) < 1e-9
+    assert res.u[-1, 0] == pytest.approx(0.7889, abs=1e-4) and res.u[300:, 0].max() < 0.8 - 1e-3
