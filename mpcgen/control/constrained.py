@@ -29,7 +29,7 @@ bound between the two held the loop off its set point.  The rows therefore
 use the same model with a constant disturbance estimate, x(t+1) = A x + B u +
 ŵ, y = C x + v̂: the Kalman innovation e = y - C x^ (ŵ = K e, v̂ = e, eq 37
 with e held) or, with the state measured, w = x(t) - A x(t-1) - B u(t-1)
-(ŵ = w, v̂ = 0).  With it the same cost has the plan V_d* = V* + Z d̂,
+(ŵ = w, v̂ = 0); both are zero at the first sample after a reset.  With it the same cost has the plan V_d* = V* + Z d̂,
 
     Z = -H_v⁻¹ Mᵀ (G1ᵀ Y_d - Λ 1 U_d),
 
@@ -69,10 +69,19 @@ from ..choices import DEFAULT_QP_BACKEND
 from ..errors import QPDefinitionError
 from ..qp.dense import DenseQP, ParameterLayout, Segment
 from ..qp.rows import Constraints, constraint_rows, hold_matrix, soft_slack_terms
-from .base import Controller, QPControllerMixin
+from .base import FLOAT_LIMIT, Controller, QPControllerMixin
 from .ogpc import OptimalGPC
 
-__all__ = ["ogpc_qp", "disturbance_prediction", "ConstrainedOGPC", "SaturatedOGPC"]
+__all__ = ["ogpc_qp", "disturbance_prediction", "estimate_limit", "ConstrainedOGPC", "SaturatedOGPC"]
+
+
+def estimate_limit(precision):
+    """The largest disturbance estimate the QP takes: 1e154 in double, 1e19 in float (about the root of the range).
+
+    Beyond it the products in the rows' bounds could overflow, differently in the C and in Python,
+    so an estimate beyond it is an overflow: the controller resets (:meth:`Controller.checked`).
+    """
+    return 1e19 if precision == "float" else 1e154
 
 
 def disturbance_prediction(g, dist):
@@ -325,16 +334,17 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
         """The QP's disturbance estimate at this sample (:func:`disturbance_prediction`), None without it.
 
         e(t) = y(t) - C x^(t) with the Kalman predictor; w(t) = x(t) - A x(t-1) - B u(t-1) with the
-        state measured (zero at the first sample after a reset).
+        state measured.  Both are zero at the first sample after a reset, so that a measurement
+        that overflowed the previous sample does not enter the QP of the fresh controller.
         """
         layout, sysd = self.qp.layout, self.g.sys
+        if "e" not in layout and "w" not in layout:
+            return None
+        if self._prev is None:
+            return np.zeros(sysd.ny if "e" in layout else sysd.nx)
         if "e" in layout:
             return y - sysd.C @ x
-        if "w" in layout:
-            if self._prev is None:
-                return np.zeros(sysd.nx)
-            return x - sysd.A @ self._prev[0] - sysd.B @ self.u_prev
-        return None
+        return x - sysd.A @ self._prev[0] - sysd.B @ self.u_prev
 
     def qp_input(self, z, p):
         """The input this controller applies for the QP answer z at p, before its clamp: V(t) + J~ sigma."""
@@ -345,7 +355,11 @@ class ConstrainedOGPC(QPControllerMixin, _IntegratingLaw):
 
     def _input(self, x, y, R, u_lin):
         g = self.g
-        z, info = self.solve_qp(self.parameter(x, R, self.sigma, self.disturbance_estimate(x, y)))
+        dist = self.disturbance_estimate(x, y)
+        z, info = self.solve_qp(self.parameter(x, R, self.sigma, dist))
+        limit = estimate_limit("float" if self.numeric_limit <= FLOAT_LIMIT else "double")
+        if dist is not None and self.qp.nc and not np.all(np.abs(dist) <= limit):
+            info["status"] = "invalid"     # an overflow of the estimate: Controller.checked resets
         u = z[:g.sys.nu] + (g.Jtilde @ self.sigma if g.Jtilde is not None else 0.0)
         if not info["solved"]:     # the best input at hand: rate, then amplitude bounds
             return self.qp.constraints.clip_fallback(u, self.u_prev), info
