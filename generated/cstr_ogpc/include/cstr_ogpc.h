@@ -21,7 +21,7 @@ extern "C" {
 #define CSTR_OGPC_NR 41                 /* set points per step: r(t), ..., r(t+N), NY each */
 #define CSTR_OGPC_NMEAS 1               /* length of the measurement passed to cstr_ogpc_step */
 #define CSTR_OGPC_NZ 41                 /* QP decision variables */
-#define CSTR_OGPC_NP 44                 /* QP parameter p: x (2), R (40), u_prev (1), sigma (1) */
+#define CSTR_OGPC_NP 45                 /* QP parameter p: x (2), R (40), u_prev (1), sigma (1), e (1) */
 #define CSTR_OGPC_NC 121                /* QP constraint rows (42 box rows, 79 general) */
 #define CSTR_OGPC_P_X 0                 /* offset in p of x: the state or its estimate x(t) */
 #define CSTR_OGPC_P_X_LEN 2             /* length of x in p */
@@ -31,6 +31,9 @@ extern "C" {
 #define CSTR_OGPC_P_U_PREV_LEN 1        /* length of u_prev in p */
 #define CSTR_OGPC_P_SIGMA 43            /* offset in p of sigma: the integrator state sigma(t) */
 #define CSTR_OGPC_P_SIGMA_LEN 1         /* length of sigma in p */
+/* offset in p of e: the Kalman innovation y(t) - C x^(t), the optimal GPC's disturbance estimate */
+#define CSTR_OGPC_P_E 44
+#define CSTR_OGPC_P_E_LEN 1             /* length of e in p */
 #define CSTR_OGPC_MEASURES_OUTPUT 1   /* cstr_ogpc_step takes the output */
 
 /* The operating point of the design model: cstr_ogpc_step takes and returns deviations from it
@@ -68,7 +71,7 @@ typedef struct {
     cstr_ogpc_real lo[CSTR_OGPC_NC];            /* bounds of the last QP */
     cstr_ogpc_real hi[CSTR_OGPC_NC];
     /* S p: the distinct parametric parts of the bounds of the last QP */
-    cstr_ogpc_real shift[42];
+    cstr_ogpc_real shift[120];
     cstr_ogpc_real p[CSTR_OGPC_NP];             /* parameter of the last QP */
     cstr_ogpc_real z[CSTR_OGPC_NZ];             /* solution of the last QP */
     cstr_ogpc_real u_min[CSTR_OGPC_NU];         /* amplitude bounds of the applied input */
@@ -107,7 +110,7 @@ void cstr_ogpc_reset(cstr_ogpc_workspace *ws, const cstr_ogpc_real *x0);
 cstr_ogpc_status cstr_ogpc_step(cstr_ogpc_workspace *ws, const cstr_ogpc_real *meas, const cstr_ogpc_real *r,
                 cstr_ogpc_real *u);
 
-/* The QP alone at a parameter p (CSTR_OGPC_NP values: x, R, u_prev, sigma):
+/* The QP alone at a parameter p (CSTR_OGPC_NP values: x, R, u_prev, sigma, e):
  * z (CSTR_OGPC_NZ values) = argmin 1/2 z' H z + (F p + f0)' z  s.t.  L p + lo0 <= A z <= U p + hi0,
  * hot-started from the previous solve's active set.  Returns CSTR_OGPC_OK or an error status (then z
  * is the unconstrained minimiser); the iterations are in ws->qp_iter. */

@@ -15,7 +15,7 @@ extern const cstr_ogpc_real cstr_ogpc_Et[2];   /* E~ = C (I - A + B F)^-1, Kobay
 extern const cstr_ogpc_real cstr_ogpc_Jt[1];   /* integral gain J~ = (1 - xi)(E~ B)^-1, Kobayashi et al. 1999 eq 44 */
 extern const cstr_ogpc_real cstr_ogpc_EBPhi[40];   /* E~ B Phi, for h(t) of Kobayashi et al. 1999 eq 35 */
 extern const cstr_ogpc_real cstr_ogpc_EtB[1];   /* E~ B, the feedback of what the constraints changed into the integrator */
-extern const cstr_ogpc_real cstr_ogpc_HiFt[1804];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const cstr_ogpc_real cstr_ogpc_HiFt[1845];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const cstr_ogpc_real cstr_ogpc_Hif0[41];   /* H^-1 f0 */
 extern const cstr_ogpc_real cstr_ogpc_u_min0[1];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const cstr_ogpc_real cstr_ogpc_u_max0[1];   /* input amplitude bounds of the problem file */
@@ -28,9 +28,9 @@ extern const cstr_ogpc_real cstr_ogpc_qp_sign[121];   /* box row: the sign of it
 extern const cstr_ogpc_real cstr_ogpc_qp_norm[121];   /* Euclidean norm of each constraint row */
 extern const cstr_ogpc_real cstr_ogpc_l0[121];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const cstr_ogpc_real cstr_ogpc_u0[121];   /* constant part of the upper bounds */
-extern const int cstr_ogpc_shift_ptr[43];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
-extern const int cstr_ogpc_shift_col[83];   /* the column of each value of S */
-extern const cstr_ogpc_real cstr_ogpc_shift_val[83];   /* the values of S */
+extern const int cstr_ogpc_shift_ptr[121];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int cstr_ogpc_shift_col[242];   /* the column of each value of S */
+extern const cstr_ogpc_real cstr_ogpc_shift_val[242];   /* the values of S */
 extern const int cstr_ogpc_lo_shift[121];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
 extern const int cstr_ogpc_hi_shift[121];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char cstr_ogpc_row_group[121];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */

@@ -21,7 +21,7 @@ extern "C" {
 #define QUADRUPLE_TANK_OGPC_NR 62       /* set points per step: r(t), ..., r(t+N), NY each */
 #define QUADRUPLE_TANK_OGPC_NMEAS 2     /* length of the measurement passed to quadruple_tank_ogpc_step */
 #define QUADRUPLE_TANK_OGPC_NZ 22       /* QP decision variables */
-#define QUADRUPLE_TANK_OGPC_NP 68       /* QP parameter p: x (4), R (60), u_prev (2), sigma (2) */
+#define QUADRUPLE_TANK_OGPC_NP 70       /* QP parameter p: x (4), R (60), u_prev (2), sigma (2), e (2) */
 #define QUADRUPLE_TANK_OGPC_NC 102      /* QP constraint rows (24 box rows, 78 general) */
 #define QUADRUPLE_TANK_OGPC_P_X 0       /* offset in p of x: the state or its estimate x(t) */
 #define QUADRUPLE_TANK_OGPC_P_X_LEN 4   /* length of x in p */
@@ -31,6 +31,9 @@ extern "C" {
 #define QUADRUPLE_TANK_OGPC_P_U_PREV_LEN 2 /* length of u_prev in p */
 #define QUADRUPLE_TANK_OGPC_P_SIGMA 66  /* offset in p of sigma: the integrator state sigma(t) */
 #define QUADRUPLE_TANK_OGPC_P_SIGMA_LEN 2 /* length of sigma in p */
+/* offset in p of e: the Kalman innovation y(t) - C x^(t), the optimal GPC's disturbance estimate */
+#define QUADRUPLE_TANK_OGPC_P_E 68
+#define QUADRUPLE_TANK_OGPC_P_E_LEN 2   /* length of e in p */
 #define QUADRUPLE_TANK_OGPC_MEASURES_OUTPUT 1   /* quadruple_tank_ogpc_step takes the output */
 
 /* The operating point of the design model: quadruple_tank_ogpc_step takes and returns deviations from it
@@ -70,7 +73,7 @@ typedef struct {
     quadruple_tank_ogpc_real lo[QUADRUPLE_TANK_OGPC_NC]; /* bounds of the last QP */
     quadruple_tank_ogpc_real hi[QUADRUPLE_TANK_OGPC_NC];
     /* S p: the distinct parametric parts of the bounds of the last QP */
-    quadruple_tank_ogpc_real shift[64];
+    quadruple_tank_ogpc_real shift[100];
     quadruple_tank_ogpc_real p[QUADRUPLE_TANK_OGPC_NP]; /* parameter of the last QP */
     quadruple_tank_ogpc_real z[QUADRUPLE_TANK_OGPC_NZ]; /* solution of the last QP */
     quadruple_tank_ogpc_real u_min[QUADRUPLE_TANK_OGPC_NU]; /* amplitude bounds of the applied input */
@@ -110,7 +113,7 @@ void quadruple_tank_ogpc_reset(quadruple_tank_ogpc_workspace *ws, const quadrupl
 quadruple_tank_ogpc_status quadruple_tank_ogpc_step(quadruple_tank_ogpc_workspace *ws, const quadruple_tank_ogpc_real *meas, const quadruple_tank_ogpc_real *r,
                 quadruple_tank_ogpc_real *u);
 
-/* The QP alone at a parameter p (QUADRUPLE_TANK_OGPC_NP values: x, R, u_prev, sigma):
+/* The QP alone at a parameter p (QUADRUPLE_TANK_OGPC_NP values: x, R, u_prev, sigma, e):
  * z (QUADRUPLE_TANK_OGPC_NZ values) = argmin 1/2 z' H z + (F p + f0)' z  s.t.  L p + lo0 <= A z <= U p + hi0,
  * hot-started from the previous solve's active set.  Returns QUADRUPLE_TANK_OGPC_OK or an error status (then z
  * is the unconstrained minimiser); the iterations are in ws->qp_iter. */

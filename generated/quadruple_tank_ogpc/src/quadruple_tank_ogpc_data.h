@@ -15,7 +15,7 @@ extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_Et[8];   /* E~ = C (I 
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_Jt[4];   /* integral gain J~ = (1 - xi)(E~ B)^-1, Kobayashi et al. 1999 eq 44 */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_EBPhi[120];   /* E~ B Phi, for h(t) of Kobayashi et al. 1999 eq 35 */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_EtB[4];   /* E~ B, the feedback of what the constraints changed into the integrator */
-extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_HiFt[1496];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_HiFt[1540];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_Hif0[22];   /* H^-1 f0 */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_u_min0[2];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_u_max0[2];   /* input amplitude bounds of the problem file */
@@ -28,9 +28,9 @@ extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_qp_sign[102];   /* box
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_qp_norm[102];   /* Euclidean norm of each constraint row */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_l0[102];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_u0[102];   /* constant part of the upper bounds */
-extern const int quadruple_tank_ogpc_shift_ptr[65];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
-extern const int quadruple_tank_ogpc_shift_col[130];   /* the column of each value of S */
-extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_shift_val[130];   /* the values of S */
+extern const int quadruple_tank_ogpc_shift_ptr[101];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int quadruple_tank_ogpc_shift_col[446];   /* the column of each value of S */
+extern const quadruple_tank_ogpc_real quadruple_tank_ogpc_shift_val[446];   /* the values of S */
 extern const int quadruple_tank_ogpc_lo_shift[102];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
 extern const int quadruple_tank_ogpc_hi_shift[102];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char quadruple_tank_ogpc_row_group[102];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */

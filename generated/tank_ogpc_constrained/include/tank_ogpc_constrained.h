@@ -21,7 +21,7 @@ extern "C" {
 #define TANK_OGPC_CONSTRAINED_NR 31     /* set points per step: r(t), ..., r(t+N), NY each */
 #define TANK_OGPC_CONSTRAINED_NMEAS 2   /* length of the measurement passed to tank_ogpc_constrained_step */
 #define TANK_OGPC_CONSTRAINED_NZ 30     /* QP decision variables */
-#define TANK_OGPC_CONSTRAINED_NP 33     /* QP parameter p: x (2), R (30), sigma (1) */
+#define TANK_OGPC_CONSTRAINED_NP 35     /* QP parameter p: x (2), R (30), sigma (1), w (2) */
 #define TANK_OGPC_CONSTRAINED_NC 30     /* QP constraint rows (30 box rows, 0 general) */
 #define TANK_OGPC_CONSTRAINED_P_X 0     /* offset in p of x: the state or its estimate x(t) */
 #define TANK_OGPC_CONSTRAINED_P_X_LEN 2 /* length of x in p */
@@ -29,6 +29,10 @@ extern "C" {
 #define TANK_OGPC_CONSTRAINED_P_R_LEN 30 /* length of R in p */
 #define TANK_OGPC_CONSTRAINED_P_SIGMA 32 /* offset in p of sigma: the integrator state sigma(t) */
 #define TANK_OGPC_CONSTRAINED_P_SIGMA_LEN 1 /* length of sigma in p */
+/* offset in p of w: the state prediction error x(t) - A x(t-1) - B u(t-1), the optimal GPC's disturbance
+ * estimate */
+#define TANK_OGPC_CONSTRAINED_P_W 33
+#define TANK_OGPC_CONSTRAINED_P_W_LEN 2 /* length of w in p */
 #define TANK_OGPC_CONSTRAINED_MEASURES_STATE 1   /* tank_ogpc_constrained_step takes the state */
 
 /* The operating point of the design model: tank_ogpc_constrained_step takes and returns deviations from it
@@ -69,7 +73,7 @@ typedef struct {
     tank_ogpc_constrained_real lo[TANK_OGPC_CONSTRAINED_NC]; /* bounds of the last QP */
     tank_ogpc_constrained_real hi[TANK_OGPC_CONSTRAINED_NC];
     /* S p: the distinct parametric parts of the bounds of the last QP */
-    tank_ogpc_constrained_real shift[1];
+    tank_ogpc_constrained_real shift[30];
     tank_ogpc_constrained_real p[TANK_OGPC_CONSTRAINED_NP]; /* parameter of the last QP */
     tank_ogpc_constrained_real z[TANK_OGPC_CONSTRAINED_NZ]; /* solution of the last QP */
     tank_ogpc_constrained_real u_min[TANK_OGPC_CONSTRAINED_NU]; /* amplitude bounds of the applied input */
@@ -106,7 +110,7 @@ void tank_ogpc_constrained_reset(tank_ogpc_constrained_workspace *ws, const tank
 tank_ogpc_constrained_status tank_ogpc_constrained_step(tank_ogpc_constrained_workspace *ws, const tank_ogpc_constrained_real *meas, const tank_ogpc_constrained_real *r,
                 tank_ogpc_constrained_real *u);
 
-/* The QP alone at a parameter p (TANK_OGPC_CONSTRAINED_NP values: x, R, sigma):
+/* The QP alone at a parameter p (TANK_OGPC_CONSTRAINED_NP values: x, R, sigma, w):
  * z (TANK_OGPC_CONSTRAINED_NZ values) = argmin 1/2 z' H z + (F p + f0)' z  s.t.  L p + lo0 <= A z <= U p + hi0,
  * hot-started from the previous solve's active set.  Returns TANK_OGPC_CONSTRAINED_OK or an error status (then z
  * is the unconstrained minimiser); the iterations are in ws->qp_iter. */

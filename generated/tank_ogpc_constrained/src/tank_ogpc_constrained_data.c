@@ -45,8 +45,16 @@ const tank_ogpc_constrained_real tank_ogpc_constrained_EBPhi[30] = {
 const tank_ogpc_constrained_real tank_ogpc_constrained_EtB[1] = {
     0.32440952499366277
 };
-/* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) (33 x 30, row major) */
-const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[990] = {
+/* state matrix of the design model (Kalman predictor) (2 x 2, row major) */
+const tank_ogpc_constrained_real tank_ogpc_constrained_A[4] = {
+    0.96928169734962966, 0.024672709801414072, 0.0, 0.95829463126618741
+};
+/* input matrix of the design model (Kalman predictor) (2 x 1, row major) */
+const tank_ogpc_constrained_real tank_ogpc_constrained_B[2] = {
+    0.0013263815285432987, 0.10396972205471586
+};
+/* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) (35 x 30, row major) */
+const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[1050] = {
     1.8489096168917676, 1.6707844395629239, 1.5034778292176634, 1.3469767548701865,
     1.2011843065993169, 1.0659312740022884, 0.94098671374363363, 0.82606754828104212,
     0.72084723983942955, 0.62496358508932448, 0.53802567683982172, 0.45962007944877981,
@@ -287,6 +295,21 @@ const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[990] = {
     -0.45603778648603605, -0.47291865780055181, -0.48860764721775313, -0.50272632493055691,
     -0.51485578820377653, -0.52453443221966634, -0.53125575321617635, -0.53446621277525641,
     -0.53356319568671906, -0.52789309763284253, -0.51674958301354423, -0.49937205756305997,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0,
@@ -609,27 +632,45 @@ const tank_ogpc_constrained_real tank_ogpc_constrained_u0[30] = {
     0.80000000000000004, 0.80000000000000004, 0.80000000000000004, 0.80000000000000004,
     0.80000000000000004, 0.80000000000000004
 };
-/* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] (2) */
-const int tank_ogpc_constrained_shift_ptr[2] = {
-    0, 1
+/* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] (31) */
+const int tank_ogpc_constrained_shift_ptr[31] = {
+    0, 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29,
+    31, 33, 35, 37, 39, 41, 43, 45, 47, 49, 51, 53, 55, 57, 59
 };
-/* the column of each value of S (1) */
-const int tank_ogpc_constrained_shift_col[1] = {
-    32
+/* the column of each value of S (59) */
+const int tank_ogpc_constrained_shift_col[59] = {
+    32, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33,
+    34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33,
+    34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34, 33,
+    34, 33, 34, 33, 34, 33, 34, 33, 34, 33, 34
 };
-/* the values of S (1) */
-const tank_ogpc_constrained_real tank_ogpc_constrained_shift_val[1] = {
-    -1.5412617740177861
+/* the values of S (59) */
+const tank_ogpc_constrained_real tank_ogpc_constrained_shift_val[59] = {
+    -1.5412617740177861, 39.151250056093851, 9.1187173185600976, 38.072428425657264,
+    9.1324802589135476, 36.939847832200684, 9.146929022929255, 35.769072427448123,
+    9.1618650527680092, 34.573968999104032, 9.177111444512926, 33.366834008849622,
+    9.1925113274970158, 32.158518122017625, 9.2079262756306228, 30.958547643075576,
+    9.2232347582023877, 29.775242371925227, 9.2383306363413755, 28.615829486360479,
+    9.2531217101749501, 27.486553136350114, 9.267528320692648, 26.39277950664308,
+    9.2814820094221986, 25.339097166054273, 9.2949242382354544, 24.329412575192958,
+    9.3078051709195719, 23.367040669850514, 9.3200825175702011, 22.454790475255276,
+    9.3317204423776214, 21.595045737417777, 9.3426885349818303, 20.789840582281343,
+    9.3529608452598048, 20.040930231813402, 9.3625149811732626, 19.349856818946233,
+    9.3713312691422974, 18.718010350811387, 9.3793919763140217, 18.146684872403338,
+    9.3866805940612945, 17.637129881028205, 9.3931811820688456, 17.190597036002149,
+    9.3988777724398247, 16.80838219840366, 9.4037538333785946, 16.491862822583986,
+    9.4077917921729082, 16.24253070491833, 9.4109726174055677, 16.062020076242852,
+    9.4132754605684568, 15.952131002868901, 9.4146773575268359
 };
 /* the row of S in each row's lower bound L p (-1: a constant bound) (30) */
 const int tank_ogpc_constrained_lo_shift[30] = {
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29
 };
 /* the row of S in each row's upper bound U p (-1: a constant bound) (30) */
 const int tank_ogpc_constrained_hi_shift[30] = {
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15,
+    16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29
 };
 /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack (30) */
 const unsigned char tank_ogpc_constrained_row_group[30] = {

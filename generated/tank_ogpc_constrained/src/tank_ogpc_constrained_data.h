@@ -12,7 +12,9 @@ extern const tank_ogpc_constrained_real tank_ogpc_constrained_Et[2];   /* E~ = C
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_Jt[1];   /* integral gain J~ = (1 - xi)(E~ B)^-1, Kobayashi et al. 1999 eq 44 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_EBPhi[30];   /* E~ B Phi, for h(t) of Kobayashi et al. 1999 eq 35 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_EtB[1];   /* E~ B, the feedback of what the constraints changed into the integrator */
-extern const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[990];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_A[4];   /* state matrix of the design model (Kalman predictor) */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_B[2];   /* input matrix of the design model (Kalman predictor) */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_HiFt[1050];   /* (H^-1 F)' (column j of H^-1 F is row j): the unconstrained minimiser is -(H^-1 F p + H^-1 f0) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_Hif0[30];   /* H^-1 f0 */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u_min0[1];   /* input amplitude bounds of the problem file (the clamp of the applied input) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u_max0[1];   /* input amplitude bounds of the problem file */
@@ -24,9 +26,9 @@ extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_sign[30];   /* 
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_qp_norm[30];   /* Euclidean norm of each constraint row */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_l0[30];   /* constant part of the lower bounds (the problem file's bounds) */
 extern const tank_ogpc_constrained_real tank_ogpc_constrained_u0[30];   /* constant part of the upper bounds */
-extern const int tank_ogpc_constrained_shift_ptr[2];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
-extern const int tank_ogpc_constrained_shift_col[1];   /* the column of each value of S */
-extern const tank_ogpc_constrained_real tank_ogpc_constrained_shift_val[1];   /* the values of S */
+extern const int tank_ogpc_constrained_shift_ptr[31];   /* the distinct nonzero rows S of L and U as compressed rows: row k holds shift_val[shift_ptr[k] .. shift_ptr[k+1]) in the columns shift_col[...] */
+extern const int tank_ogpc_constrained_shift_col[59];   /* the column of each value of S */
+extern const tank_ogpc_constrained_real tank_ogpc_constrained_shift_val[59];   /* the values of S */
 extern const int tank_ogpc_constrained_lo_shift[30];   /* the row of S in each row's lower bound L p (-1: a constant bound) */
 extern const int tank_ogpc_constrained_hi_shift[30];   /* the row of S in each row's upper bound U p (-1: a constant bound) */
 extern const unsigned char tank_ogpc_constrained_row_group[30];   /* row group: 0 amplitude, 1 rate, 2 soft output max, 3 soft output min, 4 slack */
