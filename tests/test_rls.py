@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mpcgen.control.rls import RecursiveLeastSquares, arx_regressor, recursive_least_squares
+from mpcgen.control.rls import RecursiveLeastSquares, arx_regressor, ordered_dot, recursive_least_squares
 from mpcgen.errors import DimensionError, GPCDesignError, MpcgenError
 
 
@@ -167,3 +167,50 @@ def test_bad_calls():
         arx_regressor([1.0], [1.0], 1, 0, delay=0)
     with pytest.raises(GPCDesignError, match=r"m must be an integer >= 0, got 1.0"):
         arx_regressor([1.0], [1.0], 1, 1.0)
+
+
+def _c_update(theta, Gamma, psi, y, rho):
+    """stc.c.j2's RLS step (no outlier, no reset) in scalar floats: each dot from 0.0 in index order."""
+    n = len(theta)
+
+    def dot(a, b):
+        acc = 0.0
+        for i in range(n):
+            acc = acc + a[i] * b[i]
+        return acc
+
+    eps = y - dot(theta, psi)
+    Gpsi = [dot(Gamma[i], psi) for i in range(n)]
+    denom = rho + dot(psi, Gpsi)
+    gain = eps / denom
+    theta = [theta[i] + Gpsi[i] * gain for i in range(n)]
+    Gn = [[(Gamma[i][j] - Gpsi[i] * Gpsi[j] / denom) / rho for j in range(n)] for i in range(n)]
+    return theta, [[0.5 * (Gn[i][j] + Gn[j][i]) for j in range(n)] for i in range(n)]
+
+
+@pytest.mark.parametrize("n_params", [2, 3, 5])
+def test_update_is_the_generated_c_operation_for_operation(n_params):
+    # numpy's Gamma @ psi (BLAS dgemv, fused multiply-adds) differed from the C in the last bit for 42 % of
+    # the 2 x 2 products; verify's closed loop on first_order_stc amplified it to 9e-10 (tests/test_stc_closed_loop.py)
+    rng = np.random.default_rng(n_params)
+    for _ in range(50):
+        M = rng.standard_normal((n_params, n_params))
+        rho = float(rng.uniform(0.9, 1.0))
+        est = RecursiveLeastSquares(rng.standard_normal(n_params), Gamma0=M @ M.T + np.eye(n_params),
+                                    forgetting=rho)
+        theta, Gamma = est.theta.tolist(), est.Gamma.tolist()
+        for _ in range(5):
+            psi, y = rng.standard_normal(n_params), float(rng.standard_normal())
+            est.update(psi, y)
+            theta, Gamma = _c_update(theta, Gamma, psi.tolist(), y, rho)
+            assert est.theta.tolist() == theta and est.Gamma.tolist() == Gamma
+
+
+def test_ordered_dot_sums_in_index_order_and_refuses_other_shapes():
+    a, b = [1e16, 1.0, -1e16], [1.0, 1.0, 1.0]
+    assert ordered_dot(a, b) == 0.0            # (1e16 + 1) rounds to 1e16 before -1e16 is added
+    assert ordered_dot(b, [1.0, 2.0, 3.0]) == 6.0
+    with pytest.raises(DimensionError, match=r"same length, got shapes \(3,\) and \(2,\)"):
+        ordered_dot(a, [1.0, 2.0])
+    with pytest.raises(DimensionError, match="1-D"):
+        ordered_dot(np.eye(2), np.eye(2))

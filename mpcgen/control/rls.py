@@ -69,6 +69,12 @@ every division.  A regressor whose ψᵀΓψ overflows (after set points near th
 largest finite value) leaves θ̂ not finite, and the controller's overflow
 check resets everything (:mod:`mpcgen.control.base`, status ``"numeric"``).
 
+Every inner product of the update (θ̂ᵀψ, Γψ row by row, ψᵀΓψ) is :func:`ordered_dot`: the sum
+from 0.0 in index order, one rounding per product and per addition, which is what the generated C
+(``stc.c.j2``) does.  ``numpy``'s ``@`` would hand them to BLAS, whose matrix-vector kernels fuse
+multiply-adds: one last bit in Γψ, amplified by a closed loop near its limits, separated the C from
+this reference by 9e-10 in 1000 samples of ``mpcgen verify``.
+
 Under the equation-error model A y = z^-km B u + ξ with white ξ the
 estimates are consistent; if the noise is added to the measured output
 instead (y_m = y + ξ) the regression error A ξ is coloured and correlated
@@ -85,8 +91,8 @@ import numpy as np
 from ..errors import DimensionError, GPCDesignError
 from ..normalize import as_vector
 
-__all__ = ["RecursiveLeastSquares", "recursive_least_squares", "arx_regressor", "SCALE_MEMORY", "COVARIANCE_CAP",
-           "DEFAULT_OUTLIER_THRESHOLD", "DEFAULT_OUTLIER_SCALE"]
+__all__ = ["RecursiveLeastSquares", "recursive_least_squares", "arx_regressor", "ordered_dot", "SCALE_MEMORY",
+           "COVARIANCE_CAP", "DEFAULT_OUTLIER_THRESHOLD", "DEFAULT_OUTLIER_SCALE"]
 
 #: λ_s, the forgetting factor of the running scale of the normalised errors (about 20 samples).
 SCALE_MEMORY = 0.95
@@ -96,6 +102,40 @@ COVARIANCE_CAP = 1e3
 DEFAULT_OUTLIER_THRESHOLD = 8.0
 #: The smallest scale s_min of the normalised error that counts as noise (units of y).
 DEFAULT_OUTLIER_SCALE = 0.1
+
+
+def ordered_dot(a, b):
+    """a[0] b[0] + a[1] b[1] + ... summed from 0.0 in index order, one rounding per operation.
+
+    What the generated C's dot product (``NAME_dot``) does, operation for operation.  ``numpy``'s
+    ``@`` goes to BLAS, whose kernels may fuse a multiply and an add (FMA) or sum in blocks: with
+    OpenBLAS 0.3.31 (Haswell kernels) ``G @ psi`` differs from this sum in the last bit for 42 % of
+    random 2 x 2 products, and a closed loop that amplifies such a bit then separates the C from
+    the reference (see the module).
+
+    Parameters
+    ----------
+    a, b : array_like
+        Two 1-D arrays of the same length.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    DimensionError
+        a and b are not 1-D arrays of the same length.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.ndim != 1 or a.shape != b.shape:
+        raise DimensionError(f"ordered_dot needs two 1-D arrays of the same length, got shapes {a.shape} and "
+                             f"{b.shape}")
+    acc = 0.0
+    for x, y in zip(a.tolist(), b.tolist()):
+        acc += x * y
+    return acc
 
 
 def _forgetting(value):
@@ -272,7 +312,7 @@ class RecursiveLeastSquares:
 
     def predict(self, psi):
         """The one-step prediction θ̂ᵀ(t-1) ψ(t) of y(t)."""
-        return float(self.theta @ as_vector(psi, "psi", self.n_params))
+        return ordered_dot(self.theta, as_vector(psi, "psi", self.n_params))
 
     def update(self, psi, y):
         """One step of eqs 55-57 with the regressor ψ(t) and the measurement y(t), robust if asked (see the module).
@@ -294,15 +334,15 @@ class RecursiveLeastSquares:
         if not math.isfinite(y):
             raise DimensionError(f"y must be a finite number, got {y!r}")
         rho = self.forgetting
-        yhat = float(self.theta @ psi)
+        yhat = ordered_dot(self.theta, psi)
         eps = y - yhat                                  # eq 57
-        Gpsi = self.Gamma @ psi
-        q = float(psi @ Gpsi)
+        Gpsi = np.array([ordered_dot(row, psi) for row in self.Gamma])
+        q = ordered_dot(psi, Gpsi)
         if not q >= 0.0 or not math.isfinite(q):        # Γ lost positive definiteness along ψ
             self.Gamma = self.Gamma0.copy()
             self.covariance_resets += 1
-            Gpsi = self.Gamma @ psi
-            q = float(psi @ Gpsi)
+            Gpsi = np.array([ordered_dot(row, psi) for row in self.Gamma])
+            q = ordered_dot(psi, Gpsi)
         denom = rho + q                                 # 1 + ψᵀΓψ for ρ = 1; >= ρ > 0
         self.epsilon = float(eps)
         self.n_updates += 1
