@@ -132,9 +132,6 @@ def test_an_overflow_inside_the_law_still_resets_as_python_does(tmp_path, prec):
     assert np.allclose(out_c[1][1], out_py[1][1], rtol=1e-6)
 
 
-@pytest.mark.parametrize("prec", PRECISIONS)
-
-
 @pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"])
 def test_solver_status_at_absurd_scales_matches_python(folders, name):
     """The C solver's NUMERIC (4) and INVALID (3) map to ERR_NUMERIC (5) as Python's do: at every scale
