@@ -23,7 +23,7 @@ from .native.compile import CompileFailure, compile_object, link
 
 __all__ = ["BuildError", "STRICT_FLAGS", "build_library", "CController", "header_description", "checked_metadata"]
 
-STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow"]
+STRICT_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow", "-Wfloat-equal"]
 
 
 def build_library(folder, out_dir=None, cc="cc", opt="-O2", extra_flags=()):

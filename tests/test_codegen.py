@@ -405,7 +405,7 @@ def test_demo_builds_with_make_and_runs_under_sanitizers(generated, name, tmp_pa
     require_tool("make")
     work = tmp_path / name
     shutil.copytree(generated[name, "double"], work)
-    flags = "-std=c99 -O1 -g -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -fsanitize=address,undefined"
+    flags = "-std=c99 -O1 -g -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -Wfloat-equal -fsanitize=address,undefined"
     res = subprocess.run(["make", "-s", "run", f"CFLAGS={flags}", "LDFLAGS=-fsanitize=address,undefined"],
                          cwd=work, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr

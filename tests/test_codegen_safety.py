@@ -73,7 +73,7 @@ def test_hostile_strings_stay_in_comments(tmp_path, make):
     for path in sorted(folder.rglob("*.[ch]")):
         code = _code_without_comments(path.read_text())
         assert "int x" not in code and "int y" not in code, path
-    res = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow",
+    res = subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wshadow", "-Wfloat-equal",
                           "-I", str(folder / "include"), "-I", str(folder / "src"), "-fsyntax-only",
                           *sorted(str(p) for p in (folder / "src").glob("*.c")), str(folder / "example" / "main.c")],
                          capture_output=True, text=True)

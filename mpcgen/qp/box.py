@@ -746,7 +746,7 @@ def _dedup_columns(ws, rows):
             di = ws.val0[i] * (1 if si == AT_LOWER else -1)
             vk = ws.val0[k] * (ws.lo_s[k] if sk == AT_LOWER else ws.hi_s[k])
             vi = ws.val0[i] * (ws.lo_s[i] if si == AT_LOWER else ws.hi_s[i])
-            if dk == di and ((dk > 0 and vi > vk) or (dk < 0 and vi < vk)):
+            if (dk > 0) == (di > 0) and ((dk > 0 and vi > vk) or (dk < 0 and vi < vk)):   # dk, di are +-1
                 ws.st2[k] = -1
                 colrow[c] = i
                 continue

@@ -75,10 +75,18 @@ static inline real maxr(real a, real b)
     return a > b ? a : b;
 }
 
+/* v - v is +0 for a finite v and NaN for NaN and +-Inf, and NaN fails every comparison */
 static inline int is_finite(real v)
 {
-    real d = v - v;
-    return d == d;
+    return v - v <= ZERO;
+}
+
+/* v == 0 (IEEE: true for +-0, false for NaN) without == on reals, which -Wfloat-equal flags: each call
+ * skips an exact zero on purpose (a multiplier or dual direction entry that is 0), as the Python
+ * reference's `!= 0.0` does, so no tolerance belongs there */
+static inline int is_zero(real v)
+{
+    return v <= ZERO && v >= ZERO;
 }
 
 static inline int pidx(int i, int j)
@@ -485,7 +493,8 @@ static void dedup_columns(workspace *ws, const int *glist, int ng)
             const real di = d->val0[i] * (si == AT_LOWER ? ONE : -ONE);
             const real vk = d->val0[k] * (sk == AT_LOWER ? ws->lo_s[k] : ws->hi_s[k]);
             const real vi = d->val0[i] * (si == AT_LOWER ? ws->lo_s[i] : ws->hi_s[i]);
-            if (dk == di && ((dk > ZERO && vi > vk) || (dk < ZERO && vi < vk))) {
+            /* dk, di are +-1 (val0 of a box row is its sign): equal when their signs are */
+            if ((dk > ZERO) == (di > ZERO) && ((dk > ZERO && vi > vk) || (dk < ZERO && vi < vk))) {
                 ws->st2[k] = -1;
                 colrow[c] = i;
                 continue;
@@ -1095,9 +1104,9 @@ static void start_states(workspace *ws, int hot)
             s = AT_EQUAL;
         } else if (s == AT_EQUAL) {
             s = FREE;
-        } else if (s == AT_LOWER && ws->lo_s[i] == -(real)INFINITY) {
+        } else if (s == AT_LOWER && ws->lo_s[i] <= -(real)INFINITY) {
             s = FREE;
-        } else if (s == AT_UPPER && ws->hi_s[i] == (real)INFINITY) {
+        } else if (s == AT_UPPER && ws->hi_s[i] >= (real)INFINITY) {
             s = FREE;
         }
         ws->st[i] = s;
@@ -1274,7 +1283,7 @@ static void gi_primal(workspace *ws)
         ws->x[i] = ws->xu[i];
     }
     for (j = 0; j < ws->q; ++j) {
-        if (ws->u[j] != ZERO) {
+        if (!is_zero(ws->u[j])) {
             add_hinv_row(ws, ws->act_row[j], ws->u[j] * (real)ws->act_sigma[j], ws->x);
         }
     }
@@ -1414,7 +1423,7 @@ static void gi_primal_direction(workspace *ws, int p, int sigma)
     }
     add_hinv_row(ws, p, (real)sigma, ws->zd);
     for (j = 0; j < ws->q; ++j) {
-        if (ws->rv[j] != ZERO) {
+        if (!is_zero(ws->rv[j])) {
             add_hinv_row(ws, ws->act_row[j], -ws->rv[j] * (real)ws->act_sigma[j], ws->zd);
         }
     }
@@ -1491,7 +1500,7 @@ static int gi_run(workspace *ws, int *it_io, int max_iter, int restarted, int di
                     gscale += absr(rj_bj);
                 }
                 if (gap <= TOL * gscale) {
-                    if (up != ZERO) {
+                    if (!is_zero(up)) {
                         for (j = 0; j < q; ++j) {
                             ws->u[j] += up * ws->rv[j];
                         }
@@ -1580,7 +1589,7 @@ static int solve(workspace *ws, const real *lo, const real *hi, int max_iter, in
     }
     for (i = 0; i < m; ++i) {
         const real l = lo[i], h = hi[i];
-        if (!(l <= h) || l == (real)INFINITY || h == -(real)INFINITY) {   /* NaN fails l <= h too */
+        if (!(l <= h) || l >= (real)INFINITY || h <= -(real)INFINITY) {   /* NaN fails l <= h too */
             return MPCGEN_QP_INVALID;
         }
     }
@@ -1593,7 +1602,7 @@ static int solve(workspace *ws, const real *lo, const real *hi, int max_iter, in
     for (i = 0; i < m; ++i) {
         ws->lo_s[i] = lo[i] / d->row_norm[i];
         ws->hi_s[i] = hi[i] / d->row_norm[i];
-        ws->eq[i] = lo[i] == hi[i];
+        ws->eq[i] = !(lo[i] < hi[i]);   /* lo == hi, as lo <= hi here */
     }
     for (i = 0; i < m; ++i) {
         const real l = lo[i], h = hi[i];
