@@ -154,19 +154,49 @@ def test_clarke_overflow_does_not_latch(folders, name, prec):
         _assert_equal(out_c, out_py, prec)
 
 
-@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"])
+def _sign_patterns(n, seed=0):
+    """All +, all -, alternating from + and from -, and six seeded random sign vectors of length n."""
+    alt = np.array([(-1.0) ** k for k in range(n)])
+    rng = np.random.default_rng(seed)
+    return [np.ones(n), -np.ones(n), alt, -alt, *(rng.choice([-1.0, 1.0], n) for _ in range(6))]
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc",
+                                  "maglev_mpc_offset_free"])
 def test_solver_status_at_absurd_scales_matches_python(folders, name):
-    """The C solver's NUMERIC (4) and INVALID (3) map to ERR_NUMERIC (5) as Python's do: at every scale
-    the statuses agree, and at 1e300 the answer is not reported solved."""
-    c = CController(folders[name, "double"])
+    """p = s v for s = 1 ... 1e308 and sign patterns v (all +, all -, alternating, random), and x alone at
+    s: the C's and Python's statuses agree, and an OK answer is the QP's solution: the same QP with f, lo
+    and hi divided by s (exactly equivalent, z = s w) solved at unit scale, times s, to 1e-9 relative.
+    "Never OK at 1e300" was false: tank_ogpc_constrained's bounds move with its parameter sigma (the
+    previous input), so at p = 1e300 (+1, -1, ...) its QP is well scaled and OK is the right answer
+    (up to 1e305); where the bounds are fixed (or with x alone) the answer is ERR_NUMERIC, INFEASIBLE with
+    hard output bounds, and at 1e308 F p overflows (ERR_NUMERIC)."""
+    from mpcgen.qp.solver import QPWorkspace, solve
+
+    c = CController(folders[name, "double"] if (name, "double") in folders else shipped_folder(name))
     py = _controller(name).reference_copy()
-    for scale in (1.0, 1e6, 1e12, 1e100, 1e300):
+    ws = QPWorkspace(py.qp.H, py.qp.Ac)
+    statuses = set()
+    for scale in (1.0, 1e6, 1e12, 1e100, 1e150, 1e200, 1e250, 1e300, 1e305, 1e308):
         x_only = py.qp.layout.pack(**({"x": np.full(py.nx, scale)} if "x" in py.qp.layout else {}))
-        for p in (np.full(c.np, scale), x_only):
-            _, st_c, _ = c.solve_qp(p)
-            _, info = py.solve_qp(p)
+        for k, p in enumerate((*(scale * v for v in _sign_patterns(c.np)), x_only)):
+            z_c, st_c, _ = c.solve_qp(p)
+            z_py, info = py.solve_qp(p)
             st_py = {"solved": 0, "max_iter": 2, "infeasible": 3}.get(info["status"], 5)
             assert st_c == st_py, (scale, st_c, info["status"])
+            if k < 10:                                   # the sign patterns (x alone is 0 without an x)
+                statuses.add((scale >= 1e150, st_c))
+            if st_c == 0:
+                lo, hi, _ = py.qp.bounds_at(p)
+                _, f, _, _, _ = py.qp.at(p)
+                unit = solve(ws, f / scale, lo / scale, hi / scale)
+                assert unit.status == 0
+                ref = scale * unit.x
+                tol = 1e-9 * scale * max(1.0, float(np.max(np.abs(unit.x))))
+                assert np.max(np.abs(z_c - ref)) <= tol and np.max(np.abs(z_py - ref)) <= tol, (scale, p[:3])
+    huge = {st for big, st in statuses if big}
+    assert huge <= {0, 3, 5}, huge
+    assert (0 in huge) == (name == "tank_ogpc_constrained"), huge
 
 
 def test_a_solved_answer_beyond_the_acceptance_test_is_err_numeric_in_c(folders):
