@@ -260,3 +260,44 @@ def test_a_build_with_an_edited_fallback_clamp_fails_verify(folders, tmp_path):
     assert not any(ln.endswith(": ok") or " ok" in ln for ln in lines)       # no "ok" on a failing folder
     assert lines[-1].startswith(f"verify {folder}: FAILED (") and "fault paths: " in lines[-1]
     assert "iteration_cap" in lines[-1] and "random samples" not in lines[-1]
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "maglev_mpc_offset_free"])
+def test_hot_started_qp_at_set_points_near_1e20_equals_python(name):
+    """Issue 23: with a set point near 1e20 the hot-started dual solver was reported to hit its
+    650-iteration cap once in 1e5 samples, C and Python then differing (90 vs 92 iterations).  The two
+    controllers with that cap, closed loop on their design plant (state reset where the loop is lost),
+    set points +-10^U(18, 22) drawn every sample (seeded): at every sample the C's status and QP
+    iteration count equal Python's (no cap was reached here, nor in 1e5-sample C runs of either),
+    and u agrees to the solver's acceptance tolerance ACCEPT_TOL max(1, |u|) (the rule by which
+    both accept an answer at this scale).  The 1e-12 rule of mpcgen.reference.tolerance does not hold
+    here: the unconstrained minimiser is ~|r| and the answer cancels it, and C and Python (different
+    summation orders) differ by up to 9.4e-10 on u in [0, 0.8] (measured, seed 7)."""
+    from mpcgen.app.sim import LinearPlant
+    from mpcgen.qp.solver import ACCEPT_TOL
+
+    built = build(load_problem(ROOT / "problems" / f"{name}.toml"))
+    c = CController(shipped_folder(name))
+    py = built.controller.reference_copy()
+    plant = LinearPlant(built.sysd)
+    rng = np.random.default_rng(7)
+    x, zero_u, w = np.zeros(plant.nx), np.zeros(plant.nu), np.zeros(plant.nw)
+    u_c, u_py, st, its = [], [], [], []
+    for _ in range(1500):
+        y = plant.output(x, zero_u, w)
+        meas = (y if c.nmeas == plant.ny else x) + 1e-3 * rng.standard_normal(c.nmeas)
+        r = rng.choice([-1.0, 1.0], c.ny) * 10 ** rng.uniform(18, 22, c.ny)
+        u_c.append(c.step(meas, r))
+        u_py.append(py.step(meas, np.tile(r, c.N + 1).reshape(c.N + 1, c.ny)))
+        st.append((c.status, c_status(py)))
+        its.append((c.qp_iterations, py.last_info.get("iterations")))
+        x = plant.advance(x, u_c[-1], w)
+        if not np.all(np.abs(x) < 1e6):
+            x = 1e-3 * rng.standard_normal(plant.nx)
+    bad_st = [k for k, (a, b) in enumerate(st) if a != b]
+    bad_it = [k for k, (a, b) in enumerate(its) if a != b]
+    assert not bad_st and not bad_it, (bad_st[:5], bad_it[:5])
+    U_c, U_py = np.array(u_c), np.array(u_py)
+    err = np.max(np.abs(U_c - U_py), axis=1)
+    assert np.all(err <= ACCEPT_TOL * np.maximum(1.0, np.max(np.abs(U_py), axis=1))), float(np.max(err))
+    assert max(a for a, _ in its) >= 30          # the QP works: whole active sets are dropped and re-added
