@@ -2,7 +2,7 @@
 #   make          builds libmaglev_pd_random.a and the demo example/maglev_pd_random_demo
 #   make run      runs the demo (closed loop on the linear model)
 CC ?= cc
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -Wfloat-equal
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 

@@ -40,13 +40,13 @@ static const mpcgen_qp_data cstr_ogpc_qp = {
 #define CSTR_OGPC_NRR 40
 #define CSTR_OGPC_ROFF 1
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int cstr_ogpc_all_finite(const cstr_ogpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        cstr_ogpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -354,8 +354,8 @@ cstr_ogpc_status cstr_ogpc_set_u_bounds(cstr_ogpc_workspace *ws, const cstr_ogpc
 {
     int i;
     for (i = 0; i < CSTR_OGPC_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((cstr_ogpc_real)INFINITY) || u_max[i] == -((cstr_ogpc_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((cstr_ogpc_real)INFINITY) || u_max[i] <= -((cstr_ogpc_real)INFINITY)) {
             return CSTR_OGPC_ERR_BOUNDS;
         }
     }
@@ -376,7 +376,7 @@ cstr_ogpc_status cstr_ogpc_set_du_bounds(cstr_ogpc_workspace *ws, const cstr_ogp
 {
     int i;
     for (i = 0; i < CSTR_OGPC_NU; ++i) {
-        if (du_min[i] != du_min[i] || du_max[i] != du_max[i] || du_min[i] > 0.0 || du_max[i] < 0.0) {
+        if (!(du_min[i] <= 0.0) || !(du_max[i] >= 0.0)) {   /* NaN fails both */
             return CSTR_OGPC_ERR_BOUNDS;
         }
     }
@@ -393,10 +393,10 @@ cstr_ogpc_status cstr_ogpc_set_y_bounds(cstr_ogpc_workspace *ws, const cstr_ogpc
 {
     int i;
     for (i = 0; i < CSTR_OGPC_NY; ++i) {
-        if (y_min[i] != y_min[i] || y_max[i] != y_max[i] || y_min[i] > y_max[i]
-            || y_min[i] == ((cstr_ogpc_real)INFINITY) || y_max[i] == -((cstr_ogpc_real)INFINITY)
-            || (!cstr_ogpc_has_y_max[i] && y_max[i] != ((cstr_ogpc_real)INFINITY))
-            || (!cstr_ogpc_has_y_min[i] && y_min[i] != -((cstr_ogpc_real)INFINITY))) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(y_min[i] <= y_max[i]) || y_min[i] >= ((cstr_ogpc_real)INFINITY) || y_max[i] <= -((cstr_ogpc_real)INFINITY)
+            || (!cstr_ogpc_has_y_max[i] && y_max[i] < ((cstr_ogpc_real)INFINITY))
+            || (!cstr_ogpc_has_y_min[i] && y_min[i] > -((cstr_ogpc_real)INFINITY))) {
             return CSTR_OGPC_ERR_BOUNDS;
         }
     }

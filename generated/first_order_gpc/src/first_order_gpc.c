@@ -13,13 +13,13 @@
 #define FIRST_ORDER_GPC_NVH 1
 #define FIRST_ORDER_GPC_NWH 2
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int first_order_gpc_all_finite(const first_order_gpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        first_order_gpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }

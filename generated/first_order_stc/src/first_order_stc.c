@@ -33,13 +33,13 @@ static const first_order_stc_real first_order_stc_lam = 10.0;       /* lambda */
 static const first_order_stc_real first_order_stc_alpha = 1.0;   /* alpha of U = -alpha D(1)^-1 X(1) (eq 51) */
 static const first_order_stc_real first_order_stc_rho = 1.0;       /* forgetting factor (1: eqs 55-56) */
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int first_order_stc_all_finite(const first_order_stc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        first_order_stc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -249,7 +249,7 @@ static int first_order_stc_design(const first_order_stc_real *theta, first_order
     /* B must not vanish, and B(1) = 0 leaves K = A(1)/B(1) (eq 35) undefined */
     nonzero = 0;
     for (i = 0; i < FIRST_ORDER_STC_NB; ++i) {
-        if (Bd[i] != 0.0) {
+        if (Bd[i] < 0.0 || Bd[i] > 0.0) {   /* a NaN fails all_finite below */
             nonzero = 1;
         }
     }
@@ -326,7 +326,7 @@ static int first_order_stc_design(const first_order_stc_real *theta, first_order
             H[i * FIRST_ORDER_STC_NUH + c] = acc + (i == c ? first_order_stc_lam : 0.0);
         }
     }
-    if (!(H[0] != 0.0) || !first_order_stc_all_finite(H, 1)) {
+    if (!(H[0] < 0.0 || H[0] > 0.0) || !first_order_stc_all_finite(H, 1)) {
         return 0;   /* cond of a 1 x 1 matrix is 1, or infinite for 0 */
     }
     /* X = H^-1 G'; its first row k weighs the predictions */
@@ -414,7 +414,7 @@ static int first_order_stc_design(const first_order_stc_real *theta, first_order
         Sn[i] = acc;
     }
     if (!first_order_stc_all_finite(Rn, FIRST_ORDER_STC_NLR) || !first_order_stc_all_finite(Sn, FIRST_ORDER_STC_NLS)
-        || !first_order_stc_all_finite(Tn, FIRST_ORDER_STC_NLT) || !(Rn[0] != 0.0)) {
+        || !first_order_stc_all_finite(Tn, FIRST_ORDER_STC_NLT) || !(Rn[0] < 0.0 || Rn[0] > 0.0)) {
         return 0;
     }
     for (i = 0; i < FIRST_ORDER_STC_NLR; ++i) {

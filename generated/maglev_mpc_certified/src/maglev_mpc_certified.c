@@ -32,13 +32,13 @@ static const mpcgen_qp_data maglev_mpc_certified_qp = {
     maglev_mpc_certified_qp_kind, maglev_mpc_certified_qp_ref, maglev_mpc_certified_qp_sign, maglev_mpc_certified_qp_norm
 };
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int maglev_mpc_certified_all_finite(const maglev_mpc_certified_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        maglev_mpc_certified_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -206,8 +206,8 @@ maglev_mpc_certified_status maglev_mpc_certified_set_u_bounds(maglev_mpc_certifi
 {
     int i;
     for (i = 0; i < MAGLEV_MPC_CERTIFIED_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((maglev_mpc_certified_real)INFINITY) || u_max[i] == -((maglev_mpc_certified_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((maglev_mpc_certified_real)INFINITY) || u_max[i] <= -((maglev_mpc_certified_real)INFINITY)) {
             return MAGLEV_MPC_CERTIFIED_ERR_BOUNDS;
         }
     }

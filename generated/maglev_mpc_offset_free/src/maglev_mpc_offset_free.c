@@ -47,13 +47,13 @@ static const mpcgen_qp_data maglev_mpc_offset_free_tq = {
     maglev_mpc_offset_free_tq_norm
 };
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int maglev_mpc_offset_free_all_finite(const maglev_mpc_offset_free_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        maglev_mpc_offset_free_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -369,8 +369,8 @@ maglev_mpc_offset_free_status maglev_mpc_offset_free_set_u_bounds(maglev_mpc_off
 {
     int i;
     for (i = 0; i < MAGLEV_MPC_OFFSET_FREE_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((maglev_mpc_offset_free_real)INFINITY) || u_max[i] == -((maglev_mpc_offset_free_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((maglev_mpc_offset_free_real)INFINITY) || u_max[i] <= -((maglev_mpc_offset_free_real)INFINITY)) {
             return MAGLEV_MPC_OFFSET_FREE_ERR_BOUNDS;
         }
     }
@@ -391,10 +391,10 @@ maglev_mpc_offset_free_status maglev_mpc_offset_free_set_y_bounds(maglev_mpc_off
 {
     int i;
     for (i = 0; i < MAGLEV_MPC_OFFSET_FREE_NY; ++i) {
-        if (y_min[i] != y_min[i] || y_max[i] != y_max[i] || y_min[i] > y_max[i]
-            || y_min[i] == ((maglev_mpc_offset_free_real)INFINITY) || y_max[i] == -((maglev_mpc_offset_free_real)INFINITY)
-            || (!maglev_mpc_offset_free_has_y_max[i] && y_max[i] != ((maglev_mpc_offset_free_real)INFINITY))
-            || (!maglev_mpc_offset_free_has_y_min[i] && y_min[i] != -((maglev_mpc_offset_free_real)INFINITY))) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(y_min[i] <= y_max[i]) || y_min[i] >= ((maglev_mpc_offset_free_real)INFINITY) || y_max[i] <= -((maglev_mpc_offset_free_real)INFINITY)
+            || (!maglev_mpc_offset_free_has_y_max[i] && y_max[i] < ((maglev_mpc_offset_free_real)INFINITY))
+            || (!maglev_mpc_offset_free_has_y_min[i] && y_min[i] > -((maglev_mpc_offset_free_real)INFINITY))) {
             return MAGLEV_MPC_OFFSET_FREE_ERR_BOUNDS;
         }
     }

@@ -40,13 +40,13 @@ static const mpcgen_qp_data quadruple_tank_ogpc_qp = {
 #define QUADRUPLE_TANK_OGPC_NRR 60
 #define QUADRUPLE_TANK_OGPC_ROFF 2
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int quadruple_tank_ogpc_all_finite(const quadruple_tank_ogpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        quadruple_tank_ogpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -354,8 +354,8 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_u_bounds(quadruple_tank_ogpc_
 {
     int i;
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((quadruple_tank_ogpc_real)INFINITY) || u_max[i] == -((quadruple_tank_ogpc_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((quadruple_tank_ogpc_real)INFINITY) || u_max[i] <= -((quadruple_tank_ogpc_real)INFINITY)) {
             return QUADRUPLE_TANK_OGPC_ERR_BOUNDS;
         }
     }
@@ -376,7 +376,7 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_du_bounds(quadruple_tank_ogpc
 {
     int i;
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NU; ++i) {
-        if (du_min[i] != du_min[i] || du_max[i] != du_max[i] || du_min[i] > 0.0 || du_max[i] < 0.0) {
+        if (!(du_min[i] <= 0.0) || !(du_max[i] >= 0.0)) {   /* NaN fails both */
             return QUADRUPLE_TANK_OGPC_ERR_BOUNDS;
         }
     }
@@ -393,10 +393,10 @@ quadruple_tank_ogpc_status quadruple_tank_ogpc_set_y_bounds(quadruple_tank_ogpc_
 {
     int i;
     for (i = 0; i < QUADRUPLE_TANK_OGPC_NY; ++i) {
-        if (y_min[i] != y_min[i] || y_max[i] != y_max[i] || y_min[i] > y_max[i]
-            || y_min[i] == ((quadruple_tank_ogpc_real)INFINITY) || y_max[i] == -((quadruple_tank_ogpc_real)INFINITY)
-            || (!quadruple_tank_ogpc_has_y_max[i] && y_max[i] != ((quadruple_tank_ogpc_real)INFINITY))
-            || (!quadruple_tank_ogpc_has_y_min[i] && y_min[i] != -((quadruple_tank_ogpc_real)INFINITY))) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(y_min[i] <= y_max[i]) || y_min[i] >= ((quadruple_tank_ogpc_real)INFINITY) || y_max[i] <= -((quadruple_tank_ogpc_real)INFINITY)
+            || (!quadruple_tank_ogpc_has_y_max[i] && y_max[i] < ((quadruple_tank_ogpc_real)INFINITY))
+            || (!quadruple_tank_ogpc_has_y_min[i] && y_min[i] > -((quadruple_tank_ogpc_real)INFINITY))) {
             return QUADRUPLE_TANK_OGPC_ERR_BOUNDS;
         }
     }

@@ -35,13 +35,13 @@ static const mpcgen_qp_data tank_clarke_constrained_qp = {
     tank_clarke_constrained_qp_kind, tank_clarke_constrained_qp_ref, tank_clarke_constrained_qp_sign, tank_clarke_constrained_qp_norm
 };
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int tank_clarke_constrained_all_finite(const tank_clarke_constrained_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        tank_clarke_constrained_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -257,8 +257,8 @@ tank_clarke_constrained_status tank_clarke_constrained_set_u_bounds(tank_clarke_
 {
     int i;
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((tank_clarke_constrained_real)INFINITY) || u_max[i] == -((tank_clarke_constrained_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((tank_clarke_constrained_real)INFINITY) || u_max[i] <= -((tank_clarke_constrained_real)INFINITY)) {
             return TANK_CLARKE_CONSTRAINED_ERR_BOUNDS;
         }
     }
@@ -279,7 +279,7 @@ tank_clarke_constrained_status tank_clarke_constrained_set_du_bounds(tank_clarke
 {
     int i;
     for (i = 0; i < TANK_CLARKE_CONSTRAINED_NU; ++i) {
-        if (du_min[i] != du_min[i] || du_max[i] != du_max[i] || du_min[i] > 0.0 || du_max[i] < 0.0) {
+        if (!(du_min[i] <= 0.0) || !(du_max[i] >= 0.0)) {   /* NaN fails both */
             return TANK_CLARKE_CONSTRAINED_ERR_BOUNDS;
         }
     }

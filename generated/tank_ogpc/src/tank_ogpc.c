@@ -9,13 +9,13 @@
 #define TANK_OGPC_NRR 30
 #define TANK_OGPC_ROFF 1
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int tank_ogpc_all_finite(const tank_ogpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        tank_ogpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }

@@ -39,13 +39,13 @@ static const mpcgen_qp_data tank_ogpc_constrained_qp = {
 #define TANK_OGPC_CONSTRAINED_NRR 30
 #define TANK_OGPC_CONSTRAINED_ROFF 1
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int tank_ogpc_constrained_all_finite(const tank_ogpc_constrained_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        tank_ogpc_constrained_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -313,8 +313,8 @@ tank_ogpc_constrained_status tank_ogpc_constrained_set_u_bounds(tank_ogpc_constr
 {
     int i;
     for (i = 0; i < TANK_OGPC_CONSTRAINED_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((tank_ogpc_constrained_real)INFINITY) || u_max[i] == -((tank_ogpc_constrained_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((tank_ogpc_constrained_real)INFINITY) || u_max[i] <= -((tank_ogpc_constrained_real)INFINITY)) {
             return TANK_OGPC_CONSTRAINED_ERR_BOUNDS;
         }
     }
