@@ -132,19 +132,49 @@ def test_an_overflow_inside_the_law_still_resets_as_python_does(tmp_path, prec):
     assert np.allclose(out_c[1][1], out_py[1][1], rtol=1e-6)
 
 
-@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc"])
+def _sign_patterns(n, seed=0):
+    """All +, all -, alternating from + and from -, and six seeded random sign vectors of length n."""
+    alt = np.array([(-1.0) ** k for k in range(n)])
+    rng = np.random.default_rng(seed)
+    return [np.ones(n), -np.ones(n), alt, -alt, *(rng.choice([-1.0, 1.0], n) for _ in range(6))]
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "tank_clarke_constrained", "maglev_mpc",
+                                  "maglev_mpc_offset_free"])
 def test_solver_status_at_absurd_scales_matches_python(folders, name):
-    """The C solver's NUMERIC (4) and INVALID (3) map to ERR_NUMERIC (5) as Python's do: at every scale
-    the statuses agree, and at 1e300 the answer is not reported solved."""
-    c = CController(folders[name, "double"])
+    """p = s v for s = 1 ... 1e308 and sign patterns v (all +, all -, alternating, random), and x alone at
+    s: the C's and Python's statuses agree, and an OK answer is the QP's solution: the same QP with f, lo
+    and hi divided by s (exactly equivalent, z = s w) solved at unit scale, times s, to 1e-9 relative.
+    "Never OK at 1e300" was false: tank_ogpc_constrained's bounds move with its parameter sigma (the
+    previous input), so at p = 1e300 (+1, -1, ...) its QP is well scaled and OK is the right answer
+    (up to 1e305); where the bounds are fixed (or with x alone) the answer is ERR_NUMERIC, INFEASIBLE with
+    hard output bounds, and at 1e308 F p overflows (ERR_NUMERIC)."""
+    from mpcgen.qp.solver import QPWorkspace, solve
+
+    c = CController(folders[name, "double"] if (name, "double") in folders else shipped_folder(name))
     py = _controller(name).reference_copy()
-    for scale in (1.0, 1e6, 1e12, 1e100, 1e300):
+    ws = QPWorkspace(py.qp.H, py.qp.Ac)
+    statuses = set()
+    for scale in (1.0, 1e6, 1e12, 1e100, 1e150, 1e200, 1e250, 1e300, 1e305, 1e308):
         x_only = py.qp.layout.pack(**({"x": np.full(py.nx, scale)} if "x" in py.qp.layout else {}))
-        for p in (np.full(c.np, scale), x_only):
-            _, st_c, _ = c.solve_qp(p)
-            _, info = py.solve_qp(p)
+        for k, p in enumerate((*(scale * v for v in _sign_patterns(c.np)), x_only)):
+            z_c, st_c, _ = c.solve_qp(p)
+            z_py, info = py.solve_qp(p)
             st_py = {"solved": 0, "max_iter": 2, "infeasible": 3}.get(info["status"], 5)
             assert st_c == st_py, (scale, st_c, info["status"])
+            if k < 10:                                   # the sign patterns (x alone is 0 without an x)
+                statuses.add((scale >= 1e150, st_c))
+            if st_c == 0:
+                lo, hi, _ = py.qp.bounds_at(p)
+                _, f, _, _, _ = py.qp.at(p)
+                unit = solve(ws, f / scale, lo / scale, hi / scale)
+                assert unit.status == 0
+                ref = scale * unit.x
+                tol = 1e-9 * scale * max(1.0, float(np.max(np.abs(unit.x))))
+                assert np.max(np.abs(z_c - ref)) <= tol and np.max(np.abs(z_py - ref)) <= tol, (scale, p[:3])
+    huge = {st for big, st in statuses if big}
+    assert huge <= {0, 3, 5}, huge
+    assert (0 in huge) == (name == "tank_ogpc_constrained"), huge
 
 
 def test_a_solved_answer_beyond_the_acceptance_test_is_err_numeric_in_c(folders):
@@ -208,3 +238,44 @@ def test_a_build_with_an_edited_fallback_clamp_fails_verify(folders, tmp_path):
     assert not any(ln.endswith(": ok") or " ok" in ln for ln in lines)       # no "ok" on a failing folder
     assert lines[-1].startswith(f"verify {folder}: FAILED (") and "fault paths: " in lines[-1]
     assert "iteration_cap" in lines[-1] and "random samples" not in lines[-1]
+
+
+@pytest.mark.parametrize("name", ["tank_ogpc_constrained", "maglev_mpc_offset_free"])
+def test_hot_started_qp_at_set_points_near_1e20_equals_python(name):
+    """Issue 23: with a set point near 1e20 the hot-started dual solver was reported to hit its
+    650-iteration cap once in 1e5 samples, C and Python then differing (90 vs 92 iterations).  The two
+    controllers with that cap, closed loop on their design plant (state reset where the loop is lost),
+    set points +-10^U(18, 22) drawn every sample (seeded): at every sample the C's status and QP
+    iteration count equal Python's (no cap was reached here, nor in 1e5-sample C runs of either),
+    and u agrees to the solver's acceptance tolerance ACCEPT_TOL max(1, |u|) (the rule by which
+    both accept an answer at this scale).  The 1e-12 rule of mpcgen.reference.tolerance does not hold
+    here: the unconstrained minimiser is ~|r| and the answer cancels it, and C and Python (different
+    summation orders) differ by up to 9.4e-10 on u in [0, 0.8] (measured, seed 7)."""
+    from mpcgen.app.sim import LinearPlant
+    from mpcgen.qp.solver import ACCEPT_TOL
+
+    built = build(load_problem(ROOT / "problems" / f"{name}.toml"))
+    c = CController(shipped_folder(name))
+    py = built.controller.reference_copy()
+    plant = LinearPlant(built.sysd)
+    rng = np.random.default_rng(7)
+    x, zero_u, w = np.zeros(plant.nx), np.zeros(plant.nu), np.zeros(plant.nw)
+    u_c, u_py, st, its = [], [], [], []
+    for _ in range(1500):
+        y = plant.output(x, zero_u, w)
+        meas = (y if c.nmeas == plant.ny else x) + 1e-3 * rng.standard_normal(c.nmeas)
+        r = rng.choice([-1.0, 1.0], c.ny) * 10 ** rng.uniform(18, 22, c.ny)
+        u_c.append(c.step(meas, r))
+        u_py.append(py.step(meas, np.tile(r, c.N + 1).reshape(c.N + 1, c.ny)))
+        st.append((c.status, c_status(py)))
+        its.append((c.qp_iterations, py.last_info.get("iterations")))
+        x = plant.advance(x, u_c[-1], w)
+        if not np.all(np.abs(x) < 1e6):
+            x = 1e-3 * rng.standard_normal(plant.nx)
+    bad_st = [k for k, (a, b) in enumerate(st) if a != b]
+    bad_it = [k for k, (a, b) in enumerate(its) if a != b]
+    assert not bad_st and not bad_it, (bad_st[:5], bad_it[:5])
+    U_c, U_py = np.array(u_c), np.array(u_py)
+    err = np.max(np.abs(U_c - U_py), axis=1)
+    assert np.all(err <= ACCEPT_TOL * np.maximum(1.0, np.max(np.abs(U_py), axis=1))), float(np.max(err))
+    assert max(a for a, _ in its) >= 30          # the QP works: whole active sets are dropped and re-added
