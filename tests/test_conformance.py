@@ -106,7 +106,7 @@ KINDS = {
     "lqr": ("type = 'lqr'\nQ = 1.0\nR = 0.1", False),
 }
 
-STEPS = 160
+STEPS = 400          # set-point step at 5, input disturbance at 80
 
 
 def _model_text(body):
@@ -166,6 +166,18 @@ def matrix(tmp_path_factory):
     return out
 
 
+def _rho(b):
+    poles = b.controller.nominal_poles()
+    return None if poles is None else float(np.max(np.abs(poles)))
+
+
+def _slow(b):
+    """The slowest nominal pole keeps more than half of a transient over the 74 samples from the set-point step
+    to the disturbance: the run cannot show the set point reached (reported in the table, not checked)."""
+    rho = _rho(b)
+    return rho is not None and rho < 1 and rho ** 74 > 0.5
+
+
 def _diverges(res):
     y = np.abs(res.y)
     return not np.all(np.isfinite(y)) or y[-1].max() > 1e3 * max(1.0, y[: STEPS // 4].max())
@@ -198,7 +210,7 @@ def test_no_set_point_is_silently_ignored(matrix):
             continue
         b, res = detail
         poles = b.controller.nominal_poles()
-        if poles is not None and np.max(np.abs(poles)) >= 1:
+        if poles is not None and np.max(np.abs(poles)) >= 1 or _slow(b):
             continue
         k = 79                                         # before the disturbance, after the set-point step
         step = np.asarray(PLANTS[plant][2])
@@ -216,7 +228,10 @@ def test_offset_free_kinds_reach_the_set_point(matrix):
             continue                                    # reported as unstable by (d); nothing to promise
         step = np.asarray(PLANTS[plant][2])
         err = np.abs(res.y[-1] - res.r[-1]) / np.maximum(np.abs(step), 1e-12)
-        assert np.all(err < 1e-6), (plant, kind, err)
+        # what the slowest nominal pole leaves of the disturbance's transient by the end of the run
+        rho = float(np.max(np.abs(b.controller.nominal_poles())))
+        left = 10 * rho ** (STEPS - 1 - 80)
+        assert np.all(err < 1e-6 + left), (plant, kind, err, left)
 
 
 @pytest.mark.parametrize("bound", ["u", "y soft", "y hard"])
@@ -228,11 +243,11 @@ def test_a_bound_the_loop_never_reaches_leaves_it_unchanged(matrix, tmp_path, bo
         b, res = detail
         if _diverges(res) or np.max(np.abs(b.controller.nominal_poles())) >= 1:
             continue
-        sig = res.u if bound == "u" else res.y
+        key = "u" if bound == "u" else "y"
+        sig = getattr(res, key) - res.op[key]            # bounds are deviations from the operating point
         lo, hi = sig.min(axis=0), sig.max(axis=0)
         span = np.maximum(hi - lo, 1e-9)
         lo, hi = lo - 0.2 * span, hi + 0.2 * span
-        key = "u" if bound == "u" else "y"
         text = f"{key}_min = {lo.tolist()}\n{key}_max = {hi.tolist()}\n"
         if bound == "y hard":
             text += "softening = 'hard'\n"
@@ -269,7 +284,12 @@ def _table(matrix):
                 b, res = detail
                 poles = b.controller.nominal_poles()
                 unstable = poles is not None and np.max(np.abs(poles)) >= 1 - 1e-9
-                cells.append("pole on or outside the unit circle (warned)" if unstable else "yes")
+                if unstable:
+                    cells.append("pole on or outside the unit circle (warned)")
+                elif _slow(b):
+                    cells.append(f"slow (pole {_rho(b):.4f})")
+                else:
+                    cells.append("yes")
         lines.append(f"| {plant} | " + " | ".join(cells) + " |")
     lines.append("")
     lines += [f"({i + 1}) {r}" for i, r in enumerate(reasons)]

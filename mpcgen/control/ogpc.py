@@ -54,9 +54,10 @@ def steady_state_gains(sysd):
     A, B, C = sysd.A, sysd.B, sysd.C
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if m != p:
+        hint = ("with more outputs than inputs use mpc or lqr with track = [...] naming the tracked ones" if p > m
+                else "with more inputs than outputs use mpc or lqr (a minimum-norm steady state) or clarke")
         raise LTIError(f"steady-state gains need as many inputs as outputs, got {m} inputs, {p} outputs (the "
-                       "optimal GPC tracks every output; with more outputs than inputs use mpc or lqr with "
-                       "track = [...] naming the tracked ones)")
+                       f"optimal GPC's steady state, eq 18, is square; {hint})")
     M = np.block([[A - np.eye(n), B], [C, np.zeros((p, m))]])
     if np.linalg.cond(M) > 1e12:
         raise LTIError("the plant has a zero at z = 1 (or a pole there that cancels): [[A-I, B], [C, 0]] "
