@@ -76,7 +76,8 @@ def test_the_readings_of_a_quantity_are_consecutive_and_named(report):
 
 def test_yanou_figs_6_7_default_to_the_texts_noise_reading(report):
     """Section 5 says the noise is mixed into the output: that reading comes first, and it is not reproduced."""
-    rows = [c for c in json.loads(report[0].stdout) if c["source"] in ("Yanou et al. Fig. 6", "Yanou et al. Fig. 7")]
+    rows = [c for c in json.loads(report[0].stdout) if c["source"] in ("Yanou et al. Fig. 6", "Yanou et al. Fig. 7")
+            and c["quantity"].startswith("alpha = 1:")]
     for fig in ("Fig. 6", "Fig. 7"):
         first, *rest = [c for c in rows if c["source"].endswith(fig)]
         assert first["reading"].startswith("noise mixed into the output")
