@@ -293,10 +293,12 @@ def test_sensitivity_lists_the_rows_that_notice_a_parameter():
     from mpcgen.app.reproduce.sensitivity import markdown, sensitivity
 
     rows = sensitivity(documents=("yanou",))
-    by = {(r["source"], r["quantity"][:12]): r for r in rows}
-    assert set(by[("Yanou et al. eq 42", "u = Kw w - ")]["noticed_by"]) == {"a", "b"}
-    assert by[("Yanou et al. eq 16", "s(1)")]["noticed_by"] == []
-    assert by[("Yanou et al. eqs 10, 43", "steady gain ")]["noticed_by"] == []
+    def row(source, start):
+        return next(r for r in rows if r["source"] == source and r["quantity"].startswith(start))
+
+    assert set(row("Yanou et al. eq 42", "u = Kw w")["noticed_by"]) == {"a", "b"}
+    assert row("Yanou et al. eq 16", "s(1)")["noticed_by"] == []
+    assert row("Yanou et al. eqs 10, 43", "steady gain")["noticed_by"] == []
     text = markdown(rows)
     assert "**nothing**" in text and "rows notice at least one parameter" in text
 
