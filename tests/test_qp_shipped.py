@@ -77,7 +77,10 @@ def test_hot_starts_from_unrelated_qps_reach_the_optimum(name, fixed):
     with quadprog.  (On the quadruple tank one such order once ended at a point 1.5e-3 away from the
     optimum, reported as solved: a degenerate step had left a soft output row in the active set with
     a multiplier of -0.46, which the final refinement clipped to 0.  The solver now starts that QP
-    again cold; the generated C does the same.)
+    again cold; the generated C does the same.  Once the GPC rows predicted with a disturbance
+    estimate, another order ended 1.4e-3 away: the equality-constrained multipliers of a nearly
+    dependent set of y2 rows were all >= 0, but the KKT refinement step moved one to -4.6e3 and the
+    clipping to 0 hid it; the check now also applies to the refined multipliers.)
     """
     built = _with_backend(name, "mpcgen")
     ctrl = built.controller

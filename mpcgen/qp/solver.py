@@ -718,19 +718,26 @@ def _refine(ws, f):
     -------
     bool
         Whether the recomputed multipliers are dual feasible: none of an
-        inequality is below ``-DUAL_TOL * max(1, max_j |u_j|)``.  The
+        inequality is below ``-DUAL_TOL * max(1, max_j |u_j|)``, neither
+        after the equality-constrained solve nor after the refinement step
+        (before the clipping; same scale).  The
         incremental updates keep every multiplier >= 0 in exact arithmetic,
         but after degenerate steps on a hot-started set the final
         equality-constrained solve can show a row with a genuinely negative
         multiplier (a soft output row at -0.46 beside slack multipliers of
-        1e8 was seen); :func:`solve` then starts again cold instead of
-        reporting a point that is not the optimum.
+        1e8 was seen), or the refinement step on a nearly dependent set can
+        move one far below 0 (-4.6e3 from +7.1e3 was seen); :func:`solve`
+        then starts again cold instead of reporting a point that is not the
+        optimum.
     """
     _eqp_multipliers(ws)
     scale = max([1.0] + [abs(float(ws.u[j])) for j in range(ws.q)])
     dual_ok = _most_negative_multiplier(ws, -DUAL_TOL * scale) < 0
     _eqp_primal(ws)
     _kkt_correction(ws, f)
+    # the multipliers reported are the corrected ones: on a nearly dependent active set the
+    # correction can move one far below 0, and clipping it would leave x off the optimum
+    dual_ok = dual_ok and _most_negative_multiplier(ws, -DUAL_TOL * scale) < 0
     _clip_multipliers(ws)
     return dual_ok
 
