@@ -68,6 +68,21 @@ def _fixed_slack_scale(qp, c=1e4):
                    row_kinds=qp.row_kinds, n_moves=qp.n_moves, constraints=qp.constraints)
 
 
+def _shuffled_loop_qps(name, fixed):
+    """The controller, its QP (slacks scaled by a fixed 1e4 when ``fixed``), the parameters of a
+    120-sample closed loop and a seeded order visiting each of them four times."""
+    built = _with_backend(name, "mpcgen")
+    ctrl = built.controller
+    params = []
+    inner = ctrl.solve_qp
+    ctrl.solve_qp = lambda p: (params.append(p.copy()), inner(p))[1]
+    run_problem(built, steps=120)
+    ctrl.solve_qp = inner
+    qp = _fixed_slack_scale(ctrl.qp) if fixed else ctrl.qp
+    order = np.random.default_rng(0).permutation(np.repeat(np.arange(len(params)), 4))
+    return ctrl, qp, params, order
+
+
 @pytest.mark.parametrize("name,fixed", [("quadruple_tank_ogpc", False), ("quadruple_tank_ogpc", True),
                                         ("cstr_ogpc", False), ("maglev_mpc", False)])
 def test_hot_starts_from_unrelated_qps_reach_the_optimum(name, fixed):
@@ -82,15 +97,8 @@ def test_hot_starts_from_unrelated_qps_reach_the_optimum(name, fixed):
     dependent set of y2 rows were all >= 0, but the KKT refinement step moved one to -4.6e3 and the
     clipping to 0 hid it; the check now also applies to the refined multipliers.)
     """
-    built = _with_backend(name, "mpcgen")
-    ctrl = built.controller
-    params = []
-    inner = ctrl.solve_qp
-    ctrl.solve_qp = lambda p: (params.append(p.copy()), inner(p))[1]
-    run_problem(built, steps=120)
-    qp = _fixed_slack_scale(ctrl.qp) if fixed else ctrl.qp
+    _, qp, params, order = _shuffled_loop_qps(name, fixed)
     ours, ref = make_solver(qp, "mpcgen"), make_solver(qp, "quadprog")
-    order = np.random.default_rng(0).permutation(np.repeat(np.arange(len(params)), 4))
     worst = 0.0
     for k in order:
         p = params[k]
@@ -100,3 +108,35 @@ def test_hot_starts_from_unrelated_qps_reach_the_optimum(name, fixed):
         assert s1.solved and s2.solved
         worst = max(worst, np.max(np.abs(s1.z - s2.z)) / max(1.0, np.abs(s2.z).max()))
     assert worst < 1e-9
+
+
+def test_generated_c_hot_starts_from_unrelated_qps_reach_the_optimum(tmp_path):
+    """The C twin of the test above on its hardest case (quadruple tank, slacks scaled by a fixed 1e4):
+    the generated solver, hot-started in the shuffled order, ends at quadprog's optimum every time.
+    Before its refined multipliers were checked it reported a QP of this order solved 1.4e-3 away (and
+    no hot start cost more than the cold solve).  Now the cold restart fires (3 QPs cost more
+    iterations than their cold solve), and C and Python take the same iterations except where a
+    near-dependent y2 row is added by one and not the other (2 of 480 QPs; both then optimal)."""
+    from conftest import require_tool
+    from mpcgen.codegen.pipeline import generate
+    from mpcgen.compiled import CController
+
+    require_tool("cc")
+    ctrl, qp, params, order = _shuffled_loop_qps("quadruple_tank_ogpc", True)
+    ctrl.qp, ctrl.solver = qp, make_solver(qp, "mpcgen")
+    c = CController(generate(ctrl, out=tmp_path / "gen"))
+    ours, cold, ref = make_solver(qp, "mpcgen"), make_solver(qp, "mpcgen", hot=False), make_solver(qp, "quadprog")
+    worst, restarted, same = 0.0, 0, 0
+    for k in order:
+        p = params[k]
+        _, f, _, _, _ = qp.at(p)
+        lo, hi, _ = qp.bounds_at(p)
+        z, status, its = c.solve_qp(p)
+        s_py, s_cold, s_ref = ours.solve(f, lo, hi, p=p), cold.solve(f, lo, hi, p=p), ref.solve(f, lo, hi)
+        assert status == 0 and s_py.solved and s_ref.solved
+        worst = max(worst, np.max(np.abs(z - s_ref.z)) / max(1.0, np.abs(s_ref.z).max()))
+        restarted += its > s_cold.iterations
+        same += its == s_py.iterations
+    assert worst < 1e-9
+    assert restarted > 0
+    assert same >= len(order) - 4
