@@ -2,7 +2,7 @@
 #   make          builds libcartpole_lqr.a and the demo example/cartpole_lqr_demo
 #   make run      runs the demo (closed loop on the linear model)
 CC ?= cc
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -Wfloat-equal
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 

@@ -2,7 +2,7 @@
 #   make          builds libwood_berry_clarke.a and the demo example/wood_berry_clarke_demo
 #   make run      runs the demo (closed loop on the linear model)
 CC ?= cc
-CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow
+CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Wpedantic -Werror -Wconversion -Wshadow -Wfloat-equal
 CPPFLAGS += -Iinclude -Isrc
 AR ?= ar
 

@@ -4,13 +4,13 @@
 #include "cartpole_lqr.h"
 #include "cartpole_lqr_data.h"
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int cartpole_lqr_all_finite(const cartpole_lqr_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        cartpole_lqr_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }

@@ -32,13 +32,13 @@ static const mpcgen_qp_data cartpole_mpc_qp = {
     cartpole_mpc_qp_kind, cartpole_mpc_qp_ref, cartpole_mpc_qp_sign, cartpole_mpc_qp_norm
 };
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int cartpole_mpc_all_finite(const cartpole_mpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        cartpole_mpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -222,8 +222,8 @@ cartpole_mpc_status cartpole_mpc_set_u_bounds(cartpole_mpc_workspace *ws, const 
 {
     int i;
     for (i = 0; i < CARTPOLE_MPC_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((cartpole_mpc_real)INFINITY) || u_max[i] == -((cartpole_mpc_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((cartpole_mpc_real)INFINITY) || u_max[i] <= -((cartpole_mpc_real)INFINITY)) {
             return CARTPOLE_MPC_ERR_BOUNDS;
         }
     }

@@ -64,10 +64,18 @@ static inline real absr(real v)
     return v < ZERO ? -v : v;
 }
 
+/* v - v is +0 for a finite v and NaN for NaN and +-Inf, and NaN fails every comparison */
 static inline int is_finite(real v)
 {
-    real d = v - v;
-    return d == d;
+    return v - v <= ZERO;
+}
+
+/* v == 0 (IEEE: true for +-0, false for NaN) without == on reals, which -Wfloat-equal flags: each call
+ * skips an exact zero on purpose (a structural zero, an entry a rotation has zeroed), as the Python
+ * reference's `== 0.0` / `!= 0.0` does, so no tolerance belongs there */
+static inline int is_zero(real v)
+{
+    return v <= ZERO && v >= ZERO;
 }
 
 static inline real row_value(const workspace *ws, int i, const real *x)
@@ -161,7 +169,7 @@ static void compute_z(workspace *ws)
     }
     for (k = ws->q; k < n; ++k) {
         const real dk = ws->d[k];
-        if (dk != ZERO) {
+        if (!is_zero(dk)) {
             axpy(ws->z, dk, &ws->Jt[k * n], n);
         }
     }
@@ -230,7 +238,7 @@ static void givens(real a, real b, real *c, real *s, real *h)
         return;
     }
     *h = MPCGEN_QP_SQRT(a * a + b * b);
-    if (*h == ZERO) {
+    if (is_zero(*h)) {
         *c = ONE;
         *s = ZERO;
         return;
@@ -278,7 +286,7 @@ static void add_constraint(workspace *ws, int row, int sigma, real uval)
     const int q = ws->q, n = ws->n;
     real c, s, h;
     for (j = n - 1; j > q; --j) {
-        if (ws->d[j] == ZERO) {
+        if (is_zero(ws->d[j])) {
             continue;
         }
         givens(ws->d[j - 1], ws->d[j], &c, &s, &h);
@@ -319,7 +327,7 @@ static void drop_constraint(workspace *ws, int k)
     for (j = k; j < q - 1; ++j) {
         const real a = ws->R[j * n + j];
         const real b = ws->R[(j + 1) * n + j];
-        if (b != ZERO) {
+        if (!is_zero(b)) {
             real c, s, h;
             givens(a, b, &c, &s, &h);
             ws->R[j * n + j] = h;
@@ -464,7 +472,8 @@ static int most_negative_multiplier(const workspace *ws, real threshold)
 }
 
 /* u and x from the active set, then one KKT refinement step; returns whether the multipliers are
-   dual feasible (none of an inequality below -DUAL_TOL max(1, max|u|)), mpcgen.qp.solver._refine */
+   dual feasible (none of an inequality below -DUAL_TOL max(1, max|u|), before and after the
+   refinement step), mpcgen.qp.solver._refine */
 static int refine(workspace *ws)
 {
     int j, dual_ok;
@@ -479,6 +488,8 @@ static int refine(workspace *ws)
     dual_ok = most_negative_multiplier(ws, -DUAL_TOL * scale) < 0;
     eqp_primal(ws);
     kkt_correction(ws);
+    /* the corrected multipliers are the reported ones: checked too, before the clipping */
+    dual_ok = dual_ok && most_negative_multiplier(ws, -DUAL_TOL * scale) < 0;
     clip_multipliers(ws);
     return dual_ok;
 }
@@ -647,13 +658,13 @@ static int solve(workspace *ws, const mpcgen_qp_data *qp, const real *lo, const 
         int *restrict eq = ws->eq;
         for (i = 0; i < m; ++i) {
             const real l = lo[i], h = hi[i];
-            if (!(l <= h) || l == (real)INFINITY || h == -(real)INFINITY) {   /* NaN fails l <= h too */
+            if (!(l <= h) || l >= (real)INFINITY || h <= -(real)INFINITY) {   /* NaN fails l <= h too */
                 ws->iter = 0;
                 return MPCGEN_QP_INVALID;
             }
             lo_s[i] = l / norm[i];
             hi_s[i] = h / norm[i];
-            eq[i] = l == h;
+            eq[i] = !(l < h);   /* l == h, as l <= h here */
         }
     }
     for (i = 0; i < m && qp->zero_rows > 0; ++i) {   /* a zero row's bounds must admit 0 */
@@ -721,7 +732,7 @@ static int solve(workspace *ws, const mpcgen_qp_data *qp, const real *lo, const 
                     gscale += absr(rj_bj);
                 }
                 if (gap <= TOL * gscale) {
-                    if (up != ZERO) {
+                    if (!is_zero(up)) {
                         for (j = 0; j < q; ++j) {
                             ws->u[j] += up * ws->r[j];
                         }

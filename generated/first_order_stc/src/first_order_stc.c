@@ -200,10 +200,10 @@ static void first_order_stc_solve(first_order_stc_real *M, first_order_stc_real 
 }
 
 /* 1 if v is finite, without a floating-point exception for NaN or Inf (an FPU that traps
- * FE_INVALID or FE_OVERFLOW): v == v is a quiet comparison, and an ordered one only follows it. */
+ * FE_INVALID or FE_OVERFLOW): isnan is quiet, and an ordered comparison only follows it (no == on reals). */
 static int first_order_stc_finite_value(first_order_stc_real v)
 {
-    return v == v && v <= first_order_stc_real_max && v >= -first_order_stc_real_max;
+    return !isnan(v) && v <= first_order_stc_real_max && v >= -first_order_stc_real_max;
 }
 
 /* max(a, b) */

@@ -472,7 +472,8 @@ static int most_negative_multiplier(const workspace *ws, real threshold)
 }
 
 /* u and x from the active set, then one KKT refinement step; returns whether the multipliers are
-   dual feasible (none of an inequality below -DUAL_TOL max(1, max|u|)), mpcgen.qp.solver._refine */
+   dual feasible (none of an inequality below -DUAL_TOL max(1, max|u|), before and after the
+   refinement step), mpcgen.qp.solver._refine */
 static int refine(workspace *ws)
 {
     int j, dual_ok;
@@ -487,6 +488,8 @@ static int refine(workspace *ws)
     dual_ok = most_negative_multiplier(ws, -DUAL_TOL * scale) < 0;
     eqp_primal(ws);
     kkt_correction(ws);
+    /* the corrected multipliers are the reported ones: checked too, before the clipping */
+    dual_ok = dual_ok && most_negative_multiplier(ws, -DUAL_TOL * scale) < 0;
     clip_multipliers(ws);
     return dual_ok;
 }

@@ -18,13 +18,13 @@
 #define WOOD_BERRY_CLARKE_N1 1
 #define WOOD_BERRY_CLARKE_NK 60
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int wood_berry_clarke_all_finite(const wood_berry_clarke_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        wood_berry_clarke_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }

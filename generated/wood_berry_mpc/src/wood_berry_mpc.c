@@ -46,13 +46,13 @@ static const mpcgen_qp_data wood_berry_mpc_tq = {
     wood_berry_mpc_tq_norm
 };
 
-/* 1 if every value is finite: v - v is NaN for NaN and +-Inf (no <math.h> needed). */
+/* 1 if every value is finite: v - v is +0 for a finite v and NaN for NaN and +-Inf, which fails
+ * every comparison (no <math.h> needed, no == on reals). */
 static int wood_berry_mpc_all_finite(const wood_berry_mpc_real *v, int n)
 {
     int i;
     for (i = 0; i < n; ++i) {
-        wood_berry_mpc_real d = v[i] - v[i];
-        if (d != d) {
+        if (!(v[i] - v[i] <= 0.0)) {
             return 0;
         }
     }
@@ -375,8 +375,8 @@ wood_berry_mpc_status wood_berry_mpc_set_u_bounds(wood_berry_mpc_workspace *ws, 
 {
     int i;
     for (i = 0; i < WOOD_BERRY_MPC_NU; ++i) {
-        if (u_min[i] != u_min[i] || u_max[i] != u_max[i] || u_min[i] > u_max[i]
-            || u_min[i] == ((wood_berry_mpc_real)INFINITY) || u_max[i] == -((wood_berry_mpc_real)INFINITY)) {
+        /* !(min <= max) also refuses a NaN on either side; +-Inf is the only value >= Inf (<= -Inf) */
+        if (!(u_min[i] <= u_max[i]) || u_min[i] >= ((wood_berry_mpc_real)INFINITY) || u_max[i] <= -((wood_berry_mpc_real)INFINITY)) {
             return WOOD_BERRY_MPC_ERR_BOUNDS;
         }
     }
