@@ -512,19 +512,24 @@ def _run_path(name, c, ref, inputs, tol, hit_status, detail="", loose=()):
         U_py.append(u_py)
         U_c.append(u_c)
     U_py, U_c = np.array(U_py), np.array(U_c)
-    finite = np.isfinite(U_py)
-    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
-    with np.errstate(invalid="ignore"):
-        rel = np.abs(U_c - U_py) / scale
-    rel = np.where(np.isnan(rel), np.inf, rel)
-    k = int(np.unravel_index(int(np.argmax(rel)), rel.shape)[0]) if rel.size else 0
-    worst = float(np.max(rel)) if rel.size else 0.0
+    worst, k = _worst_relative(U_py, U_c)
     ok = bool(worst <= tol and st_mis == 0 and unsafe == 0)
     if synced:
         detail += (f"; in {synced} samples the float C and the double reference disagreed on an overflow "
                    "(a float sum beyond the float range, or the other way round): the one that did not "
                    "overflow was reset there")
     return PathCheck(name, len(inputs), int(hits), worst, k, int(st_mis), int(unsafe), ok, detail)
+
+
+def _worst_relative(U_py, U_c):
+    """(largest |U_c - U_py| relative to max(1, max |U_py|), its sample); a NaN difference counts as infinite."""
+    finite = np.isfinite(U_py)
+    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
+    with np.errstate(invalid="ignore"):
+        rel = np.abs(U_c - U_py) / scale
+    rel = np.where(np.isnan(rel), np.inf, rel)
+    k = int(np.unravel_index(int(np.argmax(rel)), rel.shape)[0]) if rel.size else 0
+    return (float(np.max(rel)) if rel.size else 0.0), k
 
 
 def _glitch_path(c, controller, samples, seed, tol, sysd):
@@ -549,13 +554,7 @@ def _glitch_path(c, controller, samples, seed, tol, sysd):
     cons = controller_constraints(ref)
     unsafe = sum(1 for u in U_c if not np.all(np.isfinite(u)) or (
         cons is not None and not np.allclose(cons.clip_input(u), u, rtol=0, atol=1e-6)))
-    finite = np.isfinite(U_py)
-    scale = max(1.0, float(np.max(np.abs(U_py[finite]))) if finite.any() else 1.0)
-    with np.errstate(invalid="ignore"):
-        rel = np.abs(U_c - U_py) / scale
-    rel = np.where(np.isnan(rel), np.inf, rel)
-    k = int(np.unravel_index(int(np.argmax(rel)), rel.shape)[0]) if rel.size else 0
-    worst = float(np.max(rel)) if rel.size else 0.0
+    worst, k = _worst_relative(U_py, U_c)
     hits = sum(1 for j in glitch if run["status_other"][j] == 1)
     it_bad = [k for k, (a, b) in enumerate(zip(run["its_other"], run["its_py"]))
               if qp and precision == "double" and a != b]

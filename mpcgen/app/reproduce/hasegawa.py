@@ -216,31 +216,6 @@ def _reading_kwargs(spec):
     raise ValueError(spec)
 
 
-def _readings():
-    out = []
-    def pair(f, z):
-        if not math.isfinite(f):
-            return "no resonance (real poles)"
-        return f"{num(f, 3)} Hz (zeta {num(z, 3)}{', unstable' if z < 0 else ''})"
-
-    for label, _, spec, expected in READINGS:
-        kw, text = _reading_kwargs(spec)
-        r = reading(**kw)
-        solved = ""
-        if text.startswith("solved: "):
-            solved, text = text[len("solved: "):] + "; ", ""
-        cell = (f"{solved}No.1 {pair(r['f1'], r['z1'])}, No.2 {pair(r['f2'], r['z2'])}; offsets "
-                f"{num(r['off1'], 3)} / {num(r['off2'], 3)} mm; tau {num(r['tau'], 3)} ms")
-        out.append(Check(f"{SRC} Figs 15-17, reading", f"resonance of the plate: {label}",
-                         "about 15 Hz with No.1 only; Table 1 offsets about 0.5 / 0.25 mm; tau about 13 ms",
-                         text, cell, "about (10 %) each; No.1 only: No.2's pair better damped than No.1's",
-                         not r["misses"], expect="not reproduced",
-                         note="misses: " + ", ".join(r["misses"]),
-                         prediction="misses exactly: " + ", ".join(expected),
-                         prediction_holds=tuple(r["misses"]) == tuple(expected)))
-    return out
-
-
 # ------------------------------------------------------------------ eq 14, section 5.2, eq 6, Fig. 8
 
 def _eq14():
