@@ -122,6 +122,8 @@ def test_double_equals_python_on_random_inputs(generated, name):
     plants = _Measurements(name, 2, rng)
     for _ in range(1000):
         meas, r = _random_inputs(c, rng, 1.0)
+        if not py.accepts_setpoints:
+            r = np.zeros_like(r)                 # a law without a set-point gain refuses a set point (PD)
         m_py, m_c = plants.next(meas)
         u_py = py.step(m_py, r.reshape(c.N + 1, c.nt))
         u_c = c.step(m_c, r)

@@ -233,6 +233,9 @@ def test_every_controller_kind_runs_on_a_delayed_plant(kind, tmp_path):
     for plant in ("linear", "nonlinear"):
         path = _problem(tmp_path, "[controller]\n" + CONTROLLERS[kind], constraints=cons,
                         simulation=sim + f'plant = "{plant}"\n')
+        if kind == "pd":      # a law without a set-point gain refuses a set point: start off the point instead
+            path.write_text(path.read_text().replace('setpoint = { type = "step", value = 1.0, at = 5 }\n',
+                                                     'x0 = { x = 0.5 }\n'))
         built = build(load_problem(path))
         assert built.sysd.nx == 4 and built.sysd.delay() == 4
         runs[plant] = run_problem(built)
