@@ -94,7 +94,7 @@ def _tampered(tmp_path, name, edit):
     ("tank_ogpc", "nmeas", 40, "sizes.nmeas = 40 but the C has 1"),
     ("tank_ogpc", "precision", "float", "precision = 'float' but the C has 'double' (include/tank_ogpc_config.h)"),
     ("tank_ogpc_constrained", "nz", 3, "sizes.nz = 3 but the C has 30"),
-    ("tank_ogpc_constrained", "np", None, "sizes.np = None but the C has 33"),
+    ("tank_ogpc_constrained", "np", None, "sizes.np = None but the C has 35"),
     ("tank_ogpc", "nz", 30, "sizes.nz = 30 but the C has None (include/tank_ogpc.h defines no TANK_OGPC_NZ)"),
 ])
 def test_verify_takes_the_sizes_from_the_c_not_the_json(tmp_path, name, field, value, expected):

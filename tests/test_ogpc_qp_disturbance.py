@@ -207,6 +207,8 @@ def test_random_stable_plants_reach_the_set_point_with_an_active_input_box(seed,
         u_end = U0[-1]
         span = U0.max(0) - U0.min(0)
         hi = np.maximum(u_end + 0.5 * (U0.max(0) - u_end), u_end + 0.05 * span)
+        if np.all(U0 <= hi):          # the input peaks at its steady value: no box below the peak to make active
+            return
         cons = Constraints(u_max=hi.tolist(), u_min=(U0.min(0) - 0.1 * span).tolist())
         c = ConstrainedOGPC(OptimalGPC(sysd, 20, 0.1, xi=0.5, observer=observer), cons)
         Y, _, _, active = _loop(c, "random", steps=500)

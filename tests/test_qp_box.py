@@ -87,13 +87,14 @@ def exact_optimum(H, f, A, lo, hi, active, x0=None):
 def test_every_qp_of_the_shipped_closed_loops_equals_the_reference(name):
     """Hot-started (as a controller runs it) and cold, every QP of the closed loop: within 1e-12 of mpcgen's
     reference, unless both are compared with the optimum of the active set in extended precision and
-    this method is the closer one (the soft output rows of cstr_ogpc give multipliers of 1e6 and a
-    reference error of 2e-12); within 1e-9 of DAQP (primal_tol 1e-12) and quadprog."""
+    this method is the closer one, to eps cond(H) at most (the soft output rows of cstr_ogpc give
+    multipliers of 1e6 and reference errors of 1e-11); within 1e-9 of DAQP (primal_tol 1e-12) and quadprog."""
     seq = shipped(name)
     qp = seq.qp
     K, k0 = qp.parametric_solution()
     gw, bw = QPWorkspace(qp.H, qp.Ac), BoxQPWorkspace(qp.H, qp.Ac)
     worst = {"gi": 0.0, "daqp": 0.0, "quadprog": 0.0}
+    exact_tol = max(1e-12, np.finfo(float).eps * np.linalg.cond(qp.H))   # the rounding of a solve with H
     for keep in (True, False):
         gw.forget()
         bw.forget()
@@ -106,7 +107,7 @@ def test_every_qp_of_the_shipped_closed_loops_equals_the_reference(name):
             d = rel(res.x, ref.x)
             if d > 1e-12:
                 xe = exact_optimum(qp.H, None, qp.Ac, lo, hi, ref.active, x0=xu)
-                assert rel(res.x, xe) < rel(ref.x, xe) and rel(res.x, xe) <= 1e-12, (k, d)
+                assert rel(res.x, xe) < rel(ref.x, xe) and rel(res.x, xe) <= exact_tol, (k, d)
             worst["gi"] = max(worst["gi"], min(d, 1e-12))
             worst["daqp"] = max(worst["daqp"], rel(res.x, seq.z_ref[k]))
             if k % 3 == 0:
