@@ -219,7 +219,7 @@ def test_simulate_text_json_and_csv_of_a_mimo_run_in_minutes(tmp_path):
     assert "output y1 [V]: step metrics on 20 .. 600 s, from the set-point change of y1" in out
     assert "to the input disturbance on v1" in out and "output y2 [V]" in out
     assert "input v1 [V]:" in out and "input v2 [V]:" in out and "aggregate (for ranking):" in out
-    assert "offset           0.0998" in out.split("output y2")[1]
+    assert "offset           0.100001" in out.split("output y2")[1]       # y2 held on its 0.5 V soft limit
     r = cli("simulate", "problems/cstr_ogpc.toml", "--steps", "60", "--json", "--csv", str(tmp_path / "c.csv"))
     assert r.returncode == 0, r.stderr
     j = json.loads(r.stdout, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))

@@ -137,7 +137,8 @@ def test_cstr_coolant_study_in_minutes_and_kelvin(tmp_path):
     assert runs[1]["activity"]["u_at_bound_pct"] == 0.0
     report = (out / "report.md").read_text()
     assert "Times are in min" in report and "| iae [K min] | settling_time [min] |" in report
-    assert "least with `u_max=12.0 | u_min=-12.0` (0 % of the samples)" in report
+    # with the disturbance-consistent QP rows the coolant stays inside +-8 K too (README, cstr_ogpc)
+    assert "The input sits at a bound for 0 % of the samples with every setting." in report
     head = (out / "runs.csv").read_text().splitlines()[0]
     assert "settling_time [min]" in head and "u_min_Tc [K]" in head
 
