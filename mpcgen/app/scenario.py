@@ -122,7 +122,7 @@ def scenario_signals(built, steps=None):
     if sim.setpoint is not None and not getattr(ctrl, "accepts_setpoints", True):
         raise ProblemError(f"{where}: simulation.setpoint: the {built.problem.controller.type!r} controller has no "
                            "set-point gain and would ignore the set point; remove it (or use lqr or mpc)")
-    track = getattr(built.problem.controller, "track", None)      # [controller] track, validated by build
+    track = built.problem.controller.track          # [controller] track, validated by build
     tracked = outputs if track is None else [n for n in outputs if n in track]
     r = _channel_signal(sim.setpoint, T + H + 1, Ts, tracked, f"{where}: simulation.setpoint", "an output",
                         [n for n in outputs if n not in tracked])

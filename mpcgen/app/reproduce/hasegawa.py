@@ -711,9 +711,7 @@ def _readings():
             solved, text = text[len("solved: "):] + "; ", ""
         cell = (f"{solved}No.1 {pair(r['f1'], r['z1'])}, No.2 {pair(r['f2'], r['z2'])}; offsets "
                 f"{num(r['off1'], 3)} / {num(r['off2'], 3)} mm; tau {num(r['tau'], 3)} ms")
-        loop = maglev_loop(_gains(2, "No1"), kw.get("gain", 1.0), kw.get("Ts"), kw.get("delay", 0),
-                           kw.get("current", False),
-                           **{k: v for k, v in kw.items() if k not in ("gain", "Ts", "delay", "current")})
+        loop = maglev_loop(_gains(2, "No1"), **kw)          # the loop reading() evaluates for No.1
         mag = np.abs(frequency_response(loop, fine))
         fp = resonance_peak(fine, mag, r["f1"])
         if math.isfinite(r["f1"]):

@@ -155,9 +155,7 @@ def _xi_not_dominant():
     rows, ok, worst = [], True, 0.0
     for xi in XIS:
         b, _ = tank_runs(xi)
-        K = b.controller.feedback_controller()
-        A, B, C = b.sysd.A, b.sysd.B, b.sysd.C
-        Acl = np.block([[A + B @ K.D @ C, B @ K.C], [K.B @ C, K.A]])
+        Acl = _closed_loop(b.sysd, b.controller.feedback_controller())[0]
         ev, V = np.linalg.eig(Acl)
         tol = np.finfo(float).eps * np.linalg.cond(V) * np.linalg.norm(Acl, 2) * 10
         i = int(np.argmin(np.abs(ev - xi)))

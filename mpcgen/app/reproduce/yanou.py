@@ -185,11 +185,12 @@ def _closed_loop_gain(gpc, ssgpc, kw, ky):
     return out
 
 
+#: The settled part of each half period after the cut of Fig. 6: its last 50 samples, 5 half periods.
+SETTLED = tuple(slice(k + 50, k + 100) for k in range(500, 1000, 100))
+
+
 def _fig6_level(r):
-    levels = []
-    for k in range(500, 1000, 100):
-        seg = slice(k + 50, k + 100)
-        levels.append(float(np.mean(r.y[seg] * np.sign(r.w[seg]))))
+    levels = [float(np.mean(r.y[seg] * np.sign(r.w[seg]))) for seg in SETTLED]
     return float(np.mean(levels)), levels
 
 
@@ -231,11 +232,11 @@ def _figures():
             se = sig / math.sqrt(n)
             rule = f"95 % CI of the mean of {n} samples of the white output noise (std 0.1)"
         ci = Z95 * se
-        kw = {}
+        kw = dict(note="strong_stability_experiment(1.0), seed 0; per half period "
+                       + ", ".join(num(v, 3) for v in levels))
         if not within(level, 1.0, ci):
             # the level the inputs give on the true plant: the controller's bias, not the noise
-            u_level = float(np.mean(np.concatenate([r.u[k + 50:k + 100] * np.sign(r.w[k + 50:k + 100])
-                                                    for k in range(500, 1000, 100)])))
+            u_level = float(np.mean([np.mean(r.u[seg] * np.sign(r.w[seg])) for seg in SETTLED]))
             pred = g_true * u_level
             kw = dict(expect="not reproduced",
                       note="the identified model's gain is off (the estimates are biased by the output noise, "
@@ -246,14 +247,12 @@ def _figures():
         fig6.append(Check(f"{SRC} Fig. 6", "alpha = 1: output level / set point after the cut (last 50 samples of each "
                           "half period, 5 half periods)", "tracks the set point (s(1) = 1)", "",
                           f"{num(level, 4)} [95 % CI ±{num(ci, 2)}]", f"{rule}: ±{num(ci, 2)}",
-                          within(level, 1.0, ci), group="fig6", reading=text,
-                          **dict(dict(note="strong_stability_experiment(1.0), seed 0; per half period "
-                                      + ", ".join(num(v, 3) for v in levels)), **kw)))
+                          within(level, 1.0, ci), group="fig6", reading=text, **kw))
         psi = np.column_stack([-r.y[:-1], r.u[:-1]])
         se_th = sig * np.sqrt(np.diag(np.linalg.inv(psi.T @ psi)))
         est = r.estimates[-1]
         ok = all(within(e, t, Z95 * s) for e, t, s in zip(est, (-0.9, 0.8), se_th))
-        kw = {}
+        kw = dict(note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x true)")
         if not ok:
             batch = _batch_least_squares(r, **plant)
             kw = dict(expect="not reproduced",
@@ -267,9 +266,7 @@ def _figures():
                           "converge to the true -0.9, 0.8", "",
                           f"{num(est[0], 5)} [±{num(Z95 * se_th[0], 2)}], {num(est[1], 4)} [±{num(Z95 * se_th[1], 2)}]",
                           "95 % CI: the least-squares standard errors from the printed noise std 0.1 and the run's "
-                          "regressors", ok, group="fig7", reading=text,
-                          **dict(dict(note="strong_stability_experiment(1.0), seed 0 (Γ(0) = 10 I, nominal 0.8 x "
-                                           "true)"), **kw)))
+                          "regressors", ok, group="fig7", reading=text, **kw))
     # Fig. 6's other curves: alpha = 0, 0.3, 0.7 after the cut, under the text's reading of the noise
     levels = []
     for a in (0.0, 0.3, 0.7):
